@@ -1,0 +1,33 @@
+# PJM/FREN controller parameters (paper defaults: Tables 1-2). See README for units, bounds, equations.
+pjm_controller:
+  ros__parameters:
+    sample_time: 0.01
+    joint_names: [base_x, base_y, base_yaw, arm_joint_1, arm_joint_2, arm_joint_3,
+      arm_joint_4, arm_joint_5]
+    eta: [0.5726, 0.5745, 0.1045]
+    mu: 1.0
+    xi: 0.01
+    c1: 0.7
+    c2: 0.5
+    beta_x: [1.0, 0.75, 0.5, 0.75, 1.0]
+    beta_y: [1.0, 0.75, 0.5, 0.75, 1.0]
+    beta_z: [1.0, 2.5, 5.0, 7.5, 8.16]
+    beta_bound: [1.06, 1.0, 8.16]
+    fren_shape: triangular
+    fren_small: [0.1, 0.1, 0.04]
+    fren_large: [0.4, 0.4, 0.16]
+    omega_sat: 0.6
+    omega_0: 0.2
+    omega_source: measured
+    init_method: paper
+    init_joint_types: [prismatic, prismatic, revolute, revolute, revolute, revolute,
+      revolute, revolute]
+    init_joint_axes: [x, y, z, z, any, any, any, any]
+    init_b0: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    init_c0: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    init_d0: [0.0, 0.0, 0.0, -0.06, -0.05, -0.03, 0.02, 0.03]
+    init_domain: [-0.1, 0.1]
+    jacobian_bound: 2.0
+    init_seed: 0
+    init_matrix: []
+    allow_unsafe_tuning: false

@@ -1,0 +1,197 @@
+"""One control step: PJM update, damped pseudo-inverse, FREN gains, law and saturation.
+
+Timing convention (the paper's eq. 1 pairs chi(k+1) - chi(k) with q(k) - q(k-1); eq. 35 says
+q(k+1) = q(k) + omega(k) Ts). This controller pairs the end-effector and joint displacements of
+the same sample interval: at step k it measures chi(k), q(k) and updates
+
+    J_hat(k) = PJM(J_hat(k-1), omega = (q(k) - q(k-1)) / Ts, nu = (chi(k) - chi(k-1)) / Ts)
+
+so ``J_hat(k)`` is the estimate after the update at step k, computed from the latest interval,
+then commands omega(k) = sat(-J_hat_dagger(k) (K_s e(k) - nu_d(k))). At k = 0 nothing has
+been measured yet: J_hat(0) stands and omega(0) = omega_0 on every joint (Section 4: 0.2).
+
+Why the measured omega is the default: the PJM identifies the map from joint motion to
+end-effector motion. When a joint saturates in the drive or meets a position limit, the command
+overstates that joint's motion; feeding the command would teach J_hat that the joint moves the
+end effector less than it does (ultimately zero at a limit), corrupting its column. The measured
+displacement is what actually produced nu. ``omega_source = 'commanded'`` is offered for
+robots without joint encoders.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pjm_control.errors import InvalidInputError
+from pjm_control.initialization import InitReport, initial_jacobian, validate_initial_jacobian
+from pjm_control.law import control_law, damped_pinv, saturate
+from pjm_control.estimator import pjm_update
+from pjm_control.params import ControllerParams
+
+__all__ = ['ControlOutput', 'PJMController']
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """What one step produced (arrays are owned by the caller).
+
+    Attributes:
+        k: Step index.
+        omega: Joint velocity command omega(k), shape (n,).
+        J_hat: Estimate after the update at step k, shape (3, n).
+        error: e(k) = chi(k) - chi_d(k), eq. (26).
+        gains: Diagonal of K_s(k), eq. (29), 1/s.
+        fren_input: s(k) = C1 e(k) + C2 e(k-1), eq. (27) realised causally.
+    """
+
+    k: int
+    omega: FloatArray
+    J_hat: FloatArray
+    error: FloatArray
+    gains: FloatArray
+    fren_input: FloatArray
+
+
+class PJMController:
+    """The data-driven controller of Morales-Diaz et al. (2023) for an n-joint robot.
+
+    Args:
+        params: Validated parameter snapshot.
+        J0: Overrides J_hat(0) (otherwise built by ``params.init_method``).
+    """
+
+    def __init__(self, params: ControllerParams, *, J0: FloatArray | None = None) -> None:
+        self.params = params
+        if J0 is None:
+            J0, self.init_report = initial_jacobian(
+                params.init_method, params.init_spec(), seed=params.init_seed,
+                matrix=params.init_matrix_array())
+        else:
+            self.init_report = validate_initial_jacobian(np.asarray(J0, float), params.init_spec())
+        self._J0 = np.array(J0, dtype=np.float64)
+        self._frens = params.frens()
+        self._eta = np.array(params.eta)
+        self._omega0 = np.full(params.n_joints, params.omega_0)
+        self.reset()
+
+    @property
+    def J0(self) -> FloatArray:
+        """J_hat(0) (a copy)."""
+        return self._J0.copy()
+
+    @property
+    def J_hat(self) -> FloatArray:
+        """Current estimate (read-only)."""
+        return self._J
+
+    @property
+    def k(self) -> int:
+        """Number of steps taken since the last reset."""
+        return self._k
+
+    def reset(self) -> None:
+        """Back to J_hat(0) and k = 0."""
+        self._J = self._J0.copy()
+        self._J.flags.writeable = False
+        self._k = 0
+        self._q_prev: FloatArray | None = None
+        self._chi_prev: FloatArray | None = None
+        self._e_prev: FloatArray | None = None
+        self._omega_prev: FloatArray | None = None
+
+    def step(self, q: FloatArray, chi: FloatArray, chi_d: FloatArray,
+             nu_d: FloatArray | None = None) -> ControlOutput:
+        """One control step at sample k (the hot path: kept to a few numpy calls).
+
+        Args:
+            q: Measured joint positions q(k), shape (n,).
+            chi: Measured end-effector position chi(k), shape (3,).
+            chi_d: Reference chi_d(k), shape (3,).
+            nu_d: Reference velocity nu_d(k) (feed-forward), shape (3,); zero if None.
+
+        Raises:
+            InvalidInputError: non-finite or wrongly shaped input; the state is left unchanged.
+        """
+        p = self.params
+        q = _as_vector('q', q, p.n_joints)
+        chi = _as_vector('chi', chi, 3)
+        chi_d = _as_vector('chi_d', chi_d, 3)
+        nu_d = _ZERO3 if nu_d is None else _as_vector('nu_d', nu_d, 3)
+        first = self._q_prev is None
+        J = self._J
+        if not first:
+            inv_ts = 1.0 / p.sample_time
+            omega_m = (q - self._q_prev) * inv_ts if p.omega_source == 'measured' else self._omega_prev
+            J = pjm_update(J, omega_m, (chi - self._chi_prev) * inv_ts, eta=self._eta, mu=p.mu)
+        error = chi - chi_d
+        s = p.c1 * error + p.c2 * (error if first else self._e_prev)
+        sx, sy, sz = s.tolist()
+        f = self._frens
+        gains = np.array((f[0].gain(sx), f[1].gain(sy), f[2].gain(sz)))
+        if first:
+            omega = self._omega0.copy()
+        else:
+            # omega = -J^T (J J^T + xi I)^-1 (K_s e - nu_d), eqs. (32)-(34), via a 3x3 solve.
+            y = _solve_spd3((J @ J.T).tolist(), p.xi, (gains * error - nu_d).tolist())
+            omega = saturate(J.T @ y, p.omega_sat)
+        # Any non-finite input propagates into J or omega: refuse it before touching the state.
+        if not math.isfinite(float(J.sum()) + float(omega.sum()) + float(s.sum())):
+            _raise_non_finite(q=q, chi=chi, chi_d=chi_d, nu_d=nu_d)
+        J.flags.writeable = False
+        self._J = J
+        self._q_prev, self._chi_prev, self._e_prev, self._omega_prev = q, chi, error, omega
+        self._k += 1
+        return ControlOutput(self._k - 1, omega, J, error, gains, s)
+
+    def pseudo_inverse(self) -> FloatArray:
+        """Damped pseudo-inverse of the current estimate, eq. (12)."""
+        return damped_pinv(self._J, self.params.xi)
+
+    @property
+    def report(self) -> InitReport:
+        """Corollary 1 validation of J_hat(0)."""
+        return self.init_report
+
+
+_ZERO3 = np.zeros(3)
+_ZERO3.flags.writeable = False
+
+
+def _as_vector(name: str, value: FloatArray, size: int) -> FloatArray:
+    arr = np.array(value, dtype=np.float64)  # a copy: the caller may reuse its buffer
+    if arr.shape != (size,):
+        raise InvalidInputError(f'{name} must be a vector of {size} values, got shape {arr.shape}')
+    return arr
+
+
+def _raise_non_finite(**vectors: FloatArray) -> None:
+    for name, arr in vectors.items():
+        bad = np.flatnonzero(~np.isfinite(arr))
+        if bad.size:
+            i = int(bad[0])
+            raise InvalidInputError(f'{name}[{i}] is {float(arr[i])!r}: every value must be finite')
+    raise InvalidInputError('the step overflowed to non-finite values; check the input scale')
+
+
+def _solve_spd3(A: list[list[float]], xi: float, u: list[float]) -> FloatArray:
+    """Solve (A + xi I) y = -u for a symmetric 3x3 A by the adjugate (Cramer's rule).
+
+    Returns ``-y`` so that ``J.T @ result`` is the command of eq. (32).
+    """
+    a, b, c = A[0][0] + xi, A[0][1], A[0][2]
+    d, e = A[1][1] + xi, A[1][2]
+    f = A[2][2] + xi
+    c00, c01, c02 = d * f - e * e, c * e - b * f, b * e - c * d
+    c11, c12, c22 = a * f - c * c, b * c - a * e, a * d - b * b
+    det = a * c00 + b * c01 + c * c02
+    u0, u1, u2 = u
+    k = -1.0 / det
+    return np.array(((c00 * u0 + c01 * u1 + c02 * u2) * k,
+                     (c01 * u0 + c11 * u1 + c12 * u2) * k,
+                     (c02 * u0 + c12 * u1 + c22 * u2) * k))

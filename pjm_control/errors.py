@@ -1,0 +1,56 @@
+"""Exceptions raised by the control core."""
+
+from __future__ import annotations
+
+__all__ = [
+    'ControlError',
+    'InvalidInputError',
+    'ParameterError',
+    'RankDeficientError',
+    'TuningError',
+]
+
+
+class ControlError(Exception):
+    """Base class of every error raised by :mod:`pjm_control`."""
+
+
+class ParameterError(ControlError, ValueError):
+    """A parameter is unknown, of the wrong type or outside its bound.
+
+    Attributes:
+        key: Name of the offending parameter (``None`` when the whole file is wrong).
+    """
+
+    def __init__(self, key: str | None, message: str) -> None:
+        self.key = key
+        super().__init__(f'{key}: {message}' if key else message)
+
+
+class TuningError(ParameterError):
+    """A parameter violates a tuning bound of the stability analysis.
+
+    Attributes:
+        key: Parameter name.
+        value: Offending value.
+        bound: Human-readable bound, e.g. ``'<= 2.69'``.
+        equation: Paper equation the bound comes from, e.g. ``'(24)'``.
+    """
+
+    def __init__(self, key: str, value: object, bound: str, equation: str, why: str = '') -> None:
+        self.value = value
+        self.bound = bound
+        self.equation = equation
+        text = f'value {value!r} violates {bound} (eq. {equation})'
+        if why:
+            text += f': {why}'
+        text += '; fix the value, or set allow_unsafe_tuning: true to run anyway (logs a warning)'
+        super().__init__(key, text)
+
+
+class RankDeficientError(ControlError, ValueError):
+    """J_hat(0) does not have full row rank, criterion (ii) of Corollary 1."""
+
+
+class InvalidInputError(ControlError, ValueError):
+    """A measurement handed to the controller is not finite or has the wrong shape."""

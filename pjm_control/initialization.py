@@ -1,0 +1,268 @@
+"""Generalized initialization of J_hat(0), Section 2.1, eqs. (5)-(10) and Corollary 1.
+
+The methodology as code: a joint description (which joints are prismatic and which task axis
+each moves; which are revolute, and which of those turn about the vertical axis) plus the
+"minimum change" rows b0, c0 (eqs. 7-8) and the z-row d0 (eq. 9) build J_hat(0) column by
+column:
+
+* a prismatic joint along task axis a contributes the unit vector e_a (the holonomic
+  constraint of the omnidirectional platform, a0 of eq. 6);
+* a revolute joint j contributes (b0_j, c0_j, d0_j).
+
+Joint-order convention. Eq. (6) puts its ones off the diagonal: the x row of J_hat(0) is driven by
+the second joint and the y row by the first. That is the kinematics of a platform whose joints are
+ordered (y, x, yaw) -- or, equally, of task coordinates listed as (y, x, z). This package orders the
+joints (base_x, base_y, base_yaw, arm_joint_1..5) with base_x prismatic along world x, so the same
+holonomic constraint reads a0 = diag(1, 1, 0). :func:`paper_literal_jacobian` keeps the printed
+matrix; under our convention it fails criterion (i), which the validator reports.
+
+Eq. (10) itself is missing from the paper's text; from (5)-(9) it is
+``[[a0 | b0], [a0 | c0], [a0 | d0]]`` row by row, i.e. ``[[1,0,0, 0..0], [0,1,0, 0..0],
+[0,0,0, d0]]`` in our order.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pjm_control.errors import RankDeficientError
+
+__all__ = [
+    'INIT_METHODS',
+    'PAPER_D0',
+    'Criterion',
+    'InitReport',
+    'InitSpec',
+    'build_initial_jacobian',
+    'initial_jacobian',
+    'paper_literal_jacobian',
+    'random_jacobian',
+    'validate_initial_jacobian',
+    'youbot_init_spec',
+]
+
+FloatArray = NDArray[np.float64]
+
+PAPER_D0 = (-0.06, -0.05, -0.03, 0.02, 0.03)
+"""d0 of eq. (9): z-row entries of the five arm joints."""
+
+INIT_METHODS = ('paper', 'paper_literal', 'zero', 'random', 'matrix')
+PRISMATIC_AXES = ('x', 'y', 'z', '-x', '-y', '-z')
+REVOLUTE_AXES = ('z', 'any')
+_EXACT = 1e-12
+
+
+@dataclass(frozen=True)
+class InitSpec:
+    """Joint description for the generalized J_hat(0) of a 3-D position task.
+
+    Attributes:
+        joint_types: ``'prismatic'`` or ``'revolute'`` per joint.
+        joint_axes: Prismatic: the task axis it moves (``'x'``, ``'-y'``...). Revolute: ``'z'`` if it
+            turns about the vertical axis (it cannot change the end-effector height), else ``'any'``.
+        b0: x-row entries per joint (eq. 7); only revolute entries are used, others must be 0.
+        c0: y-row entries per joint (eq. 8).
+        d0: z-row entries per joint (eq. 9).
+        domain: The box D_i = [low, high] the free (revolute) entries of J_hat(0) must lie in
+            (criterion iii).
+        jacobian_bound: D = {J : |J_ij| <= jacobian_bound}, the domain of every J_hat(k)
+            (criterion iv); it plays the role of the Lipschitz constant L of Assumption 1.
+    """
+
+    joint_types: tuple[str, ...]
+    joint_axes: tuple[str, ...]
+    b0: tuple[float, ...]
+    c0: tuple[float, ...]
+    d0: tuple[float, ...]
+    domain: tuple[float, float] = (-0.1, 0.1)
+    jacobian_bound: float = 2.0
+
+    def __post_init__(self) -> None:
+        n = len(self.joint_types)
+        for name in ('joint_axes', 'b0', 'c0', 'd0'):
+            if len(getattr(self, name)) != n:
+                raise ValueError(f'init {name} has {len(getattr(self, name))} entries, '
+                                 f'joint_types has {n}: give one per joint')
+        for j, (kind, axis) in enumerate(zip(self.joint_types, self.joint_axes)):
+            allowed = PRISMATIC_AXES if kind == 'prismatic' else REVOLUTE_AXES
+            if kind not in ('prismatic', 'revolute'):
+                raise ValueError(f'joint_types[{j}] = {kind!r}: use prismatic or revolute')
+            if axis not in allowed:
+                raise ValueError(f'joint_axes[{j}] = {axis!r} for a {kind} joint: use one of {allowed}')
+        if not self.domain[0] < self.domain[1]:
+            raise ValueError(f'init domain {self.domain}: need low < high')
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return len(self.joint_types)
+
+
+def youbot_init_spec() -> InitSpec:
+    """The paper's description of the youBot in this package's joint order.
+
+    base_x, base_y prismatic along x and y; base_yaw and arm_joint_1 turn about the vertical axis;
+    arm_joint_2..5 are unconstrained; b0 = c0 = 0 (eqs. 7-8), d0 of eq. (9) on the arm joints.
+    """
+    return InitSpec(
+        joint_types=('prismatic', 'prismatic') + ('revolute',) * 6,
+        joint_axes=('x', 'y', 'z', 'z', 'any', 'any', 'any', 'any'),
+        b0=(0.0,) * 8,
+        c0=(0.0,) * 8,
+        d0=(0.0, 0.0, 0.0) + PAPER_D0,
+    )
+
+
+def _unit(axis: str) -> FloatArray:
+    col = np.zeros(3)
+    col['xyz'.index(axis[-1])] = -1.0 if axis.startswith('-') else 1.0
+    return col
+
+
+def build_initial_jacobian(spec: InitSpec) -> FloatArray:
+    """Assemble J_hat(0) column by column from the joint description, eqs. (5)-(10)."""
+    J = np.zeros((3, spec.n))
+    for j, (kind, axis) in enumerate(zip(spec.joint_types, spec.joint_axes)):
+        J[:, j] = _unit(axis) if kind == 'prismatic' else (spec.b0[j], spec.c0[j], spec.d0[j])
+    return J
+
+
+def paper_literal_jacobian() -> FloatArray:
+    """Eqs. (5)-(9) exactly as printed: a0 with its ones off the diagonal (3 x 8)."""
+    a0 = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    arm = np.vstack([np.zeros(5), np.zeros(5), np.array(PAPER_D0)])
+    return np.hstack([a0, arm])
+
+
+def random_jacobian(m: int, n: int, *, seed: int, domain: tuple[float, float]) -> FloatArray:
+    """Seeded uniform baseline in the box ``domain`` (the paper: it loses repeatability)."""
+    return np.random.default_rng(seed).uniform(domain[0], domain[1], size=(m, n))
+
+
+@dataclass(frozen=True)
+class Criterion:
+    """One criterion of Corollary 1 and whether it holds."""
+
+    name: str
+    holds: bool
+    reason: str
+
+
+@dataclass(frozen=True)
+class InitReport:
+    """Result of :func:`validate_initial_jacobian`.
+
+    Attributes:
+        criteria: Criteria (i)-(iv) in order.
+        rank: Numerical rank sigma(J_hat(0)).
+        singular_values: Singular values of J_hat(0), descending.
+    """
+
+    criteria: tuple[Criterion, ...]
+    rank: int
+    singular_values: tuple[float, ...] = field(default=())
+
+    @property
+    def all_hold(self) -> bool:
+        """True when every criterion holds."""
+        return all(c.holds for c in self.criteria)
+
+    @property
+    def full_rank(self) -> bool:
+        """Criterion (ii)."""
+        return self.criteria[1].holds
+
+    def failures(self) -> list[Criterion]:
+        """The criteria that do not hold."""
+        return [c for c in self.criteria if not c.holds]
+
+    def summary(self) -> str:
+        """One line per criterion."""
+        return '\n'.join(f"({c.name}) {'holds' if c.holds else 'FAILS'}: {c.reason}"
+                         for c in self.criteria)
+
+
+def _check_constraints(J: FloatArray, spec: InitSpec) -> Criterion:
+    problems = []
+    for j, (kind, axis) in enumerate(zip(spec.joint_types, spec.joint_axes)):
+        col = J[:, j]
+        if kind == 'prismatic' and not np.allclose(col, _unit(axis), rtol=0.0, atol=_EXACT):
+            problems.append(f'prismatic joint {j} moves task axis {axis}, so its column must be '
+                            f'{_unit(axis).tolist()}, got {col.tolist()}')
+        if kind == 'revolute' and axis == 'z' and abs(col[2]) > _EXACT:
+            problems.append(f'revolute joint {j} turns about the vertical axis and cannot change '
+                            f'the height: its z entry should be 0, got {col[2]:g}')
+    if problems:
+        return Criterion('i', False, '; '.join(problems))
+    return Criterion('i', True, 'prismatic columns are their unit axes, vertical-axis joints '
+                                'leave z unchanged')
+
+
+def validate_initial_jacobian(J: FloatArray, spec: InitSpec) -> InitReport:
+    """Check J_hat(0) against criteria (i)-(iv) of Corollary 1.
+
+    (i) kinematic constraints (see :func:`_check_constraints`); (ii) full row rank
+    sigma(J_hat(0)) = m; (iii) every revolute entry lies in the box D_i = ``spec.domain``;
+    (iv) D_i is inside D (``|low|, |high| <= jacobian_bound``) and J_hat(0) itself is in D.
+    """
+    m = J.shape[0]
+    sv = np.linalg.svd(J, compute_uv=False)
+    tol = max(J.shape) * np.finfo(float).eps * (sv[0] if sv.size and sv[0] > 0 else 1.0)
+    rank = int(np.sum(sv > tol))
+    rank_c = Criterion('ii', rank == m, f'rank {rank} of {m}, smallest singular value {sv[-1]:.3g}'
+                       + ('' if rank == m else ': J_hat(0) must have full row rank'))
+    lo, hi = spec.domain
+    rev = [j for j, kind in enumerate(spec.joint_types) if kind == 'revolute']
+    free = J[:, rev]
+    outside = [(i, rev[c], float(free[i, c])) for i, c in zip(*np.nonzero((free < lo) | (free > hi)))]
+    dom_c = Criterion('iii', not outside,
+                      f'revolute entries inside D_i = [{lo:g}, {hi:g}]' if not outside else
+                      'entries outside D_i = [%g, %g]: %s' % (
+                          lo, hi, ', '.join(f'J[{i},{j}]={v:g}' for i, j, v in outside)))
+    bound = spec.jacobian_bound
+    inside = max(abs(lo), abs(hi)) <= bound and float(np.max(np.abs(J), initial=0.0)) <= bound
+    sub_c = Criterion('iv', inside, f'D_i and J_hat(0) inside D = {{|J_ij| <= {bound:g}}}' if inside
+                      else f'D_i = [{lo:g}, {hi:g}] or J_hat(0) leaves D = {{|J_ij| <= {bound:g}}}')
+    return InitReport((_check_constraints(J, spec), rank_c, dom_c, sub_c), rank,
+                      tuple(float(v) for v in sv))
+
+
+def initial_jacobian(method: str, spec: InitSpec, *, seed: int = 0,
+                     matrix: FloatArray | None = None) -> tuple[FloatArray, InitReport]:
+    """J_hat(0) by ``method`` and its validation report.
+
+    Methods: ``paper`` (the methodology above), ``paper_literal`` (eq. 6 as printed, youBot only),
+    ``zero`` and ``random`` (the paper's baselines), ``matrix`` (a given matrix, e.g. the true
+    Jacobian at q0 for comparison).
+
+    Raises:
+        RankDeficientError: criterion (ii) fails for any method but ``zero``, which is rank 0 by
+            construction and accepted only as the paper's comparison baseline.
+        ValueError: unknown method or a matrix of the wrong shape.
+    """
+    if method == 'paper':
+        J = build_initial_jacobian(spec)
+    elif method == 'paper_literal':
+        if spec.n != 8:
+            raise ValueError('init_method paper_literal is the youBot matrix of eq. (6)-(9): 8 joints')
+        J = paper_literal_jacobian()
+    elif method == 'zero':
+        J = np.zeros((3, spec.n))
+    elif method == 'random':
+        J = random_jacobian(3, spec.n, seed=seed, domain=spec.domain)
+    elif method == 'matrix':
+        if matrix is None or np.shape(matrix) != (3, spec.n):
+            raise ValueError(f'init_method matrix needs init_matrix with 3 x {spec.n} = '
+                             f'{3 * spec.n} values, row-major')
+        J = np.array(matrix, dtype=np.float64)
+    else:
+        raise ValueError(f'init_method {method!r}: use one of {INIT_METHODS}')
+    report = validate_initial_jacobian(J, spec)
+    if not report.full_rank and method != 'zero':
+        raise RankDeficientError(f'J_hat(0) from init_method {method!r} is rank deficient '
+                                 f'(criterion ii): {report.criteria[1].reason}. Give the revolute '
+                                 f'joints non-zero d0 (eq. 9) or describe the prismatic axes.')
+    return J, report

@@ -1,0 +1,207 @@
+"""The controller's parameter set, with the paper's Table 1 and Table 2 values as defaults.
+
+Choices the paper leaves open, and why (see also README, "Choices the paper leaves open"):
+
+* ``sample_time`` (Ts) is not given: 0.01 s (100 Hz), a usual rate for a kinematic velocity loop
+  on the youBot, fast against the seconds-long settling the paper reports and well inside the
+  discrete gain bound Ts * max(beta) < 2 of (A14).
+* ``xi``: Table 2 says 0.01, the text after eq. (34) says 0.1. Table 2 is the consolidated
+  parameter table the simulations used "according to Theorems 1-3", so 0.01 is the default.
+* FREN membership breakpoints are read off no figure: PS/PL centres are designed from each axis'
+  error range (the base moves the end effector by decimetres in x and y, the arm by centimetres
+  in z): ``large`` = (C1 + C2) * the largest error the axis is expected to see, ``small`` =
+  large / 4.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pjm_control import tuning
+from pjm_control.errors import ParameterError, TuningError
+from pjm_control.fren import SHAPES, Fren, MembershipFunctions
+from pjm_control.initialization import INIT_METHODS, PAPER_D0, InitSpec
+from pjm_control.parameters import (
+    ParamSpec,
+    check_fields,
+    from_mapping,
+    load_ros_yaml,
+    param,
+    to_mapping,
+    to_ros_yaml,
+)
+
+__all__ = ['CONTROLLER_NODE', 'YOUBOT_JOINT_NAMES', 'ControllerParams']
+
+CONTROLLER_NODE = 'pjm_controller'
+YOUBOT_JOINT_NAMES = ('base_x', 'base_y', 'base_yaw',
+                      'arm_joint_1', 'arm_joint_2', 'arm_joint_3', 'arm_joint_4', 'arm_joint_5')
+_POS = {'low': 0.0, 'low_open': True}
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Every parameter of the PJM/FREN controller (one immutable snapshot).
+
+    Construction validates each field against its spec, the array lengths against the joint
+    count, and the tuning bounds of the stability analysis (:mod:`pjm_control.tuning`); a
+    violating configuration raises :class:`TuningError` unless ``allow_unsafe_tuning`` is set,
+    in which case :meth:`tuning_violations` lists what to warn about.
+    """
+
+    sample_time: float = param(0.01, ParamSpec(
+        'double', 'Sample time Ts of the control loop (not given in the paper)', 's',
+        low=0.0, high=1.0, low_open=True, equation='1'))
+    joint_names: tuple[str, ...] = param(YOUBOT_JOINT_NAMES, ParamSpec(
+        'string_array', 'Controlled joints, in the order of J_hat columns and of the command'))
+    eta: tuple[float, ...] = param((0.5726, 0.5745, 0.1045), ParamSpec(
+        'double_array', 'PJM step parameter per task axis (eta_x, eta_y, eta_z)', '',
+        length=3, **_POS, equation='4, 24; Table 2'))
+    mu: float = param(1.0, ParamSpec(
+        'double', 'PJM weight parameter mu > 0', '(rad/s)^2', **_POS, equation='4, 24; Table 2'))
+    xi: float = param(0.01, ParamSpec(
+        'double', 'Damping factor of the pseudo-inverse (Table 2: 0.01; text after eq. 34: 0.1)',
+        '', low=0.0, high=1.0, low_open=True, high_open=True, equation='12, 34; Table 2'))
+    c1: float = param(0.7, ParamSpec(
+        'double', 'FREN input weight C1 of e(k+1) (realised as e(k))', '', **_POS,
+        equation='27, A12; Table 2'))
+    c2: float = param(0.5, ParamSpec(
+        'double', 'FREN input weight C2 of e(k) (realised as e(k-1))', '', **_POS,
+        equation='27, A12; Table 2'))
+    beta_x: tuple[float, ...] = param((1.0, 0.75, 0.5, 0.75, 1.0), ParamSpec(
+        'double_array', 'FREN weights of axis x for NL, NS, ZE, PS, PL', '1/s', length=5, **_POS,
+        equation='29, A10; Table 1'))
+    beta_y: tuple[float, ...] = param((1.0, 0.75, 0.5, 0.75, 1.0), ParamSpec(
+        'double_array', 'FREN weights of axis y for NL, NS, ZE, PS, PL', '1/s', length=5, **_POS,
+        equation='29, A10; Table 1'))
+    beta_z: tuple[float, ...] = param((1.0, 2.5, 5.0, 7.5, 8.16), ParamSpec(
+        'double_array', 'FREN weights of axis z for NL, NS, ZE, PS, PL', '1/s', length=5, **_POS,
+        equation='29, A10; Table 1'))
+    beta_bound: tuple[float, ...] = param((1.06, 1.0, 8.16), ParamSpec(
+        'double_array', 'Upper bounds on beta per axis, read off Fig. A1', '1/s', length=3, **_POS,
+        equation='A10'))
+    fren_shape: str = param('triangular', ParamSpec(
+        'string', 'Membership function shape', choices=SHAPES, equation='28; Fig. 3'))
+    fren_small: tuple[float, ...] = param((0.1, 0.1, 0.04), ParamSpec(
+        'double_array', 'Centre of PS (= -centre of NS) per axis, in units of s', 'm', length=3,
+        **_POS, equation='28; Fig. 3'))
+    fren_large: tuple[float, ...] = param((0.4, 0.4, 0.16), ParamSpec(
+        'double_array', 'Centre of PL (= -centre of NL) per axis, > fren_small', 'm', length=3,
+        **_POS, equation='28; Fig. 3'))
+    omega_sat: float = param(0.6, ParamSpec(
+        'double', 'Per-joint velocity saturation', 'm/s or rad/s', **_POS, equation='24; Sec. 2.2'))
+    omega_0: float = param(0.2, ParamSpec(
+        'double', 'First command omega(0), every joint', 'm/s or rad/s', equation='Sec. 4'))
+    omega_source: str = param('measured', ParamSpec(
+        'string', 'omega(k) fed to the PJM update: measured (q(k)-q(k-1))/Ts or the command',
+        choices=('measured', 'commanded'), equation='1, 4'))
+    init_method: str = param('paper', ParamSpec(
+        'string', 'J_hat(0): generalized methodology, eq. (6) literally, or a baseline',
+        choices=INIT_METHODS, equation='5-10'))
+    init_joint_types: tuple[str, ...] = param(('prismatic', 'prismatic') + ('revolute',) * 6, ParamSpec(
+        'string_array', 'prismatic or revolute, per joint', choices=('prismatic', 'revolute'),
+        equation='Cor. 1 (i)'))
+    init_joint_axes: tuple[str, ...] = param(('x', 'y', 'z', 'z', 'any', 'any', 'any', 'any'), ParamSpec(
+        'string_array', 'Prismatic: task axis it moves (x, -y, ...); revolute: z (vertical) or any',
+        choices=('x', 'y', 'z', '-x', '-y', '-z', 'any'), equation='6; Cor. 1 (i)'))
+    init_b0: tuple[float, ...] = param((0.0,) * 8, ParamSpec(
+        'double_array', 'J_hat(0) x-row entries of the revolute joints', 'm/rad', equation='7'))
+    init_c0: tuple[float, ...] = param((0.0,) * 8, ParamSpec(
+        'double_array', 'J_hat(0) y-row entries of the revolute joints', 'm/rad', equation='8'))
+    init_d0: tuple[float, ...] = param((0.0, 0.0, 0.0) + PAPER_D0, ParamSpec(
+        'double_array', 'J_hat(0) z-row entries of the revolute joints', 'm/rad', equation='9'))
+    init_domain: tuple[float, ...] = param((-0.1, 0.1), ParamSpec(
+        'double_array', 'Box D_i = [low, high] for the free entries of J_hat(0)', 'm/rad', length=2,
+        equation='Cor. 1 (iii)'))
+    jacobian_bound: float = param(2.0, ParamSpec(
+        'double', 'D = {|J_ij| <= bound}, the domain of J_hat(k)', 'm/rad', **_POS,
+        equation='Cor. 1 (iv)'))
+    init_seed: int = param(0, ParamSpec(
+        'integer', 'Seed of the random baseline J_hat(0)', low=0))
+    init_matrix: tuple[float, ...] = param((), ParamSpec(
+        'double_array', 'J_hat(0) for init_method matrix, 3 x n row-major', 'm/rad'))
+    allow_unsafe_tuning: bool = param(False, ParamSpec(
+        'bool', 'Run even when a tuning bound of the stability analysis is violated (warns)'))
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        n = len(self.joint_names)
+        if n == 0:
+            raise ParameterError('joint_names', 'give at least one joint')
+        for key in ('init_joint_types', 'init_joint_axes', 'init_b0', 'init_c0', 'init_d0'):
+            if len(getattr(self, key)) != n:
+                raise ParameterError(key, f'expected {n} values (one per joint in joint_names), '
+                                          f'got {len(getattr(self, key))}')
+        if self.init_matrix and len(self.init_matrix) != 3 * n:
+            raise ParameterError('init_matrix', f'expected 3 x {n} = {3 * n} values, got {len(self.init_matrix)}')
+        if self.init_method == 'matrix' and not self.init_matrix:
+            raise ParameterError('init_matrix', 'init_method matrix needs init_matrix')
+        for i, axis in enumerate('xyz'):
+            if self.fren_small[i] >= self.fren_large[i]:
+                raise ParameterError(f'fren_small[{i}]', f'{self.fren_small[i]!r} must be below '
+                                     f'fren_large[{i}] = {self.fren_large[i]!r} (axis {axis})')
+        try:
+            self.init_spec()
+        except ValueError as exc:
+            raise ParameterError('init_joint_axes', str(exc)) from exc
+        violations = self.tuning_violations()
+        if violations and not self.allow_unsafe_tuning:
+            raise violations[0]
+
+    # --- derived views -------------------------------------------------------------------
+    @property
+    def n_joints(self) -> int:
+        """Number of controlled joints n."""
+        return len(self.joint_names)
+
+    def betas(self) -> tuple[tuple[float, ...], ...]:
+        """beta per axis (x, y, z)."""
+        return (self.beta_x, self.beta_y, self.beta_z)
+
+    def frens(self) -> tuple[Fren, Fren, Fren]:
+        """The three per-axis FRENs, eqs. (28)-(29)."""
+        return tuple(Fren(b, MembershipFunctions(self.fren_small[i], self.fren_large[i], self.fren_shape))
+                     for i, b in enumerate(self.betas()))  # type: ignore[return-value]
+
+    def init_spec(self) -> InitSpec:
+        """The joint description of J_hat(0)."""
+        axes = tuple('any' if t == 'revolute' and a not in ('z', 'any') else a
+                     for t, a in zip(self.init_joint_types, self.init_joint_axes))
+        return InitSpec(self.init_joint_types, axes, self.init_b0, self.init_c0, self.init_d0,
+                        (self.init_domain[0], self.init_domain[1]), self.jacobian_bound)
+
+    def init_matrix_array(self) -> np.ndarray | None:
+        """init_matrix as a 3 x n array (or None)."""
+        return np.array(self.init_matrix).reshape(3, self.n_joints) if self.init_matrix else None
+
+    def tuning_violations(self) -> list[TuningError]:
+        """Every violated tuning bound, :func:`pjm_control.tuning.check`."""
+        return tuning.check(self)
+
+    # --- YAML --------------------------------------------------------------------------
+    def replace(self, **changes: Any) -> ControllerParams:
+        """A validated copy with some values changed."""
+        return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], *, base: ControllerParams | None = None) -> ControllerParams:
+        """Validated parameters from a ``ros__parameters`` mapping."""
+        return from_mapping(cls, data, base=base)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``ros__parameters`` mapping."""
+        return to_mapping(self)
+
+    @classmethod
+    def load(cls, path: str | Path, *, node: str = CONTROLLER_NODE) -> ControllerParams:
+        """Load the ``node`` section of a ROS 2 parameter YAML over the defaults."""
+        return cls.from_dict(load_ros_yaml(path, node))
+
+    def dump(self, *, node: str = CONTROLLER_NODE) -> str:
+        """This snapshot as a ROS 2 parameter YAML (loadable with ``--params-file``)."""
+        return to_ros_yaml({node: self.to_dict()})

@@ -1,0 +1,58 @@
+"""Tuning bounds of the stability analysis as checks.
+
+Each check names the parameter, its value, the bound and the equation:
+
+* eq. (24): ``0 < eta_i <= 2 (mu + ||omega_sat||^2) / ||omega_sat||^2`` with ``||omega_sat||`` the
+  norm of the saturated joint-velocity vector, ``sqrt(n) * omega_sat`` (the worst case of (23)).
+* (A12): ``C1 > C2 > 0``, so that s = 0 implies |e(k+1)| = (C2/C1)|e(k)| shrinks.
+* (A10): ``0 < beta_ij <= beta_bound_i``.
+* (A14), made discrete: the appendix writes ``K_s < 2I`` after dropping Ts. With K_s in 1/s (it
+  multiplies a position error to give a velocity in eq. 33), eq. (30) with P_k = I gives
+  ``e(k+1) = (I - Ts K_s) e(k)``, which contracts iff ``0 < Ts K_si < 2``. Since the FREN output
+  never exceeds max_j beta_ij, the check is ``Ts * max_j beta_ij < 2`` per axis. (Read literally,
+  K_s < 2I would forbid Table 1's own beta_z up to 8.16.)
+* xi in (0, 1) and mu > 0 are field bounds (eq. 12, eq. 4).
+* ``|omega_0| <= omega_sat``: the first command obeys the saturation too.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+from pjm_control.errors import TuningError
+
+if TYPE_CHECKING:
+    from pjm_control.params import ControllerParams
+
+__all__ = ['check', 'eta_bound']
+
+
+def eta_bound(mu: float, omega_sat: float, n_joints: int) -> float:
+    """Upper bound of eta from eq. (24)."""
+    sat_sq = n_joints * omega_sat ** 2
+    return 2.0 * (mu + sat_sq) / sat_sq
+
+
+def check(p: ControllerParams) -> list[TuningError]:
+    """All violated tuning bounds of ``p`` (empty when the tuning is admissible)."""
+    out: list[TuningError] = []
+    bound = eta_bound(p.mu, p.omega_sat, p.n_joints)
+    for i, eta in enumerate(p.eta):
+        if not 0.0 < eta <= bound:
+            out.append(TuningError(f'eta[{i}]', eta, f'0 < eta <= 2(mu + ||omega_sat||^2)/||omega_sat||^2 = {bound:.4g}',
+                                   '24', 'the PJM Lyapunov function could grow'))
+    if not p.c1 > p.c2 > 0.0:
+        out.append(TuningError('c2', p.c2, f'0 < C2 < C1 = {p.c1:g}', 'A12', 'e(k+1) = -(C2/C1) e(k) must contract'))
+    for axis, betas, limit in zip('xyz', p.betas(), p.beta_bound):
+        for j, b in enumerate(betas):
+            if not 0.0 < b <= limit:
+                out.append(TuningError(f'beta_{axis}[{j}]', b, f'0 < beta <= {limit:g}', 'A10'))
+        kmax = max(betas)
+        if not p.sample_time * kmax < 2.0:
+            out.append(TuningError(f'beta_{axis}', kmax, f'Ts * max(beta) < 2 with Ts = {p.sample_time:g} s',
+                                   'A14 (discrete form)', 'the per-step error map 1 - Ts K_s would not contract'))
+    if not math.fabs(p.omega_0) <= p.omega_sat:
+        out.append(TuningError('omega_0', p.omega_0, f'|omega_0| <= omega_sat = {p.omega_sat:g}', '24',
+                               'the first command must respect the saturation'))
+    return out

@@ -1,0 +1,55 @@
+"""Build script for the pjm_youbot ament_python package (colcon or pip)."""
+
+from __future__ import annotations
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'pjm_youbot'
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    description='PJM data-driven modelling and FREN control of a KUKA youBot (ROS 2 Jazzy)',
+    python_requires='>=3.10',
+    packages=find_packages(exclude=['test', 'test.*']),
+    package_data={'pjm_sim': ['models/*.urdf']},
+    data_files=[
+        ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
+        (f'share/{PACKAGE}', ['package.xml']),
+        (f'share/{PACKAGE}/config', glob('config/*.yaml')),
+        (f'share/{PACKAGE}/launch', glob('launch/*.py')),
+        (f'share/{PACKAGE}/urdf', glob('pjm_sim/models/*.urdf')),
+    ],
+    install_requires=[
+        'numpy>=1.26,<3',
+        'PyYAML>=6',
+        'pybullet>=3.2.5',
+        'rosbags>=0.10',
+        'matplotlib>=3.7',
+        'setuptools',
+    ],
+    extras_require={
+        # Only for machines without a ROS 2 install: Jazzy's rclpy and messages as PyPI wheels.
+        'ros': [
+            'ros-jazzy-rclpy[fastrtps]',
+            'ros-jazzy-common-interfaces',
+            'ros-jazzy-rosgraph-msgs',
+        ],
+        'test': ['pytest>=7', 'hypothesis>=6'],
+    },
+    zip_safe=True,
+    maintainer='pjm_youbot maintainers',
+    maintainer_email='maintainers@users.noreply.pjmyoubot.example',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'pjm = pjm_sim.cli:main',
+            'pjm_controller = pjm_control.nodes.controller:main',
+            'pjm_sim = pjm_sim.nodes.sim:main',
+            'pjm_reference = pjm_sim.nodes.reference:main',
+            'pjm_recorder = pjm_sim.nodes.recorder:main',
+        ],
+    },
+)

@@ -1,0 +1,93 @@
+"""Generalized J_hat(0), eqs. (5)-(10), and the criteria of Corollary 1."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pjm_control.errors import RankDeficientError
+from pjm_control.initialization import (
+    PAPER_D0,
+    InitSpec,
+    build_initial_jacobian,
+    initial_jacobian,
+    paper_literal_jacobian,
+    validate_initial_jacobian,
+    youbot_init_spec,
+)
+
+
+def test_youbot_matrix_is_eq_5_to_9_in_our_joint_order():
+    J = build_initial_jacobian(youbot_init_spec())
+    expected = np.zeros((3, 8))
+    expected[0, 0] = expected[1, 1] = 1.0
+    expected[2, 3:] = PAPER_D0
+    np.testing.assert_array_equal(J, expected)
+
+
+def test_literal_matrix_has_its_ones_off_the_diagonal():
+    J = paper_literal_jacobian()
+    assert J[0, 1] == J[1, 0] == 1.0 and J[0, 0] == J[1, 1] == 0.0
+    np.testing.assert_array_equal(J[2, 3:], PAPER_D0)
+
+
+def test_literal_matrix_matches_swapped_joint_order_and_fails_ours():
+    spec = youbot_init_spec()
+    literal = paper_literal_jacobian()
+    report = validate_initial_jacobian(literal, spec)
+    assert not report.criteria[0].holds
+    assert 'prismatic joint 0 moves task axis x' in report.criteria[0].reason
+    swapped = InitSpec(spec.joint_types, ('y', 'x') + spec.joint_axes[2:], spec.b0, spec.c0, spec.d0)
+    np.testing.assert_array_equal(build_initial_jacobian(swapped), literal)
+
+
+def test_paper_values_are_full_rank_and_in_domain():
+    report = validate_initial_jacobian(build_initial_jacobian(youbot_init_spec()), youbot_init_spec())
+    assert report.rank == 3
+    assert [c.holds for c in report.criteria[1:]] == [True, True, True]
+    # The paper's d0 gives arm_joint_1 (vertical axis) a z entry: (i) says so.
+    assert not report.criteria[0].holds and 'revolute joint 3' in report.criteria[0].reason
+
+
+def test_rank_deficient_refused_with_reason():
+    spec = youbot_init_spec()
+    flat = InitSpec(spec.joint_types, spec.joint_axes, spec.b0, spec.c0, (0.0,) * 8)
+    with pytest.raises(RankDeficientError, match=r'rank deficient \(criterion ii\).*rank 2 of 3'):
+        initial_jacobian('paper', flat)
+
+
+def test_zero_baseline_is_accepted_but_reported():
+    J, report = initial_jacobian('zero', youbot_init_spec())
+    assert not J.any() and report.rank == 0 and not report.full_rank
+
+
+def test_random_baseline_is_seeded_and_in_domain():
+    spec = youbot_init_spec()
+    a, _ = initial_jacobian('random', spec, seed=4)
+    b, _ = initial_jacobian('random', spec, seed=4)
+    c, _ = initial_jacobian('random', spec, seed=5)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+    assert np.all((a >= -0.1) & (a <= 0.1))
+
+
+def test_domain_criteria():
+    spec = youbot_init_spec()
+    J = build_initial_jacobian(spec)
+    J[2, 4] = 0.5
+    report = validate_initial_jacobian(J, spec)
+    assert not report.criteria[2].holds and 'J[2,4]=0.5' in report.criteria[2].reason
+    wide = InitSpec(spec.joint_types, spec.joint_axes, spec.b0, spec.c0, spec.d0, (-3.0, 3.0), 2.0)
+    assert not validate_initial_jacobian(build_initial_jacobian(wide), wide).criteria[3].holds
+
+
+def test_matrix_method_needs_the_right_shape():
+    with pytest.raises(ValueError, match='3 x 8 = 24'):
+        initial_jacobian('matrix', youbot_init_spec(), matrix=np.zeros((3, 7)))
+
+
+def test_generic_robot_all_revolute():
+    spec = InitSpec(('revolute',) * 7, ('z',) + ('any',) * 6, (0.05,) * 7, (-0.05, 0.05) * 3 + (0.02,),
+                    (0.0,) + (0.04, -0.03, 0.02, 0.01, -0.02, 0.03))
+    J, report = initial_jacobian('paper', spec)
+    assert J.shape == (3, 7) and report.all_hold
