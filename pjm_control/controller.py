@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from pjm_control.errors import InvalidInputError
+from pjm_control.errors import InvalidInputError, ParameterError
 from pjm_control.initialization import InitReport, initial_jacobian, validate_initial_jacobian
 from pjm_control.law import control_law, damped_pinv, saturate
 from pjm_control.estimator import pjm_update
@@ -67,18 +67,36 @@ class PJMController:
     """
 
     def __init__(self, params: ControllerParams, *, J0: FloatArray | None = None) -> None:
-        self.params = params
+        self._apply(params, J0)
+        self.reset()
+
+    def _apply(self, params: ControllerParams, J0: FloatArray | None) -> None:
         if J0 is None:
-            J0, self.init_report = initial_jacobian(
-                params.init_method, params.init_spec(), seed=params.init_seed,
-                matrix=params.init_matrix_array())
+            J0, report = initial_jacobian(params.init_method, params.init_spec(),
+                                          seed=params.init_seed, matrix=params.init_matrix_array())
         else:
-            self.init_report = validate_initial_jacobian(np.asarray(J0, float), params.init_spec())
+            report = validate_initial_jacobian(np.asarray(J0, float), params.init_spec())
+        self.params = params
+        self.init_report = report
         self._J0 = np.array(J0, dtype=np.float64)
         self._frens = params.frens()
         self._eta = np.array(params.eta)
         self._omega0 = np.full(params.n_joints, params.omega_0)
-        self.reset()
+
+    def set_params(self, params: ControllerParams) -> None:
+        """Switch to a new validated snapshot, keeping J_hat(k) and the step history.
+
+        A changed J_hat(0) description takes effect at the next :meth:`reset`. The number of
+        joints cannot change while running.
+
+        Raises:
+            ParameterError: ``joint_names`` differs in length from the running controller's.
+            RankDeficientError: the new J_hat(0) description is rank deficient.
+        """
+        if params.n_joints != self.params.n_joints:
+            raise ParameterError('joint_names', f'cannot change the number of joints from '
+                                 f'{self.params.n_joints} to {params.n_joints} while running')
+        self._apply(params, None)
 
     @property
     def J0(self) -> FloatArray:

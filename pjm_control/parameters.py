@@ -155,8 +155,13 @@ def to_mapping(obj: object) -> dict[str, Any]:
 
 
 def to_ros_yaml(sections: Mapping[str, Mapping[str, Any]]) -> str:
-    """A ROS 2 parameter file: ``{node: {ros__parameters: params}}`` for each node."""
-    doc = {node: {'ros__parameters': dict(params)} for node, params in sections.items()}
+    """A ROS 2 parameter file: ``{node: {ros__parameters: params}}`` for each node.
+
+    Empty arrays are left out: rcl's YAML parser cannot type an empty sequence, and an omitted
+    parameter keeps its (empty) default.
+    """
+    doc = {node: {'ros__parameters': {k: v for k, v in params.items() if v != []}}
+           for node, params in sections.items()}
     return yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
 
 

@@ -128,3 +128,18 @@ def test_outputs_are_not_aliased_to_caller_buffers():
     assert np.abs(out.omega).max() <= 0.6 and np.all(np.isfinite(out.J_hat))
     with pytest.raises(ValueError):
         out.J_hat[0, 0] = 1.0
+
+
+def test_set_params_keeps_the_estimate():
+    c = PJMController(ControllerParams())
+    c.step(Q0, forward(Q0), forward(Q0) + GOAL_OFFSET)
+    q = Q0 + 0.002
+    c.step(q, forward(q), forward(Q0) + GOAL_OFFSET)
+    J = c.J_hat.copy()
+    c.set_params(ControllerParams(xi=0.1))
+    assert c.params.xi == 0.1 and c.k == 2
+    np.testing.assert_array_equal(c.J_hat, J)
+    with pytest.raises(ValueError, match='number of joints'):
+        c.set_params(ControllerParams(joint_names=('a',), init_joint_types=('revolute',),
+                                      init_joint_axes=('any',), init_b0=(0.1,), init_c0=(0.1,),
+                                      init_d0=(0.1,)))

@@ -1,0 +1,175 @@
+"""Parameter sets of the simulated experiment: simulator, reference scenario, recorder.
+
+Same machinery as the controller (:mod:`pjm_control.parameters`): one frozen dataclass per
+node, each field with description, unit and bounds, loadable from the node's section of a ROS 2
+parameter YAML. :class:`RunConfig` is the four sections of one run.
+
+Scenario choices the paper leaves open (Section 4 gives no goals, circle or durations); goals are
+offsets from the end effector's initial position chi(0), so they carry over to other robots:
+
+* regulation: goal = chi(0) + (0.40, 0.30, -0.10) m -- the base must travel half a metre in the
+  plane while the arm lowers the tool by 10 cm; 30 s.
+* disturbance: the same goal, moved by (-0.20, 0.20, 0.05) m at 15 s (the paper moves it at 15 s
+  and reports re-convergence by 20 s); 30 s.
+* circle: radius 0.20 m in the x-y plane at z = chi(0)_z, centre chi(0) + (0.10, 0.10, 0) m,
+  period 20 s (0.063 m/s along the path), two laps in 40 s; the reference starts at angle 0, so
+  there is an initial error of about 0.32 m to take up first.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pjm_control.errors import ParameterError
+from pjm_control.parameters import (
+    ParamSpec,
+    check_fields,
+    from_mapping,
+    param,
+    read_ros_yaml,
+    to_mapping,
+    to_ros_yaml,
+)
+from pjm_control.params import CONTROLLER_NODE, ControllerParams
+
+__all__ = [
+    'RECORDER_NODE',
+    'REFERENCE_NODE',
+    'SCENARIOS',
+    'SIM_NODE',
+    'RecorderParams',
+    'RunConfig',
+    'ScenarioParams',
+    'SimParams',
+]
+
+SIM_NODE = 'pjm_sim'
+REFERENCE_NODE = 'pjm_reference'
+RECORDER_NODE = 'pjm_recorder'
+SCENARIOS = ('regulation', 'disturbance', 'circle')
+_POS = {'low': 0.0, 'low_open': True}
+
+
+class _Params:
+    """Validation and YAML helpers shared by the parameter dataclasses."""
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]):  # noqa: ANN206 - returns cls
+        """Validated parameters from a ``ros__parameters`` mapping."""
+        return from_mapping(cls, data)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``ros__parameters`` mapping."""
+        return to_mapping(self)
+
+    def replace(self, **changes: Any):  # noqa: ANN201
+        """A validated copy with some values changed."""
+        return dataclasses.replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class SimParams(_Params):
+    """Parameters of the ``pjm_sim`` node (the PyBullet plant)."""
+
+    sample_time: float = param(0.01, ParamSpec(
+        'double', 'Sample time Ts: one step() per command', 's', low=0.0, high=1.0, low_open=True))
+    substeps: int = param(4, ParamSpec('integer', 'Physics steps per sample time', low=1, high=1000))
+    mode: str = param('lockstep', ParamSpec(
+        'string', 'lockstep: one step per received command; realtime: steps on a wall timer',
+        choices=('lockstep', 'realtime')))
+    real_time_factor: float = param(1.0, ParamSpec(
+        'double', 'Sim seconds per wall second in realtime mode', '', **_POS))
+    command_timeout: float = param(0.5, ParamSpec(
+        'double', 'realtime mode: hold the last command this long, then apply zero', 's', **_POS))
+    q0: tuple[float, ...] = param((), ParamSpec(
+        'double_array', 'Initial joint positions (empty: the robot default)', 'm or rad'))
+    urdf_path: str = param('', ParamSpec('string', 'URDF of the robot (empty: the bundled youBot)'))
+    ee_link: str = param('', ParamSpec('string', 'End-effector link (empty: the robot default)'))
+    gui: bool = param(False, ParamSpec('bool', 'Open the PyBullet GUI (DIRECT when false)'))
+    frame_id: str = param('odom', ParamSpec('string', 'Frame of /ee_pose (the world frame)'))
+
+
+@dataclass(frozen=True)
+class ScenarioParams(_Params):
+    """Parameters of the ``pjm_reference`` node: chi_d(t) and nu_d(t) on sim time."""
+
+    scenario: str = param('regulation', ParamSpec('string', 'Reference scenario', choices=SCENARIOS))
+    duration: float = param(30.0, ParamSpec('double', 'Length of the run', 's', **_POS))
+    goal_offset: tuple[float, ...] = param((0.4, 0.3, -0.1), ParamSpec(
+        'double_array', 'Regulation goal minus chi(0)', 'm', length=3))
+    disturbance_time: float = param(15.0, ParamSpec(
+        'double', 'When the goal moves (disturbance)', 's', low=0.0))
+    disturbance_offset: tuple[float, ...] = param((-0.2, 0.2, 0.05), ParamSpec(
+        'double_array', 'How far the goal moves (disturbance)', 'm', length=3))
+    circle_center_offset: tuple[float, ...] = param((0.1, 0.1, 0.0), ParamSpec(
+        'double_array', 'Circle centre minus chi(0); the circle lies at z = chi(0)_z + offset_z',
+        'm', length=3))
+    circle_radius: float = param(0.2, ParamSpec('double', 'Circle radius', 'm', **_POS))
+    circle_period: float = param(20.0, ParamSpec('double', 'Time for one lap', 's', **_POS))
+    frame_id: str = param('odom', ParamSpec('string', 'Frame of /pjm/reference'))
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.scenario == 'disturbance' and self.disturbance_time >= self.duration:
+            raise ParameterError('disturbance_time', f'{self.disturbance_time!r} must be before '
+                                                     f'duration = {self.duration!r}')
+
+
+@dataclass(frozen=True)
+class RecorderParams(_Params):
+    """Parameters of the ``pjm_recorder`` node."""
+
+    bag_path: str = param('', ParamSpec('string', 'Bag directory to create (must not exist)'))
+    storage: str = param('mcap', ParamSpec('string', 'rosbag2 storage plugin', choices=('mcap', 'sqlite3')))
+    topics: tuple[str, ...] = param((), ParamSpec(
+        'string_array', 'Topics to record (empty: every interface topic)'))
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """The four node sections of one run."""
+
+    sim: SimParams = SimParams()
+    controller: ControllerParams = ControllerParams()
+    scenario: ScenarioParams = ScenarioParams()
+    recorder: RecorderParams = RecorderParams()
+
+    @classmethod
+    def load(cls, path: str | Path, *, scenario: str | None = None) -> RunConfig:
+        """Read a parameter file with any of the sections ``pjm_sim``, ``pjm_controller``,
+        ``pjm_reference``, ``pjm_recorder`` (``/**`` applies to all); unknown sections are errors.
+        """
+        sections = read_ros_yaml(path)
+        known = {SIM_NODE, CONTROLLER_NODE, REFERENCE_NODE, RECORDER_NODE, '**'}
+        for name in sections:
+            if name not in known:
+                raise ParameterError(name, f'unknown node section in {path}; use {", ".join(sorted(known - {"**"}))}')
+        return cls.from_sections(sections, scenario=scenario)
+
+    @classmethod
+    def from_sections(cls, sections: dict[str, dict[str, Any]], *, scenario: str | None = None) -> RunConfig:
+        """Build from ``{node: params}``; ``scenario`` overrides the reference's scenario (and its
+        default duration: 40 s for the circle)."""
+        wild = sections.get('**', {})
+
+        def part(node: str) -> dict[str, Any]:
+            return {**wild, **sections.get(node, {})}
+
+        ref = part(REFERENCE_NODE)
+        if scenario is not None:
+            ref['scenario'] = scenario
+        if ref.get('scenario') == 'circle' and 'duration' not in ref:
+            ref['duration'] = 40.0
+        return cls(SimParams.from_dict(part(SIM_NODE)), ControllerParams.from_dict(part(CONTROLLER_NODE)),
+                   ScenarioParams.from_dict(ref), RecorderParams.from_dict(part(RECORDER_NODE)))
+
+    def dump(self) -> str:
+        """All four sections as one ROS 2 parameter file."""
+        return to_ros_yaml({SIM_NODE: self.sim.to_dict(), CONTROLLER_NODE: self.controller.to_dict(),
+                            REFERENCE_NODE: self.scenario.to_dict(), RECORDER_NODE: self.recorder.to_dict()})
