@@ -25,6 +25,7 @@ __all__ = [
     'from_mapping',
     'load_ros_yaml',
     'param',
+    'parse_ros_yaml',
     'read_ros_yaml',
     'specs_of',
     'to_mapping',
@@ -172,9 +173,19 @@ def read_ros_yaml(path: str | Path) -> dict[str, dict[str, Any]]:
         ParameterError: unreadable file or not the ``<node>: ros__parameters:`` shape.
     """
     try:
-        doc = yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError) as exc:
+        text = Path(path).read_text()
+    except OSError as exc:
         raise ParameterError(None, f'cannot read parameter file {path}: {exc}') from exc
+    return parse_ros_yaml(text, source=str(path))
+
+
+def parse_ros_yaml(text: str, *, source: str = '<text>') -> dict[str, dict[str, Any]]:
+    """Every node section of ROS 2 parameter YAML text (see :func:`read_ros_yaml`)."""
+    path = source
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ParameterError(None, f'cannot parse parameter file {path}: {exc}') from exc
     if doc is None:
         return {}
     if not isinstance(doc, dict):
