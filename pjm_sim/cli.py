@@ -1,0 +1,184 @@
+"""`pjm`: run the paper's scenarios end to end, and report on recorded bags.
+
+    pjm run {regulation,disturbance,circle} [--params FILE] [--out DIR] [--engine ros|core]
+            [--init paper|paper_literal|zero|random|true] [--seed N] [--duration S] [--gui]
+    pjm report PATH [--out DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, TextIO
+
+from pjm_control.errors import ControlError, ParameterError
+from pjm_sim.analysis import AnalysisError
+from pjm_sim.config import SCENARIOS, RunConfig
+from pjm_sim.plant import SimulatorError
+from pjm_sim.recording import RecordingError
+from pjm_sim.runner import (
+    ENGINES,
+    INIT_CHOICES,
+    RunError,
+    apply_init,
+    ensure_local_dds,
+    metadata_for,
+    run_core,
+)
+
+__all__ = ['main']
+
+EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
+
+
+class Progress:
+    """A one-line progress bar on a terminal; a few plain lines otherwise."""
+
+    def __init__(self, stream: TextIO, label: str) -> None:
+        self.stream = stream
+        self.label = label
+        self.tty = stream.isatty()
+        self.last = -1
+
+    def __call__(self, fraction: float) -> None:
+        pct = int(100 * min(max(fraction, 0.0), 1.0))
+        if self.tty:
+            bar = '#' * (pct // 4) + '.' * (25 - pct // 4)
+            self.stream.write(f'\r{self.label} [{bar}] {pct:3d}%')
+            if pct == 100:
+                self.stream.write('\n')
+        elif pct // 25 > self.last // 25 or pct == 100 and self.last != 100:
+            self.stream.write(f'{self.label}: {pct}%\n')
+        self.last = pct
+        self.stream.flush()
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog='pjm', description=__doc__.split('\n')[0])
+    sub = parser.add_subparsers(dest='command', required=True)
+    run = sub.add_parser('run', help='run a scenario on the simulated robot, record and report it',
+                         description='Run a scenario end to end: simulate, control, record a bag, '
+                                     'then write report.json, report.md and figures/.')
+    run.add_argument('scenario', choices=SCENARIOS, help='reference scenario (Section 4)')
+    run.add_argument('--params', type=Path, metavar='FILE',
+                     help='ROS 2 parameter YAML with pjm_sim / pjm_controller / pjm_reference / '
+                          'pjm_recorder sections (defaults: the paper)')
+    run.add_argument('--out', type=Path, metavar='DIR',
+                     help='output folder, must be new or empty (default: runs/<scenario>-<time>)')
+    run.add_argument('--engine', choices=ENGINES, default='ros',
+                     help='ros: the real node graph in one process; core: same objects, no ROS')
+    run.add_argument('--init', choices=INIT_CHOICES, default='paper',
+                     help='J_hat(0): the paper methodology, eq. (6) as printed, or a baseline '
+                          '(true = the plant Jacobian at q0)')
+    run.add_argument('--seed', type=int, metavar='N', help='seed of the random J_hat(0)')
+    run.add_argument('--duration', type=float, metavar='S', help='run length in seconds of sim time')
+    run.add_argument('--gui', action='store_true', help='watch in the PyBullet GUI')
+    run.add_argument('--tolerance', type=float, default=0.01, metavar='M',
+                     help='settling tolerance in metres (default 0.01)')
+    report = sub.add_parser('report', help='recompute the report of a run folder or a bag',
+                            description='Recompute report.json, report.md and figures/ from a bag alone.')
+    report.add_argument('path', type=Path, help='a run folder (with bag/) or a rosbag2 folder')
+    report.add_argument('--out', type=Path, metavar='DIR', help='where to write (default: the run folder, '
+                        'or <bag>-report beside a bare bag)')
+    report.add_argument('--tolerance', type=float, default=0.01, metavar='M')
+    return parser
+
+
+def _config(args: argparse.Namespace) -> RunConfig:
+    config = RunConfig.load(args.params, scenario=args.scenario) if args.params else \
+        RunConfig.from_sections({}, scenario=args.scenario)
+    if args.duration is not None:
+        config = RunConfig(config.sim, config.controller, config.scenario.replace(duration=float(args.duration)),
+                           config.recorder)
+    if args.gui:
+        config = RunConfig(config.sim.replace(gui=True), config.controller, config.scenario, config.recorder)
+    return apply_init(config, args.init, seed=args.seed)
+
+
+def _out_dir(args: argparse.Namespace) -> Path:
+    out = args.out or Path('runs') / f'{args.scenario}-{time.strftime("%Y%m%d-%H%M%S")}-{args.engine}'
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise RunError(f'--out {out}: exists and is not empty; choose a new folder')
+    return out
+
+
+def _summary(report: dict[str, Any], out: Path) -> str:
+    s, f = report['settling_time_s'], report['final_abs_error_m']
+
+    def fmt(v: float | None) -> str:
+        return 'never' if v is None else f'{v:.3g}'
+
+    rows = [
+        f"{report['scenario']} ({report['engine']} engine, init {report['init']}): "
+        f"{report['duration_s']:.1f} s of sim time in {fmt(report['wall_time_s'])} s wall",
+        '| axis | settling time [s] | final abs error [m] | RMS 2nd half [m] |',
+        '|---|---|---|---|',
+    ]
+    rows += [f"| {a} | {fmt(s[a])} | {f[a]:.3g} | {report['rms_error_m'][a]:.3g} |" for a in 'xyz']
+    rows += [f"max |omega| {max(report['max_abs_joint_velocity'].values()):.3g}, "
+             f"||epsilon|| final {fmt(report['estimation_error_final'])}, "
+             f"max ||I - P_k|| {fmt(report['p_deviation_max'])}",
+             f'report: {out / "report.md"}   figures: {out / "figures"}/']
+    return '\n'.join(rows)
+
+
+def _run(args: argparse.Namespace) -> int:
+    config = _config(args)
+    out = _out_dir(args)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / 'params.yaml').write_text(config.dump())
+    bag = out / 'bag'
+    metadata = metadata_for(config, engine=args.engine, init=args.init)
+    progress = Progress(sys.stderr, f'{args.scenario} ({args.engine})')
+    if args.engine == 'core':
+        result = run_core(config, bag, metadata=metadata, progress=progress)
+    else:
+        ensure_local_dds()
+        try:
+            from pjm_sim.graph import run_graph
+        except ImportError as exc:
+            raise RunError(f'--engine ros needs rclpy ({exc}): install .[ros], source ROS 2, '
+                           f'or use --engine core') from exc
+        result = run_graph(config, bag, metadata=metadata, progress=progress)
+    from pjm_sim.report import write_report
+    report = write_report(bag, out, tolerance=args.tolerance)
+    print(_summary(report, out))
+    if result.interrupted:
+        print('interrupted: the bag is closed and the report covers what was run', file=sys.stderr)
+        return EXIT_INTERRUPTED
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    path: Path = args.path
+    if (path / 'bag').is_dir():
+        bag, out = path / 'bag', args.out or path
+    elif path.exists():
+        bag, out = path, args.out or path.with_name(path.name + '-report')
+    else:
+        raise RunError(f'{path}: no such run folder or bag')
+    from pjm_sim.report import write_report
+    report = write_report(bag, out, tolerance=args.tolerance)
+    print(_summary(report, out))
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``pjm`` console script."""
+    args = _parser().parse_args(argv)
+    try:
+        return _run(args) if args.command == 'run' else _report(args)
+    except (ParameterError, ControlError, RunError, RecordingError, AnalysisError, SimulatorError) as exc:
+        print(f'pjm: error: {exc}', file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print('pjm: interrupted', file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+if __name__ == '__main__':
+    sys.exit(main())
