@@ -24,6 +24,7 @@ __all__ = [
     'ParamSpec',
     'from_mapping',
     'load_ros_yaml',
+    'markdown_table',
     'param',
     'parse_ros_yaml',
     'read_ros_yaml',
@@ -205,3 +206,15 @@ def load_ros_yaml(path: str | Path, node: str) -> dict[str, Any]:
     merged: dict[str, Any] = dict(sections.get('**', {}))
     merged.update(sections.get(node, {}))
     return merged
+
+
+def markdown_table(cls: type) -> str:
+    """A Markdown table of a parameter dataclass: name, default, unit, bound, equation, description."""
+    rows = ['| parameter | default | unit | bound | eq. | description |', '|---|---|---|---|---|---|']
+    defaults = cls()
+    for name, spec in specs_of(cls).items():
+        value = getattr(defaults, name)
+        shown = '[' + ', '.join(map(str, value)) + ']' if isinstance(value, tuple) else repr(value)
+        rows.append(f'| `{name}` | `{shown}` | {spec.unit} | {spec.bound_text().replace("|", "/")} | '
+                    f'{spec.equation} | {spec.description} |')
+    return '\n'.join(rows)

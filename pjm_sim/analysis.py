@@ -138,7 +138,7 @@ def load_run(bag: BagContents | str | Path) -> RunData:
 
     names = tuple(js.messages[0].name)
     return RunData(
-        t=np.array(stamps, dtype=np.float64) * 1e-9,
+        t=np.array(stamps, dtype=np.float64) / 1e9,
         error=stack(error), reference=stack(ref), reference_velocity=stack(ref_v, np.zeros(3)),
         ee=stack(ee), gains=stack(gains, nan3), fren_input=stack(fren, nan3),
         q=stack(q), dq=stack(dq), omega=stack(omega),

@@ -1,0 +1,111 @@
+"""`pjm run` and `pjm report` from the command line."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from pjm_sim.cli import main
+from pjm_sim.config import RunConfig
+
+PJM = [sys.executable, '-m', 'pjm_sim.cli']
+
+
+def test_run_writes_everything_and_report_reproduces_it(tmp_path, capsys):
+    out = tmp_path / 'run'
+    assert main(['run', 'regulation', '--engine', 'core', '--duration', '5.0', '--out', str(out)]) == 0
+    for name in ('params.yaml', 'report.json', 'report.md', 'bag/metadata.yaml', 'figures/fig1_estimation.png',
+                 'figures/fig3_memberships.png', 'figures/figA2_fren_input.png', 'figures/path_3d.png'):
+        assert (out / name).exists(), name
+    assert 'settling time' in capsys.readouterr().out
+    first = (out / 'report.json').read_text()
+    report = json.loads(first)
+    assert report['engine'] == 'core' and report['duration_s'] == pytest.approx(5.0)
+    (out / 'report.json').unlink()
+    assert main(['report', str(out)]) == 0
+    assert (out / 'report.json').read_text() == first
+    assert main(['report', str(out / 'bag'), '--out', str(tmp_path / 'again')]) == 0
+    assert (tmp_path / 'again' / 'report.json').read_text() == first
+    config = RunConfig.load(out / 'params.yaml')
+    assert config.scenario.duration == 5.0
+
+
+def test_params_file_overrides(tmp_path):
+    params = tmp_path / 'p.yaml'
+    params.write_text('pjm_controller:\n  ros__parameters:\n    xi: 0.1\n'
+                      'pjm_reference:\n  ros__parameters:\n    goal_offset: [0.1, 0.0, 0.0]\n')
+    out = tmp_path / 'run'
+    assert main(['run', 'regulation', '--engine', 'core', '--duration', '2.0', '--params', str(params),
+                 '--out', str(out)]) == 0
+    config = RunConfig.load(out / 'params.yaml')
+    assert config.controller.xi == 0.1 and config.scenario.goal_offset == (0.1, 0.0, 0.0)
+
+
+@pytest.mark.parametrize('text, words', [
+    ('pjm_controller:\n  ros__parameters:\n    etta: 0.5\n', 'etta: unknown parameter'),
+    ('pjm_controller:\n  ros__parameters:\n    mu: 1\n', 'mu: expected a float'),
+    ('pjm_controller:\n  ros__parameters:\n    xi: 2.0\n', 'xi: value 2.0 is outside (0, 1)'),
+    ('pjm_controller:\n  ros__parameters:\n    eta: [5.0, 0.5, 0.1]\n', 'eta[0]: value 5.0 violates'),
+    ('pjm_contoller:\n  ros__parameters:\n    mu: 1.0\n', 'pjm_contoller: unknown node section'),
+])
+def test_bad_params_exit_before_anything_runs(tmp_path, capsys, text, words):
+    params = tmp_path / 'p.yaml'
+    params.write_text(text)
+    out = tmp_path / 'run'
+    assert main(['run', 'regulation', '--engine', 'core', '--params', str(params), '--out', str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith('pjm: error: ') and words in err[0]
+    assert not out.exists()
+
+
+def test_unknown_scenario_and_busy_folder_refused(tmp_path, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(['run', 'spiral'])
+    assert info.value.code == 2 and "invalid choice: 'spiral'" in capsys.readouterr().err
+    busy = tmp_path / 'busy'
+    busy.mkdir()
+    (busy / 'keep.txt').write_text('mine')
+    assert main(['run', 'regulation', '--engine', 'core', '--out', str(busy)]) == 2
+    assert 'not empty' in capsys.readouterr().err
+    assert sorted(p.name for p in busy.iterdir()) == ['keep.txt']
+
+
+def test_report_on_missing_path(tmp_path, capsys):
+    assert main(['report', str(tmp_path / 'nothing')]) == 2
+    assert 'no such run folder or bag' in capsys.readouterr().err
+
+
+def test_ctrl_c_closes_the_bag_and_still_reports(tmp_path):
+    out = tmp_path / 'run'
+    proc = subprocess.Popen([*PJM, 'run', 'circle', '--engine', 'core', '--duration', '600.0', '--out', str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline:  # until some steps are recorded
+            bags = list(out.glob('bag/*.mcap'))
+            if bags and bags[0].stat().st_size > 100_000:
+                break
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, stderr
+    report = json.loads((out / 'report.json').read_text())
+    assert report['interrupted'] and 0 < report['duration_s'] < 600.0
+    assert (out / 'bag' / 'metadata.yaml').exists() and (out / 'figures' / 'fig5b_errors.png').exists()
+    assert 'interrupted' in stderr
+
+
+def test_help_on_every_subcommand():
+    for args in (['--help'], ['run', '--help'], ['report', '--help']):
+        res = subprocess.run([*PJM, *args], capture_output=True, text=True, timeout=60)
+        assert res.returncode == 0 and 'usage: pjm' in res.stdout

@@ -1,0 +1,75 @@
+"""The ROS-free engine: the paper's three scenarios converge, baselines compare, Ctrl-C is safe."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+from pjm_sim.analysis import analyse
+from pjm_sim.config import RunConfig
+from pjm_sim.runner import RunError, apply_init, metadata_for, run_core
+
+
+def run(tmp_path, scenario, init='paper', **changes):
+    config = apply_init(RunConfig.from_sections({}, scenario=scenario), init)
+    if changes:
+        config = RunConfig(config.sim, config.controller, config.scenario.replace(**changes), config.recorder)
+    bag = tmp_path / f'{scenario}-{init}'
+    result = run_core(config, bag, metadata=metadata_for(config, engine='core', init=init))
+    return result, *analyse(bag)
+
+
+@pytest.mark.parametrize('scenario', ['regulation', 'disturbance', 'circle'])
+def test_scenarios_converge_with_paper_init(tmp_path, scenario):
+    result, data, report = run(tmp_path, scenario)
+    assert not result.interrupted and report['steps'] == result.steps + 1
+    for axis in 'xyz':
+        settle = report['settling_time_s'][axis]
+        assert settle is not None, f'{axis} never settles'
+        assert report['final_abs_error_m'][axis] < 0.01
+    after = data.t >= max(report['settling_time_s'].values())
+    assert np.all(np.abs(data.error[after]) <= 0.01)
+    assert max(report['max_abs_joint_velocity'].values()) <= 0.6 + 1e-12
+    if scenario == 'disturbance':
+        assert all(v < 10.0 for v in report['settling_time_after_step_s'].values())
+
+
+def test_zero_initialization_is_measurably_worse(tmp_path):
+    _, _, paper = run(tmp_path, 'regulation')
+    _, _, zero = run(tmp_path, 'regulation', init='zero')
+    worst = max(zero['final_abs_error_m'].values())
+    assert worst > 100 * max(paper['final_abs_error_m'].values())
+    assert zero['estimation_error_final'] > paper['estimation_error_final']
+
+
+def test_true_init_starts_with_zero_estimation_error(tmp_path):
+    _, data, report = run(tmp_path, 'regulation', init='true', duration=2.0)
+    assert np.linalg.norm(data.J_true[0] - data.J_hat[0]) < 1e-12
+    assert report['init'] == 'true'
+
+
+def test_stop_event_ends_early_and_leaves_a_readable_bag(tmp_path):
+    config = RunConfig()
+    stop = threading.Event()
+    calls = []
+
+    def progress(fraction):
+        calls.append(fraction)
+        if len(calls) == 3:
+            stop.set()
+
+    result = run_core(config, tmp_path / 'bag', metadata=metadata_for(config, engine='core', init='paper'),
+                      progress=progress, stop=stop)
+    assert result.interrupted and result.steps < 3000
+    _, report = analyse(tmp_path / 'bag')
+    assert report['interrupted'] and report['steps'] == result.steps + 1
+
+
+def test_mismatched_sample_times_refused(tmp_path):
+    config = RunConfig()
+    config = RunConfig(config.sim.replace(sample_time=0.02), config.controller, config.scenario, config.recorder)
+    with pytest.raises(RunError, match='sample_time'):
+        run_core(config, tmp_path / 'bag')
+    assert not (tmp_path / 'bag').exists()

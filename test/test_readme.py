@@ -1,0 +1,25 @@
+"""The README stays true: its parameter tables are the specs, its commands exist."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pjm_control.parameters import markdown_table
+from pjm_control.params import ControllerParams
+from pjm_sim.config import RecorderParams, ScenarioParams, SimParams
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_parameter_tables_match_the_specs():
+    readme = (ROOT / 'README.md').read_text()
+    for cls in (ControllerParams, SimParams, ScenarioParams, RecorderParams):
+        assert markdown_table(cls) in readme, f'README table of {cls.__name__} is stale'
+
+
+def test_two_commands_and_ci():
+    readme = (ROOT / 'README.md').read_text()
+    assert 'make test' in readme and 'make demo' in readme
+    makefile = (ROOT / 'Makefile').read_text()
+    assert '\ntest:' in makefile and '\ndemo:' in makefile
+    assert 'make test' in (ROOT / '.ci' / 'run').read_text()
