@@ -153,14 +153,16 @@ class PJMController:
         f = self._frens
         gains = np.array((f[0].gain(sx), f[1].gain(sy), f[2].gain(sz)))
         if first:
+            if not math.isfinite(float(q.sum()) + sx + sy + sz):
+                _raise_non_finite(q=q, chi=chi, chi_d=chi_d, nu_d=nu_d)
             omega = self._omega0.copy()
         else:
             # omega = -J^T (J J^T + xi I)^-1 (K_s e - nu_d), eqs. (32)-(34), via a 3x3 solve.
-            y = _solve_spd3((J @ J.T).tolist(), p.xi, (gains * error - nu_d).tolist())
-            omega = saturate(J.T @ y, p.omega_sat)
-        # Any non-finite input propagates into J or omega: refuse it before touching the state.
-        if not math.isfinite(float(J.sum()) + float(omega.sum()) + float(s.sum())):
-            _raise_non_finite(q=q, chi=chi, chi_d=chi_d, nu_d=nu_d)
+            y0, y1, y2 = _solve_spd3((J @ J.T).tolist(), p.xi, (gains * error - nu_d).tolist())
+            # A non-finite input reaches s or y (through J, e or u): refuse it before any state changes.
+            if not math.isfinite(sx + sy + sz + y0 + y1 + y2):
+                _raise_non_finite(q=q, chi=chi, chi_d=chi_d, nu_d=nu_d)
+            omega = saturate(J.T @ np.array((y0, y1, y2)), p.omega_sat)
         J.flags.writeable = False
         self._J = J
         self._q_prev, self._chi_prev, self._e_prev, self._omega_prev = q, chi, error, omega
@@ -197,7 +199,7 @@ def _raise_non_finite(**vectors: FloatArray) -> None:
     raise InvalidInputError('the step overflowed to non-finite values; check the input scale')
 
 
-def _solve_spd3(A: list[list[float]], xi: float, u: list[float]) -> FloatArray:
+def _solve_spd3(A: list[list[float]], xi: float, u: list[float]) -> tuple[float, float, float]:
     """Solve (A + xi I) y = -u for a symmetric 3x3 A by the adjugate (Cramer's rule).
 
     Returns ``-y`` so that ``J.T @ result`` is the command of eq. (32).
@@ -210,6 +212,6 @@ def _solve_spd3(A: list[list[float]], xi: float, u: list[float]) -> FloatArray:
     det = a * c00 + b * c01 + c * c02
     u0, u1, u2 = u
     k = -1.0 / det
-    return np.array(((c00 * u0 + c01 * u1 + c02 * u2) * k,
-                     (c01 * u0 + c11 * u1 + c12 * u2) * k,
-                     (c02 * u0 + c12 * u1 + c22 * u2) * k))
+    return ((c00 * u0 + c01 * u1 + c02 * u2) * k,
+            (c01 * u0 + c11 * u1 + c12 * u2) * k,
+            (c02 * u0 + c12 * u1 + c22 * u2) * k)

@@ -143,3 +143,22 @@ def test_set_params_keeps_the_estimate():
         c.set_params(ControllerParams(joint_names=('a',), init_joint_types=('revolute',),
                                       init_joint_axes=('any',), init_b0=(0.1,), init_c0=(0.1,),
                                       init_d0=(0.1,)))
+
+
+@pytest.mark.parametrize('field', ['q', 'chi', 'chi_d', 'nu_d'])
+@pytest.mark.parametrize('at_step', [0, 1])
+@pytest.mark.parametrize('bad', [np.nan, np.inf])
+def test_every_non_finite_input_is_refused(field, at_step, bad):
+    if field == 'nu_d' and at_step == 0:
+        pytest.skip('omega(0) does not use nu_d')
+    c = PJMController(ControllerParams())
+    args = {'q': Q0.copy(), 'chi': forward(Q0), 'chi_d': forward(Q0) + GOAL_OFFSET, 'nu_d': np.zeros(3)}
+    for _ in range(at_step):
+        c.step(**args)
+    J = c.J_hat.copy()
+    args[field] = args[field].copy()
+    args[field][1] = bad
+    with pytest.raises(InvalidInputError, match=rf'{field}\[1\] is'):
+        c.step(**args)
+    assert c.k == at_step
+    np.testing.assert_array_equal(c.J_hat, J)

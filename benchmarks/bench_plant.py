@@ -1,0 +1,177 @@
+"""Throughput of the PyBullet plant :class:`pjm_sim.plant.Simulator`.
+
+Measures, at the configured sample time and substeps (defaults: Ts = 0.01 s, 4 substeps):
+
+* ``step()`` calls per wall-clock second and the real-time factor (simulated seconds per wall
+  second);
+* the time of ``substeps`` bare ``stepSimulation`` calls on the same model and client, and the
+  ratio ``step() / bare``, which shows the wrapper's overhead (command validation and clipping,
+  the per-substep limit check, forward kinematics and the Jacobian);
+* the time of ``reset()`` (world rebuild).
+
+Each figure is the median over ``--repeats`` runs of ``--steps`` calls, timed with
+``time.perf_counter``. Run from the package root::
+
+    .venv/bin/python benchmarks/bench_plant.py            # table
+    .venv/bin/python benchmarks/bench_plant.py --json     # one JSON dict
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pybullet as pb
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from pjm_sim.plant import SimConfig, Simulator  # noqa: E402
+
+__all__ = ['main', 'run']
+
+
+def _median_time(fn: Any, calls: int, repeats: int) -> float:
+    """Median over ``repeats`` of the wall time of ``calls`` calls of ``fn``, per call [s]."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(calls):
+            fn()
+        times.append((time.perf_counter() - t0) / calls)
+    return statistics.median(times)
+
+
+def run(
+    *, steps: int = 500, repeats: int = 7, sample_time: float = 0.01, substeps: int = 4
+) -> dict[str, Any]:
+    """Run the benchmark and return its figures.
+
+    Args:
+        steps: Calls per timed run.
+        repeats: Timed runs; the median is reported.
+        sample_time: ``SimConfig.sample_time`` [s].
+        substeps: ``SimConfig.substeps``.
+
+    Returns:
+        A dict of the figures (times in microseconds).
+    """
+    config = SimConfig(sample_time=sample_time, substeps=substeps)
+    with Simulator(config) as sim:
+        rng = np.random.default_rng(0)
+        # Every joint moving: one sine period per run (zero mean), so from q0 no joint moves more
+        # than 2 * 0.2 * steps * Ts / (2 pi) (0.32 rad for 500 steps) and none reaches a limit.
+        amplitude = 0.2 * np.minimum(sim.velocity_limits, 1.0)
+        phase = rng.uniform(0.0, 2.0 * np.pi, sim.n_joints)
+        commands = [amplitude * np.sin(2.0 * np.pi * k / steps + phase) for k in range(steps)]
+        counter = iter(range(10**12))
+
+        def do_step() -> None:
+            sim.step(commands[next(counter) % steps])
+
+        sim.reset()
+        for _ in range(50):  # warm-up
+            do_step()
+        t_step = _median_time(do_step, steps, repeats)
+
+        # Bare physics on the same world and motors: every joint moving at 0.05 (rad or m)/s,
+        # the sign flipped between runs so that no joint reaches a limit while the wrapper's
+        # limit logic is bypassed.
+        sim.reset()
+        cid, body, idx = sim.physics_client, sim.body_id, list(sim.joint_indices)
+        forces = sim.max_forces.tolist()
+
+        def bare() -> None:
+            for _ in range(substeps):
+                pb.stepSimulation(physicsClientId=cid)
+
+        bare_times = []
+        for r in range(repeats + 1):
+            sign = 1.0 if r % 2 else -1.0
+            pb.setJointMotorControlArray(
+                body,
+                idx,
+                pb.VELOCITY_CONTROL,
+                targetVelocities=[0.05 * sign] * len(idx),
+                forces=forces,
+                physicsClientId=cid,
+            )
+            bare_times.append(_median_time(bare, steps // 2 if r == 0 else steps, 1))
+        t_bare = statistics.median(bare_times[1:])  # run 0: warm-up (half length, stays centred)
+        t_reset = _median_time(sim.reset, max(steps // 20, 5), repeats)
+        n_joints = sim.n_joints
+
+    return {
+        'model': 'youbot (bundled)',
+        'n_joints': n_joints,
+        'sample_time_s': sample_time,
+        'substeps': substeps,
+        'steps_per_run': steps,
+        'repeats': repeats,
+        'step_us': t_step * 1e6,
+        'steps_per_s': 1.0 / t_step,
+        'real_time_factor': sample_time / t_step,
+        'bare_substeps_us': t_bare * 1e6,
+        'step_over_bare': t_step / t_bare,
+        'reset_us': t_reset * 1e6,
+        'python': platform.python_version(),
+        'machine': platform.machine(),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry point.
+
+    Args:
+        argv: Arguments (default ``sys.argv[1:]``).
+
+    Returns:
+        Process exit status.
+    """
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--steps', type=int, default=500, help='calls per timed run (default 500)')
+    parser.add_argument(
+        '--repeats', type=int, default=7, help='timed runs, median reported (default 7)'
+    )
+    parser.add_argument('--sample-time', type=float, default=0.01, help='Ts [s] (default 0.01)')
+    parser.add_argument('--substeps', type=int, default=4, help='physics steps per Ts (default 4)')
+    parser.add_argument('--json', action='store_true', help='print one JSON dict instead of a table')
+    args = parser.parse_args(argv)
+    if args.steps < 1 or args.repeats < 1:
+        parser.error('--steps and --repeats must be >= 1')
+    r = run(
+        steps=args.steps, repeats=args.repeats, sample_time=args.sample_time, substeps=args.substeps
+    )
+    if args.json:
+        print(json.dumps(r, sort_keys=True))
+        return 0
+    rows = [
+        ('step()', f"{r['step_us']:.1f} us", f"{r['steps_per_s']:.0f} steps/s"),
+        ('real-time factor', f"{r['real_time_factor']:.1f} x", f"Ts = {r['sample_time_s']} s"),
+        (
+            f"{r['substeps']} x stepSimulation",
+            f"{r['bare_substeps_us']:.1f} us",
+            'bare physics, same model',
+        ),
+        ('step() / bare', f"{r['step_over_bare']:.2f}", 'wrapper overhead factor'),
+        ('reset()', f"{r['reset_us']:.0f} us", 'world rebuild'),
+    ]
+    print(
+        f"pjm_sim plant, {r['model']}, n = {r['n_joints']}, substeps = {r['substeps']}, "
+        f"median of {r['repeats']} x {r['steps_per_run']} calls"
+    )
+    w0 = max(len(a) for a, _, _ in rows)
+    w1 = max(len(b) for _, b, _ in rows)
+    for a, b, c in rows:
+        print(f'  {a:<{w0}}  {b:>{w1}}  {c}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
