@@ -40,6 +40,7 @@ __all__ = [
     'RunError',
     'apply_init',
     'metadata_for',
+    'resolve_urdf',
     'run_core',
     'sim_config',
     'stamp_ns',
@@ -86,12 +87,29 @@ def sim_config(params: SimParams) -> SimConfig:
     kwargs: dict[str, object] = {'sample_time': params.sample_time, 'substeps': params.substeps,
                                  'gui': params.gui}
     if params.urdf_path:
-        kwargs['urdf_path'] = params.urdf_path
+        kwargs['urdf_path'] = str(resolve_urdf(params.urdf_path))
     if params.ee_link:
         kwargs['ee_link'] = params.ee_link
     if params.q0:
         kwargs['q0'] = tuple(params.q0)
     return SimConfig(**kwargs)  # type: ignore[arg-type]
+
+
+def resolve_urdf(path: str) -> Path:
+    """A URDF path as given, or relative to ``pybullet_data`` (e.g. ``kuka_iiwa/model.urdf``).
+
+    Raises:
+        RunError: neither exists.
+    """
+    given = Path(path).expanduser()
+    if given.exists():
+        return given
+    import pybullet_data
+
+    bundled = Path(pybullet_data.getDataPath()) / path
+    if bundled.exists():
+        return bundled
+    raise RunError(f'urdf_path {path!r}: no such file here or in pybullet_data')
 
 
 def apply_init(config: RunConfig, init: str, *, seed: int | None = None) -> RunConfig:

@@ -73,3 +73,17 @@ def test_mismatched_sample_times_refused(tmp_path):
     with pytest.raises(RunError, match='sample_time'):
         run_core(config, tmp_path / 'bag')
     assert not (tmp_path / 'bag').exists()
+
+
+def test_worked_example_kuka_iiwa_regulates(tmp_path):
+    from pathlib import Path
+
+    params = Path(__file__).resolve().parents[2] / 'config' / 'robots' / 'kuka_iiwa.yaml'
+    config = apply_init(RunConfig.load(params, scenario='regulation'), 'paper')
+    assert config.controller.n_joints == 7
+    bag = tmp_path / 'iiwa'
+    run_core(config, bag, metadata=metadata_for(config, engine='core', init='paper'))
+    data, report = analyse(bag)
+    assert data.omega.shape[1] == 7 and data.J_true.shape[1:] == (3, 7)
+    assert all(report['settling_time_s'][a] is not None for a in 'xyz')
+    assert max(report['final_abs_error_m'].values()) < 0.01
