@@ -27,7 +27,6 @@ from pathlib import Path
 import numpy as np
 
 from pjm_control.controller import PJMController
-from pjm_control.params import ControllerParams
 from pjm_sim.config import RunConfig, SimParams
 from pjm_sim.plant import SimConfig, Simulator
 from pjm_sim.recording import BagWriter, MessageFactory
@@ -39,6 +38,7 @@ __all__ = [
     'EngineResult',
     'RunError',
     'apply_init',
+    'ensure_local_dds',
     'metadata_for',
     'resolve_urdf',
     'run_core',
@@ -208,8 +208,3 @@ def ensure_local_dds(environ: dict[str, str] | None = None) -> None:
     env = os.environ if environ is None else environ
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env.setdefault('ROS_DOMAIN_ID', str(10 + os.getpid() % 90))
-
-
-def controller_params_for(config: RunConfig) -> ControllerParams:
-    """The controller snapshot of a run (for symmetry with the node graph)."""
-    return config.controller
