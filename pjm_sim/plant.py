@@ -41,8 +41,33 @@ from types import TracebackType
 from typing import Any, Iterator, Sequence
 
 import numpy as np
-import pybullet as pb
 from numpy.typing import ArrayLike, NDArray
+
+
+@contextlib.contextmanager
+def _quiet_c_stdout() -> Iterator[None]:
+    """Discard what C code writes to file descriptor 1 inside the block (best effort)."""
+    try:
+        libc: Any = ctypes.CDLL(None)
+        sys.stdout.flush()
+        libc.fflush(None)  # pending C output still goes to the real stdout
+        saved = os.dup(1)
+    except (OSError, AttributeError, TypeError, ValueError):  # no libc or no fd 1: do not silence
+        yield
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        libc.fflush(None)
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+
+
+with _quiet_c_stdout():  # pybullet prints its build time to C stdout on import
+    import pybullet as pb
 
 __all__ = [
     'DEFAULT_EE_LINK',
@@ -675,28 +700,6 @@ class Simulator:
             ee_orientation=_readonly(_quat_mul(com_orn, self._ee_local_orn)),
             jacobian=_readonly(np.array(jac_t)),
         )
-
-
-@contextlib.contextmanager
-def _quiet_c_stdout() -> Iterator[None]:
-    """Discard what C code writes to file descriptor 1 inside the block (best effort)."""
-    try:
-        libc: Any = ctypes.CDLL(None)
-        sys.stdout.flush()
-        libc.fflush(None)  # pending C output still goes to the real stdout
-        saved = os.dup(1)
-    except (OSError, AttributeError, TypeError, ValueError):  # no libc or no fd 1: do not silence
-        yield
-        return
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 1)
-        yield
-    finally:
-        libc.fflush(None)
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(devnull)
 
 
 def _quat_conj(q: Sequence[float]) -> FloatArray:
