@@ -22,12 +22,19 @@ pjm_controller:
     init_method: paper
     init_joint_types: [prismatic, prismatic, revolute, revolute, revolute, revolute,
       revolute, revolute]
-    init_joint_axes: [x, y, z, z, any, any, any, any]
+    init_joint_axes:
+    - x
+    - 'y'
+    - z
+    - z
+    - any
+    - any
+    - any
+    - any
     init_b0: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     init_c0: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     init_d0: [0.0, 0.0, 0.0, -0.06, -0.05, -0.03, 0.02, 0.03]
     init_domain: [-0.1, 0.1]
     jacobian_bound: 2.0
     init_seed: 0
-    init_matrix: []
     allow_unsafe_tuning: false

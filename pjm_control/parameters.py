@@ -164,7 +164,24 @@ def to_ros_yaml(sections: Mapping[str, Mapping[str, Any]]) -> str:
     """
     doc = {node: {'ros__parameters': {k: v for k, v in params.items() if v != []}}
            for node, params in sections.items()}
-    return yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
+    return yaml.dump(doc, Dumper=_RosDumper, sort_keys=False, default_flow_style=None)
+
+
+# Words that YAML 1.1 (and rcl's parser) reads as booleans: quote them when they are strings,
+# e.g. the joint axis 'y'.
+_BOOLISH = frozenset({'y', 'n', 'yes', 'no', 'on', 'off', 'true', 'false'})
+
+
+class _RosDumper(yaml.SafeDumper):
+    """SafeDumper that quotes strings a ROS parameter parser would take for booleans."""
+
+
+def _represent_str(dumper: yaml.SafeDumper, value: str) -> yaml.Node:
+    style = "'" if value.lower() in _BOOLISH else None
+    return dumper.represent_scalar('tag:yaml.org,2002:str', value, style=style)
+
+
+_RosDumper.add_representer(str, _represent_str)
 
 
 def read_ros_yaml(path: str | Path) -> dict[str, dict[str, Any]]:

@@ -44,6 +44,14 @@ YOUBOT_JOINT_NAMES = ('base_x', 'base_y', 'base_yaw',
 _POS = {'low': 0.0, 'low_open': True}
 
 
+CONTROLLER_NODE_PARAMS: dict[str, tuple[Any, ParamSpec]] = {
+    'state_timeout': (0.5, ParamSpec(
+        'double', 'Wall time without a control step after which zero velocity is commanded', 's',
+        low=0.0, low_open=True)),
+}
+"""Node-only parameters (not part of the ROS-free ControllerParams)."""
+
+
 @dataclass(frozen=True)
 class ControllerParams:
     """Every parameter of the PJM/FREN controller (one immutable snapshot).

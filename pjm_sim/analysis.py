@@ -113,8 +113,10 @@ def load_run(bag: BagContents | str | Path) -> RunData:
     error = _keyed(err_s, 'vector')
     omega = _paired(err_s, contents['/velocity_controller/commands'], 'data')
     if omega is None:
-        raise AnalysisError('/velocity_controller/commands and /pjm/error differ in count: '
-                            'the recording lost messages')
+        raise AnalysisError(
+            f'/velocity_controller/commands ({len(contents["/velocity_controller/commands"])}) and '
+            f'/pjm/error ({len(err_s)}) differ in count, so commands cannot be paired with steps: the '
+            f'recording lost messages, or the controller watchdog sent zero commands on stale input')
     J_hat = _paired(err_s, contents['/pjm/jacobian'], 'data') if '/pjm/jacobian' in contents else None
     J_true = _paired(js, contents['/pjm/true_jacobian'], 'data') if '/pjm/true_jacobian' in contents else None
     if J_hat is None:

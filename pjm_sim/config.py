@@ -33,9 +33,11 @@ from pjm_control.parameters import (
     to_mapping,
     to_ros_yaml,
 )
-from pjm_control.params import CONTROLLER_NODE, ControllerParams
+from pjm_control.params import CONTROLLER_NODE, CONTROLLER_NODE_PARAMS, ControllerParams
 
 __all__ = [
+    'META_PARAMS',
+    'NODE_ONLY_KEYS',
     'RECORDER_NODE',
     'REFERENCE_NODE',
     'SCENARIOS',
@@ -51,6 +53,8 @@ REFERENCE_NODE = 'pjm_reference'
 RECORDER_NODE = 'pjm_recorder'
 SCENARIOS = ('regulation', 'disturbance', 'circle')
 _POS = {'low': 0.0, 'low_open': True}
+META_PARAMS = 'pjm/params.yaml'
+"""Custom-metadata key of the effective parameters in a bag."""
 
 
 class _Params:
@@ -131,6 +135,39 @@ class RecorderParams(_Params):
         'string_array', 'Topics to record (empty: every interface topic)'))
 
 
+# Node-only parameters: the nodes declare them beside the dataclass fields; `pjm run` sets them
+# itself, so RunConfig accepts and ignores them (and use_sim_time) in a parameter file.
+SIM_NODE_PARAMS: dict[str, tuple[Any, ParamSpec]] = {
+    'duration': (0.0, ParamSpec(
+        'double', 'Sim time after which the plant stops stepping (0: unlimited)', 's', low=0.0)),
+    'wait_for_recorder': (False, ParamSpec(
+        'bool', 'lockstep: publish t = 0 only once a recorder (a subscriber of /pjm/true_jacobian) '
+                'and every discovered subscriber of the state topics have matched')),
+}
+"""Node-only parameters (not part of the ROS-free SimParams)."""
+
+REFERENCE_NODE_PARAMS: dict[str, tuple[Any, ParamSpec]] = {
+    'sample_time': (0.0, ParamSpec(
+        'double', 'Sample time Ts of the states: t = round(stamp / Ts) * Ts (0: t = stamp)', 's',
+        low=0.0, high=1.0)),
+}
+"""Node-only parameters (not part of the ROS-free ScenarioParams)."""
+
+RECORDER_NODE_PARAMS: dict[str, tuple[Any, ParamSpec]] = {
+    'metadata_file': ('', ParamSpec(
+        'string', f'File whose text is stored in the bag custom metadata {META_PARAMS} (empty: none)')),
+}
+"""Node-only parameters (not part of the ROS-free RecorderParams)."""
+
+NODE_ONLY_KEYS: dict[str, frozenset[str]] = {
+    SIM_NODE: frozenset(SIM_NODE_PARAMS) | {'use_sim_time'},
+    CONTROLLER_NODE: frozenset(CONTROLLER_NODE_PARAMS) | {'use_sim_time'},
+    REFERENCE_NODE: frozenset(REFERENCE_NODE_PARAMS) | {'use_sim_time'},
+    RECORDER_NODE: frozenset(RECORDER_NODE_PARAMS) | {'use_sim_time'},
+}
+"""Keys a node's parameter file may hold that are not part of its dataclass."""
+
+
 @dataclass(frozen=True)
 class RunConfig:
     """The four node sections of one run."""
@@ -159,7 +196,8 @@ class RunConfig:
         wild = sections.get('**', {})
 
         def part(node: str) -> dict[str, Any]:
-            return {**wild, **sections.get(node, {})}
+            merged = {**wild, **sections.get(node, {})}
+            return {k: v for k, v in merged.items() if k not in NODE_ONLY_KEYS[node]}
 
         ref = part(REFERENCE_NODE)
         if scenario is not None:

@@ -52,8 +52,8 @@ def markdown(report: dict[str, Any], data: RunData, figures: dict[str, str]) -> 
         '| quantity | this run | paper |', '|---|---|---|',
         f"| settling time to {report['settling_tolerance_m']} m (x, y, z) | "
         f"{_fmt(s['x'], ' s')}, {_fmt(s['y'], ' s')}, {_fmt(s['z'], ' s')} | {PAPER['settling']} |",
-        f"| final abs error (x, y, z) | " + ', '.join(_fmt(report['final_abs_error_m'][a], ' m') for a in 'xyz') + ' | converged |',
-        f"| RMS error, second half (x, y, z) | " + ', '.join(_fmt(report['rms_error_m'][a], ' m') for a in 'xyz') + ' | - |',
+        '| final abs error (x, y, z) | ' + ', '.join(_fmt(report['final_abs_error_m'][a], ' m') for a in 'xyz') + ' | converged |',
+        '| RMS error, second half (x, y, z) | ' + ', '.join(_fmt(report['rms_error_m'][a], ' m') for a in 'xyz') + ' | - |',
         f"| max abs joint velocity | {_fmt(max(report['max_abs_joint_velocity'].values()))} | {PAPER['omega']} |",
         f"| share of steps with a saturated joint | {_fmt(report['saturated_fraction'])} | - |",
         f"| ‖epsilon‖_F final / max | {_fmt(report['estimation_error_final'])} / {_fmt(report['estimation_error_max'])} | {PAPER['epsilon']} |",

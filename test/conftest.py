@@ -11,3 +11,5 @@ import os
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('ROS_DOMAIN_ID', str(10 + os.getpid() % 90))
 os.environ['ROS_PYTHON_CHECK_FIELDS'] = '1'
+
+from ros_harness import ros  # noqa: E402, F401 # pyflakes: ignore - the fresh-Context fixture

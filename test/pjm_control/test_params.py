@@ -58,3 +58,10 @@ def test_snapshot_is_immutable():
     p = ControllerParams()
     with pytest.raises(AttributeError):
         p.mu = 2.0  # type: ignore[misc]
+
+
+def test_boolish_strings_are_quoted_for_rcl():
+    text = ControllerParams().dump()
+    assert "- 'y'" in text or "'y'" in text
+    assert ControllerParams.from_dict(__import__('yaml').safe_load(text)['pjm_controller']['ros__parameters']) \
+        == ControllerParams()

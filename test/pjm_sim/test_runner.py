@@ -87,3 +87,11 @@ def test_worked_example_kuka_iiwa_regulates(tmp_path):
     assert data.omega.shape[1] == 7 and data.J_true.shape[1:] == (3, 7)
     assert all(report['settling_time_s'][a] is not None for a in 'xyz')
     assert max(report['final_abs_error_m'].values()) < 0.01
+
+
+def test_node_parameter_files_load_as_run_config():
+    from pathlib import Path
+
+    config_dir = Path(__file__).resolve().parents[2] / 'config'
+    for name in ('pjm_sim', 'pjm_controller', 'pjm_reference', 'pjm_recorder'):
+        RunConfig.load(config_dir / f'{name}.yaml')  # node-only keys are accepted and ignored

@@ -1,0 +1,9 @@
+# pjm_recorder node parameters (RecorderParams defaults + node-only metadata_file).
+# bag_path must be given (e.g. by the launch file); an existing bag is never overwritten.
+# topics: [] (the default, omitted here because rcl cannot type an empty list) records every interface topic.
+pjm_recorder:
+  ros__parameters:
+    bag_path: ''
+    storage: mcap
+    metadata_file: ''
+    use_sim_time: true

@@ -1,0 +1,15 @@
+# pjm_sim node parameters (SimParams defaults + node-only duration). See README for units and bounds.
+# The simulator is the clock source: it stamps from its own sim time and keeps use_sim_time false.
+pjm_sim:
+  ros__parameters:
+    sample_time: 0.01
+    substeps: 4
+    mode: lockstep
+    real_time_factor: 1.0
+    command_timeout: 0.5
+    urdf_path: ''
+    ee_link: ''
+    gui: false
+    frame_id: odom
+    duration: 0.0
+    wait_for_recorder: false

@@ -1,0 +1,13 @@
+# Scenario regulation: goal = chi(0) + goal_offset, 30 s.
+# pjm_reference section only (loadable by RunConfig.load and as a ROS params file).
+pjm_reference:
+  ros__parameters:
+    scenario: regulation
+    duration: 30.0
+    goal_offset: [0.4, 0.3, -0.1]
+    disturbance_time: 15.0
+    disturbance_offset: [-0.2, 0.2, 0.05]
+    circle_center_offset: [0.1, 0.1, 0.0]
+    circle_radius: 0.2
+    circle_period: 20.0
+    frame_id: odom

@@ -1,0 +1,48 @@
+"""Launch the PJM/FREN experiment: simulator, controller, reference and recorder nodes.
+
+    ros2 launch pjm_youbot pjm.launch.py scenario:=circle bag_path:=runs/circle-bag
+
+Parameters come from share/pjm_youbot/config: pjm_sim.yaml, pjm_controller.yaml,
+pjm_reference.yaml overlaid by <scenario>.yaml, pjm_recorder.yaml. The controller, reference
+and recorder run on the simulator's clock (use_sim_time true); the simulator runs in lockstep
+without a duration limit and, when recording, starts once the recorder listens (stop with
+Ctrl-C; the recorder closes its bag on the way out).
+"""
+
+import os
+import time
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch_ros.actions import Node
+
+PACKAGE = 'pjm_youbot'
+SCENARIOS = ('regulation', 'disturbance', 'circle')
+
+
+def generate_launch_description():
+    config = os.path.join(get_package_share_directory(PACKAGE), 'config')
+    scenario = LaunchConfiguration('scenario')
+    scenario_file = PathJoinSubstitution([config, [scenario, '.yaml']])
+    return LaunchDescription([
+        DeclareLaunchArgument('scenario', default_value='regulation', choices=list(SCENARIOS),
+                              description='Reference scenario: config/<scenario>.yaml'),
+        DeclareLaunchArgument('record', default_value='true', description='Run the recorder'),
+        DeclareLaunchArgument('bag_path', default_value=f'pjm_bags/{time.strftime("%Y%m%d-%H%M%S")}',
+                              description='Bag directory to create (must not exist)'),
+        Node(package='pjm_youbot', executable='pjm_sim', name='pjm_sim', output='screen',
+             parameters=[os.path.join(config, 'pjm_sim.yaml'),
+                         {'wait_for_recorder': LaunchConfiguration('record')}]),
+        Node(package='pjm_youbot', executable='pjm_controller', name='pjm_controller', output='screen',
+             parameters=[os.path.join(config, 'pjm_controller.yaml'), {'use_sim_time': True}]),
+        Node(package='pjm_youbot', executable='pjm_reference', name='pjm_reference', output='screen',
+             parameters=[os.path.join(config, 'pjm_reference.yaml'), scenario_file,
+                         {'use_sim_time': True}]),
+        Node(package='pjm_youbot', executable='pjm_recorder', name='pjm_recorder', output='screen',
+             condition=IfCondition(LaunchConfiguration('record')),
+             parameters=[os.path.join(config, 'pjm_recorder.yaml'),
+                         {'bag_path': LaunchConfiguration('bag_path'), 'use_sim_time': True}]),
+    ])

@@ -1,0 +1,217 @@
+"""The ROS engine of ``pjm run``: the four real nodes in one process, over real topics.
+
+:func:`run_graph` creates a fresh rclpy :class:`~rclpy.context.Context` (the global default
+context is never touched, no signal handlers are installed: Ctrl-C arrives as
+``KeyboardInterrupt``), builds ``pjm_controller``, ``pjm_reference``, ``pjm_sim`` and
+``pjm_recorder`` in it with ``parameter_overrides`` from the :class:`RunConfig`, and spins them with
+one SingleThreadedExecutor (``spin_once(timeout_sec=0.1)`` in a loop) until the recorder holds
+N + 1 /pjm/error messages (states k = 0..N, N = round(duration / Ts) plant steps; the
+controller's step count if /pjm/error is not recorded), then lets the other topics catch up.
+
+Set for the graph, whatever the config says: the simulator in lockstep with ``duration`` = N Ts
+and no re-publication, ``use_sim_time`` true for the other three nodes, the controller's
+``state_timeout`` 30 s (CPU load never inserts zero commands), reliable state subscriptions,
+and the reference's ``sample_time`` = the simulator's. The simulator publishes t = 0 only when
+every publisher and subscription of the graph has matched, so nothing is lost and each topic
+carries exactly N + 1 messages.
+
+Same trajectory as :func:`pjm_sim.runner.run_core`, bit for bit: state k is stamped
+``round(k Ts 1e9)`` ns, the reference evaluates ``t = round(stamp / (Ts 1e9)) * Ts`` (= k Ts),
+the controller reads q from JointState.position and chi from PoseStamped.pose.position (float64
+all the way) and steps once per stamp.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections import Counter
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from pjm_control.nodes._ros import RELIABLE_STATE_QOS, overrides_of
+from pjm_control.nodes.controller import ControllerNode
+from pjm_sim.config import RunConfig
+from pjm_sim.nodes.recorder import RecorderNode
+from pjm_sim.nodes.reference import NODE_PARAMS as REFERENCE_PARAMS
+from pjm_sim.nodes.reference import ReferenceNode
+from pjm_sim.nodes.sim import NODE_PARAMS as SIM_PARAMS
+from pjm_sim.nodes.sim import SimNode
+from pjm_sim.recording import BagExistsError
+from pjm_sim.runner import META_INTERRUPTED, META_STEPS, META_WALL, RunError
+
+__all__ = ['GraphResult', 'graph_overrides', 'run_graph']
+
+STATE_TIMEOUT_S = 30.0
+_MATCH_TIMEOUT_S = 20.0
+_DRAIN_TIMEOUT_S = 5.0
+_PROGRESS_PERIOD_S = 0.25
+
+
+@dataclass(frozen=True)
+class GraphResult:
+    """What the graph did.
+
+    Attributes:
+        steps: Plant steps taken.
+        sim_time_s: Sim time reached.
+        wall_time_s: Wall time of the loop (from publishing t = 0 to the last /pjm/error).
+        interrupted: Stopped early by Ctrl-C or the stop event.
+        timed_out: Stopped early by ``timeout_s``.
+    """
+
+    steps: int
+    sim_time_s: float
+    wall_time_s: float
+    interrupted: bool
+    timed_out: bool = False
+
+
+def graph_overrides(config: RunConfig, bag_path: Path) -> dict[str, list[rclpy.parameter.Parameter]]:
+    """``parameter_overrides`` of each node of the graph (keys: 'sim', 'controller',
+    'reference', 'recorder')."""
+    ts = config.sim.sample_time
+    n = int(round(config.scenario.duration / ts))
+    specs = {**{k: s for k, (_d, s) in SIM_PARAMS.items()}, **{k: s for k, (_d, s) in REFERENCE_PARAMS.items()}}
+    return {
+        'sim': overrides_of(config.sim.replace(mode='lockstep'), {'duration': n * ts}, specs),
+        'controller': overrides_of(config.controller, {'use_sim_time': True, 'state_timeout': STATE_TIMEOUT_S}),
+        'reference': overrides_of(config.scenario, {'use_sim_time': True, 'sample_time': ts}, specs),
+        'recorder': overrides_of(config.recorder.replace(bag_path=str(bag_path)), {'use_sim_time': True}),
+    }
+
+
+def run_graph(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | None = None,
+              progress: Callable[[float], None] | None = None, stop: threading.Event | None = None,
+              timeout_s: float | None = None) -> GraphResult:
+    """Run the scenario on the node graph in this process and record it to ``bag_path``.
+
+    Args:
+        config: The run's parameters.
+        bag_path: Bag directory to create (must not exist).
+        metadata: Custom metadata for the bag (e.g. ``pjm/params.yaml``).
+        progress: Called with the fraction done (0..1), a few times a second and 1.0 at the end.
+        stop: Set it to end the run early (``interrupted``).
+        timeout_s: Wall-time limit of the whole run (``timed_out``).
+
+    Raises:
+        BagExistsError: ``bag_path`` exists.
+        RunError: sample times or joint names of simulator and controller disagree.
+        ParameterError: a parameter is refused by a node.
+    """
+    bag_path = Path(bag_path)
+    ts = config.sim.sample_time
+    if abs(config.controller.sample_time - ts) > 1e-15:
+        raise RunError(f'pjm_controller sample_time {config.controller.sample_time} differs from '
+                       f'pjm_sim sample_time {ts}: set both to the same value')
+    if bag_path.exists():
+        raise BagExistsError(f'bag path {str(bag_path)!r} exists already; bags are never overwritten')
+    n = int(round(config.scenario.duration / ts))
+    overrides = graph_overrides(config, bag_path)
+    deadline = math.inf if timeout_s is None else time.monotonic() + timeout_s
+    context = Context()
+    rclpy.init(args=[], context=context)
+    nodes: list[Node] = []
+    executor: SingleThreadedExecutor | None = None
+    interrupted = timed_out = False
+    wall = 0.0
+    sim: SimNode | None = None
+    try:
+        controller = ControllerNode(context=context, parameter_overrides=overrides['controller'],
+                                    state_qos=RELIABLE_STATE_QOS, resend_on_repeat=False)
+        nodes.append(controller)
+        nodes.append(ReferenceNode(context=context, parameter_overrides=overrides['reference'],
+                                   state_qos=RELIABLE_STATE_QOS))
+        sim = SimNode(context=context, parameter_overrides=overrides['sim'], autostart=False,
+                      republish_period=None)
+        nodes.append(sim)
+        if tuple(sim.joint_names) != tuple(config.controller.joint_names):
+            raise RunError(f'pjm_controller joint_names {list(config.controller.joint_names)} differ '
+                           f'from the simulated robot\'s joints {sim.joint_names}')
+        # Last, so that a refused parameter of another node leaves no bag behind.
+        recorder = RecorderNode(context=context, parameter_overrides=overrides['recorder'])
+        nodes.append(recorder)
+        for key, value in (metadata or {}).items():
+            recorder.set_custom_metadata(key, value)
+        if '/pjm/error' in recorder.message_count:
+            def steps_done() -> int:
+                return recorder.message_count['/pjm/error']
+        else:  # not recorded: count the controller's steps
+            def steps_done() -> int:
+                return controller.controller.k
+        executor = SingleThreadedExecutor(context=context)
+        for node in nodes:
+            executor.add_node(node)
+
+        def spin() -> bool:
+            """One spin; False when the run must end (stop event or timeout)."""
+            nonlocal interrupted, timed_out
+            if stop is not None and stop.is_set():
+                interrupted = True
+                return False
+            if time.monotonic() > deadline:
+                timed_out = True
+                return False
+            executor.spin_once(timeout_sec=0.1)
+            return True
+
+        t0 = time.perf_counter()
+        try:
+            match_deadline = time.monotonic() + _MATCH_TIMEOUT_S
+            while not _matched(nodes):
+                if time.monotonic() > match_deadline:
+                    raise RunError(f'the node graph did not discover itself within {_MATCH_TIMEOUT_S:g} s')
+                if not spin():
+                    break
+            t0 = time.perf_counter()
+            if not (interrupted or timed_out):
+                sim.start()
+            next_report = 0.0
+            while not (interrupted or timed_out):
+                done = steps_done()
+                if done >= n + 1:
+                    break
+                if progress is not None and time.monotonic() >= next_report:
+                    progress(min(done / (n + 1), 1.0))
+                    next_report = time.monotonic() + _PROGRESS_PERIOD_S
+                spin()
+            wall = time.perf_counter() - t0
+            drain_deadline = time.monotonic() + _DRAIN_TIMEOUT_S
+            while not (interrupted or timed_out) and time.monotonic() < drain_deadline \
+                    and min(recorder.message_count.values()) < n + 1:
+                spin()
+        except (KeyboardInterrupt, ExternalShutdownException):
+            interrupted = True
+            wall = time.perf_counter() - t0
+        recorder.set_custom_metadata(META_WALL, repr(wall))
+        recorder.set_custom_metadata(META_STEPS, str(sim.steps))
+        recorder.set_custom_metadata(META_INTERRUPTED, 'true' if interrupted else 'false')
+    finally:
+        if executor is not None:
+            executor.shutdown()
+        for node in reversed(nodes):
+            node.destroy_node()
+        context.try_shutdown()
+    if progress is not None:
+        progress(1.0)
+    return GraphResult(sim.steps, sim.sim_time, wall, interrupted, timed_out)
+
+
+def _matched(nodes: Iterable[Node]) -> bool:
+    """Whether every publisher sees every subscription of the graph on its topic, and back."""
+    nodes = list(nodes)
+    subs = Counter(s.topic_name for node in nodes for s in node.subscriptions)
+    pubs = Counter(p.topic_name for node in nodes for p in node.publishers)
+    for node in nodes:
+        if any(p.get_subscription_count() < subs[p.topic_name] for p in node.publishers):
+            return False
+        if any(s.get_publisher_count() < pubs[s.topic_name] for s in node.subscriptions):
+            return False
+    return True

@@ -1,0 +1,115 @@
+"""``pjm_recorder``: the interface topics into one rosbag2 (MCAP or sqlite3), bytes untouched.
+
+Subscribes with ``raw=True`` (reliable, depth 1000) to the listed topics (default: every
+interface topic, :data:`pjm_sim.recording.INTERFACE_TOPICS`) and hands the CDR bytes as they
+came to :meth:`BagWriter.write_raw`, timestamped with the node's clock (sim time when
+``use_sim_time`` is true). Analyse by header stamp: the bag timestamp is the receive time.
+
+The bag is never overwritten: an existing ``bag_path`` ends the node with a one-line error and
+a non-zero exit code. The bag is closed -- metadata written, nothing lost -- on shutdown, Ctrl-C
+or an exception. ``metadata_file``: a file whose text goes into the bag's custom metadata under
+``pjm/params.yaml``.
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+from typing import Any
+
+from rclpy.node import Node
+
+from pjm_control.errors import ControlError, ParameterError
+from pjm_control.nodes._ros import RECORD_QOS, declare_snapshot, run_node
+from pjm_sim.config import META_PARAMS, RECORDER_NODE, RecorderParams
+from pjm_sim.config import RECORDER_NODE_PARAMS as NODE_PARAMS
+from pjm_sim.recording import INTERFACE_TOPICS, BagWriter, RecordingError
+
+__all__ = ['META_PARAMS', 'NODE_PARAMS', 'RecorderNode', 'main']
+
+
+
+def _message_class(msgtype: str) -> type:
+    package, _, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{package}.msg'), name)
+
+
+class RecorderNode(Node):
+    """The recorder node.
+
+    Args:
+        **kwargs: Passed to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``...).
+
+    Raises:
+        ParameterError: no ``bag_path``, an unknown topic, an unreadable ``metadata_file``.
+        BagExistsError: ``bag_path`` exists.
+    """
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(RECORDER_NODE, **kwargs)
+        self._params, extra = declare_snapshot(self, RecorderParams, NODE_PARAMS, read_only=True)
+        p = self._params
+        if not p.bag_path:
+            raise ParameterError('bag_path', 'give the bag directory to create')
+        topics = {}
+        for name in p.topics or tuple(INTERFACE_TOPICS):
+            topic = '/' + name.lstrip('/')
+            if topic not in INTERFACE_TOPICS:
+                raise ParameterError('topics', f'{name!r} is not an interface topic; '
+                                               f'record any of {", ".join(INTERFACE_TOPICS)}')
+            topics[topic] = INTERFACE_TOPICS[topic]
+        metadata = {}
+        if extra['metadata_file']:
+            try:
+                metadata[META_PARAMS] = Path(extra['metadata_file']).read_text()
+            except OSError as exc:
+                raise ParameterError('metadata_file', f'cannot read {extra["metadata_file"]}: {exc}') from None
+        self._writer = BagWriter(p.bag_path, topics=topics, storage=p.storage, custom_metadata=metadata)
+        self._writer.open()
+        try:
+            for topic, msgtype in topics.items():
+                self.create_subscription(_message_class(msgtype), topic.lstrip('/'),
+                                         lambda data, topic=topic: self._write(topic, data), RECORD_QOS,
+                                         raw=True)
+        except BaseException:
+            self._writer.close()
+            raise
+        self.get_logger().info(f'recording {len(topics)} topics to {p.bag_path} ({p.storage})')
+
+    @property
+    def bag_path(self) -> Path:
+        """The bag directory."""
+        return self._writer.path
+
+    @property
+    def message_count(self) -> dict[str, int]:
+        """Messages written so far, per topic."""
+        return self._writer.message_count
+
+    def set_custom_metadata(self, key: str, value: str) -> None:
+        """Set one custom metadata entry of the bag (written when it closes)."""
+        self._writer.set_custom_metadata(key, value)
+
+    def close(self) -> None:
+        """Close the bag (idempotent)."""
+        self._writer.close()
+
+    def destroy_node(self) -> None:
+        """Close the bag, then destroy the node."""
+        try:
+            self.close()
+        finally:
+            super().destroy_node()
+
+    def _write(self, topic: str, data: bytes) -> None:
+        self._writer.write_raw(topic, self.get_clock().now().nanoseconds, data)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the recorder node until Ctrl-C; the bag is closed on the way out."""
+    return run_node(RECORDER_NODE, lambda: RecorderNode(), args,
+                    (ControlError, RecordingError, OSError, ValueError))
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

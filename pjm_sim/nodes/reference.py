@@ -1,0 +1,89 @@
+"""``pjm_reference``: chi_d(t) and nu_d(t) of a scenario, on the state's own time.
+
+Anchors the scenario at the first /ee_pose it receives (chi0) and answers every /ee_pose
+(repeats included) with /pjm/reference and /pjm/reference_velocity stamped with that pose's
+stamp -- the reference follows sim time through the state stamps, no wall time is involved.
+
+Time convention: with ``sample_time`` = Ts > 0 (the simulator's sample time) a stamp of
+``s`` ns is state ``k = round(s / (Ts * 1e9))`` and the reference is evaluated at exactly
+``t = k * Ts``, the expression the ROS-free engine uses, so both give bit-identical references.
+With ``sample_time`` = 0 it is evaluated at ``t = s * 1e-9`` (a driver without a fixed rate).
+A pose stamped before the previous one (the simulator was reset) re-anchors the scenario.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from geometry_msgs.msg import Point, PointStamped, PoseStamped, Vector3, Vector3Stamped
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from std_msgs.msg import Header
+
+from pjm_control.errors import ControlError
+from pjm_control.nodes._ros import PUBLISH_QOS, STATE_QOS, declare_snapshot, run_node, stamp_ns
+from pjm_sim.config import REFERENCE_NODE, ScenarioParams
+from pjm_sim.config import REFERENCE_NODE_PARAMS as NODE_PARAMS
+from pjm_sim.scenarios import Reference, make_reference
+
+__all__ = ['NODE_PARAMS', 'ReferenceNode', 'main', 'time_of']
+
+
+
+def time_of(stamp: int, sample_time: float) -> float:
+    """Reference time of a state stamped ``stamp`` ns (see the module docstring)."""
+    if sample_time > 0.0:
+        return round(stamp / (sample_time * 1e9)) * sample_time
+    return stamp * 1e-9
+
+
+class ReferenceNode(Node):
+    """The reference node.
+
+    Args:
+        state_qos: QoS of the /ee_pose subscription (default best effort).
+        **kwargs: Passed to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``...).
+    """
+
+    def __init__(self, *, state_qos: QoSProfile | None = None, **kwargs: Any) -> None:
+        super().__init__(REFERENCE_NODE, **kwargs)
+        self._params, extra = declare_snapshot(self, ScenarioParams, NODE_PARAMS, read_only=True)
+        self._ts: float = extra['sample_time']
+        self._reference: Reference | None = None
+        self._last_stamp = -1
+        self._ref_pub = self.create_publisher(PointStamped, 'pjm/reference', PUBLISH_QOS)
+        self._vel_pub = self.create_publisher(Vector3Stamped, 'pjm/reference_velocity', PUBLISH_QOS)
+        self.create_subscription(PoseStamped, 'ee_pose', self._on_pose, state_qos or STATE_QOS)
+
+    @property
+    def reference(self) -> Reference | None:
+        """The anchored reference (None before the first pose)."""
+        return self._reference
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        stamp = stamp_ns(msg.header.stamp)
+        if self._reference is None or stamp < self._last_stamp:
+            self._anchor(msg)
+        self._last_stamp = stamp
+        chi_d, nu_d = self._reference(time_of(stamp, self._ts))
+        header = Header(stamp=msg.header.stamp, frame_id=self._params.frame_id)
+        x, y, z = chi_d.tolist()
+        self._ref_pub.publish(PointStamped(header=header, point=Point(x=x, y=y, z=z)))
+        x, y, z = nu_d.tolist()
+        self._vel_pub.publish(Vector3Stamped(header=header, vector=Vector3(x=x, y=y, z=z)))
+
+    def _anchor(self, msg: PoseStamped) -> None:
+        p = msg.pose.position
+        self._reference = make_reference(self._params, np.array((p.x, p.y, p.z)))
+        self.get_logger().info(f'{self._params.scenario}: anchored at chi0 = '
+                               f'({p.x:.4f}, {p.y:.4f}, {p.z:.4f}) m, t = {stamp_ns(msg.header.stamp)} ns')
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the reference node until Ctrl-C."""
+    return run_node(REFERENCE_NODE, lambda: ReferenceNode(), args, (ControlError, ValueError))
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

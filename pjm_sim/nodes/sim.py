@@ -1,0 +1,267 @@
+"""``pjm_sim``: the PyBullet plant as an rclpy node, and the graph's clock source.
+
+Publishes, for every state, /clock, /joint_states (position, velocity of the simulated joints),
+/ee_pose (frame ``frame_id``) and /pjm/true_jacobian (3 x n, diagnostics only), all with the
+same stamp: the sim time of the state. State k is stamped ``round(k * Ts * 1e9)`` ns exactly
+(:func:`stamp_of`), the same stamps the ROS-free engine records; the node itself runs on its
+own sim time and ignores ``use_sim_time``.
+
+Modes:
+
+* ``lockstep`` (default): one ``Simulator.step`` per received command. The initial state (t = 0)
+  is published once the state topics have subscribers and the command topic a publisher (with
+  ``wait_for_recorder``: also a subscriber of /pjm/true_jacobian -- only a recorder subscribes
+  it -- and every subscriber the graph shows on the state topics has matched), and
+  re-published every 0.5 s of wall time until the first command arrives (a command lost
+  while the graph discovers itself). With ``duration`` > 0 the plant never steps past
+  t = duration; later commands are ignored (logged once).
+* ``realtime``: a wall timer steps every Ts / real_time_factor with the last command, or with
+  zero once the last command is older than ``command_timeout`` (wall time).
+
+A command with NaN/inf or the wrong length is logged (throttled) and replaced by zero velocity
+(in lockstep it still steps). ``~/reset`` (std_srvs/Trigger) rebuilds the plant and publishes
+t = 0 again.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, Header
+from std_srvs.srv import Trigger
+
+from pjm_control.errors import ControlError
+from pjm_control.nodes._ros import (
+    COMMAND_QOS,
+    PUBLISH_QOS,
+    declare_snapshot,
+    float_array,
+    matrix_msg,
+    run_node,
+    stamp_msg,
+    steady_clock,
+)
+from pjm_sim.config import SIM_NODE, SimParams
+from pjm_sim.config import SIM_NODE_PARAMS as NODE_PARAMS
+from pjm_sim.plant import InvalidCommandError, SimState, Simulator, SimulatorError
+from pjm_sim.runner import sim_config
+from pjm_sim.runner import stamp_ns as stamp_of
+
+__all__ = ['NODE_PARAMS', 'REPUBLISH_PERIOD_S', 'SimNode', 'main', 'max_steps', 'stamp_of']
+
+
+REPUBLISH_PERIOD_S = 0.5
+_SUPERVISE_S = 0.05
+_THROTTLE_S = 2.0
+
+
+def max_steps(duration: float, sample_time: float) -> int | None:
+    """Steps that keep t <= duration (None: unlimited)."""
+    if duration <= 0.0:
+        return None
+    return int(math.floor(duration / sample_time + 1e-9))
+
+
+class SimNode(Node):
+    """The simulator node.
+
+    Args:
+        autostart: In lockstep, publish t = 0 by itself once the topics have matched. The
+            in-process graph passes False and calls :meth:`start` when every endpoint has
+            matched.
+        republish_period: Wall seconds between re-publications of the state while no command
+            has arrived (lockstep); None never re-publishes.
+        **kwargs: Passed to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``...).
+    """
+
+    def __init__(self, *, autostart: bool = True, republish_period: float | None = REPUBLISH_PERIOD_S,
+                 **kwargs: Any) -> None:
+        super().__init__(SIM_NODE, **kwargs)
+        self._params, extra = declare_snapshot(self, SimParams, NODE_PARAMS, read_only=True)
+        p = self._params
+        self._ts = p.sample_time
+        self._max_steps = max_steps(extra['duration'], self._ts)
+        self._wait_for_recorder: bool = extra['wait_for_recorder']
+        self._lockstep = p.mode == 'lockstep'
+        self._autostart = autostart
+        self._republish = republish_period
+        self._sim = Simulator(sim_config(p))
+        self._names = list(self._sim.joint_names)
+        self._n = self._sim.n_joints
+        self._zero = np.zeros(self._n)
+        self._state: SimState = self._sim.reset()
+        self._k = 0
+        self._started = False
+        self._commanded = False  # a command arrived since the start / last reset
+        self._last_publish = 0.0
+        self._finished_logged = False
+        self._last_cmd: np.ndarray = self._zero
+        self._last_cmd_time = -math.inf
+
+        self._clock_pub = self.create_publisher(Clock, 'clock', PUBLISH_QOS)
+        self._js_pub = self.create_publisher(JointState, 'joint_states', PUBLISH_QOS)
+        self._pose_pub = self.create_publisher(PoseStamped, 'ee_pose', PUBLISH_QOS)
+        self._jac_pub = self.create_publisher(Float64MultiArray, 'pjm/true_jacobian', PUBLISH_QOS)
+        self._cmd_sub = self.create_subscription(Float64MultiArray, 'velocity_controller/commands',
+                                                 self._on_command, COMMAND_QOS)
+        self.create_service(Trigger, '~/reset', self._on_reset)
+        if self._lockstep:
+            self._timer = self.create_timer(_SUPERVISE_S, self._supervise, clock=steady_clock())
+        else:
+            self._timer = self.create_timer(self._ts / p.real_time_factor, self._tick, clock=steady_clock())
+        self.get_logger().info(f'{self._n} joints {self._names}, Ts = {self._ts:g} s, {p.mode}'
+                               + (f', duration {extra["duration"]:g} s' if self._max_steps is not None else ''))
+
+    # ------------------------------------------------------------------ API
+
+    @property
+    def params(self) -> SimParams:
+        """The parameter snapshot."""
+        return self._params
+
+    @property
+    def steps(self) -> int:
+        """Plant steps since the last reset."""
+        return self._k
+
+    @property
+    def state(self) -> SimState:
+        """The current plant state."""
+        return self._state
+
+    @property
+    def sim_time(self) -> float:
+        """Sim time of the current state, s."""
+        return self._k * self._ts
+
+    @property
+    def joint_names(self) -> list[str]:
+        """The simulated joints, in command order."""
+        return list(self._names)
+
+    def start(self) -> None:
+        """Publish the current state now (idempotent start of the loop)."""
+        self._started = True
+        self._publish_state()
+
+    def destroy_node(self) -> None:
+        """Close the physics client, then destroy the node."""
+        self._sim.close()
+        super().destroy_node()
+
+    # ------------------------------------------------------------------ callbacks
+
+    def _on_command(self, msg: Float64MultiArray) -> None:
+        if not self._started:
+            return
+        omega = self._checked(msg.data)
+        if not self._lockstep:
+            self._last_cmd, self._last_cmd_time = omega, time.monotonic()
+            return
+        self._commanded = True
+        if self._done():
+            return
+        self._step(omega)
+
+    def _supervise(self) -> None:
+        if not self._started:
+            if self._autostart and self._matched():
+                self.start()
+            return
+        if (self._republish is not None and not self._commanded
+                and time.monotonic() - self._last_publish >= self._republish):
+            self._publish_state()
+
+    def _tick(self) -> None:
+        if not self._started:
+            self.start()
+            return
+        if self._done():
+            return
+        fresh = time.monotonic() - self._last_cmd_time <= self._params.command_timeout
+        self._step(self._last_cmd if fresh else self._zero)
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self._state = self._sim.reset()
+        self._k = 0
+        self._commanded = False
+        self._finished_logged = False
+        self._last_cmd, self._last_cmd_time = self._zero, -math.inf
+        if self._started:
+            self._publish_state()
+        self.get_logger().info('reset: t = 0')
+        response.success = True
+        response.message = 'simulator reset to t = 0'
+        return response
+
+    # ------------------------------------------------------------------ internals
+
+    def _matched(self) -> bool:
+        if not (self._js_pub.get_subscription_count() > 0 and self._pose_pub.get_subscription_count() > 0
+                and self._cmd_sub.get_publisher_count() > 0):
+            return False
+        if not self._wait_for_recorder:
+            return True
+        pubs = (self._clock_pub, self._js_pub, self._pose_pub, self._jac_pub)
+        return self._jac_pub.get_subscription_count() > 0 and all(
+            p.get_subscription_count() >= self.count_subscribers(p.topic_name) for p in pubs)
+
+    def _done(self) -> bool:
+        if self._max_steps is None or self._k < self._max_steps:
+            return False
+        if not self._finished_logged:
+            self._finished_logged = True
+            self.get_logger().info(f'duration reached at t = {self.sim_time:g} s: ignoring commands')
+        return True
+
+    def _checked(self, data: Any) -> np.ndarray:
+        omega = np.asarray(data, dtype=np.float64)
+        if omega.shape != (self._n,):
+            self.get_logger().error(f'command has {omega.size} values, expected {self._n} '
+                                    f'({self._names}): applying zero velocity',
+                                    throttle_duration_sec=_THROTTLE_S)
+            return self._zero
+        if not np.isfinite(omega).all():
+            self.get_logger().error(f'command {omega.tolist()} is not finite: applying zero velocity',
+                                    throttle_duration_sec=_THROTTLE_S)
+            return self._zero
+        return omega
+
+    def _step(self, omega: np.ndarray) -> None:
+        try:
+            self._state = self._sim.step(omega)
+        except InvalidCommandError as exc:  # unreachable after _checked; kept for safety
+            self.get_logger().error(f'{exc}: applying zero velocity', throttle_duration_sec=_THROTTLE_S)
+            self._state = self._sim.step(self._zero)
+        self._k += 1
+        self._publish_state()
+
+    def _publish_state(self) -> None:
+        s = self._state
+        stamp = stamp_msg(stamp_of(self._k, self._ts))
+        self._clock_pub.publish(Clock(clock=stamp))
+        self._js_pub.publish(JointState(header=Header(stamp=stamp), name=self._names,
+                                        position=float_array(s.q), velocity=float_array(s.dq)))
+        x, y, z = s.ee_position.tolist()
+        qx, qy, qz, qw = s.ee_orientation.tolist()
+        self._pose_pub.publish(PoseStamped(
+            header=Header(stamp=stamp, frame_id=self._params.frame_id),
+            pose=Pose(position=Point(x=x, y=y, z=z), orientation=Quaternion(x=qx, y=qy, z=qz, w=qw))))
+        self._jac_pub.publish(matrix_msg(s.jacobian))
+        self._last_publish = time.monotonic()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the simulator node until Ctrl-C."""
+    return run_node(SIM_NODE, lambda: SimNode(), args, (ControlError, SimulatorError, ValueError))
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,255 @@
+"""The ``pjm_controller`` node over real rclpy topics, with a fake state publisher.
+
+Each test runs in a fresh rclpy Context with one SingleThreadedExecutor; waits poll with
+deadlines.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy', reason='rclpy is required: install .[ros] or source ROS 2')
+
+from geometry_msgs.msg import Point, PointStamped, PoseStamped, Vector3, Vector3Stamped  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray, Header  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+from ros_harness import Harness  # noqa: E402
+
+from pjm_control.controller import PJMController  # noqa: E402
+from pjm_control.nodes._ros import RELIABLE_STATE_QOS, matrix_layout, stamp_msg, vector_layout  # noqa: E402
+from pjm_control.nodes.controller import ControllerNode  # noqa: E402
+from pjm_control.params import YOUBOT_JOINT_NAMES, ControllerParams  # noqa: E402
+
+N = len(YOUBOT_JOINT_NAMES)
+Q0 = np.array([0.0, 0.0, 0.0, 2.9, 0.96, -1.3, 3.0, 2.9])
+CHI0 = np.array([0.45, 0.0, 0.33])
+GOAL = CHI0 + np.array([0.4, 0.3, -0.1])
+
+
+class FakeGraph:
+    """Publishes the controller's inputs and collects its outputs."""
+
+    def __init__(self, ros: Harness) -> None:
+        self.node = ros.add(rclpy.create_node('fake_graph', context=ros.context))
+        self.js = self.node.create_publisher(JointState, 'joint_states', 10)
+        self.pose = self.node.create_publisher(PoseStamped, 'ee_pose', 10)
+        self.ref = self.node.create_publisher(PointStamped, 'pjm/reference', 10)
+        self.refv = self.node.create_publisher(Vector3Stamped, 'pjm/reference_velocity', 10)
+        self.commands: list[np.ndarray] = []
+        self.errors: list[Vector3Stamped] = []
+        self.jacobians: list[Float64MultiArray] = []
+        self.node.create_subscription(Float64MultiArray, 'velocity_controller/commands',
+                                      lambda m: self.commands.append(np.array(m.data)), 100)
+        self.node.create_subscription(Vector3Stamped, 'pjm/error', self.errors.append, 100)
+        self.node.create_subscription(Float64MultiArray, 'pjm/jacobian', self.jacobians.append, 100)
+        self.ros = ros
+
+    def wait_matched(self) -> None:
+        assert self.ros.spin_until(lambda: all(p.get_subscription_count() > 0
+                                               for p in (self.js, self.pose, self.ref, self.refv))
+                                   and self.node.count_publishers('/pjm/error') > 0)
+
+    def send(self, k: int, q: np.ndarray, chi: np.ndarray, chi_d: np.ndarray, *,
+             names: tuple[str, ...] = YOUBOT_JOINT_NAMES, order: str = 'jprv') -> None:
+        header = Header(stamp=stamp_msg(k * 10_000_000), frame_id='odom')
+        msgs = {
+            'j': lambda: self.js.publish(JointState(header=header, name=list(names),
+                                                    position=[float(v) for v in q])),
+            'p': lambda: self.pose.publish(_pose(header, chi)),
+            'r': lambda: self.ref.publish(PointStamped(header=header, point=Point(
+                x=float(chi_d[0]), y=float(chi_d[1]), z=float(chi_d[2])))),
+            'v': lambda: self.refv.publish(Vector3Stamped(header=header, vector=Vector3())),
+        }
+        for c in order:
+            msgs[c]()
+
+
+def _pose(header: Header, chi: np.ndarray) -> PoseStamped:
+    msg = PoseStamped(header=header)
+    msg.pose.position = Point(x=float(chi[0]), y=float(chi[1]), z=float(chi[2]))
+    return msg
+
+
+def _controller(ros: Harness, **params: object) -> ControllerNode:
+    params.setdefault('state_timeout', 30.0)  # no zero commands from a slow test machine
+    overrides = [Parameter(k, value=v) for k, v in params.items()]
+    return ros.add(ControllerNode(context=ros.context, parameter_overrides=overrides,
+                                  state_qos=RELIABLE_STATE_QOS))
+
+
+def test_parameters_are_declared_with_descriptors(ros: Harness) -> None:
+    node = _controller(ros)
+    assert node.params == ControllerParams()
+    xi = node.describe_parameter('xi')
+    assert 'eq. 12' in xi.description and xi.floating_point_range[0].to_value == 1.0
+    assert '(0, 1)' in xi.additional_constraints
+    assert 'one of' in node.describe_parameter('fren_shape').additional_constraints
+    assert node.get_parameter('init_matrix').type_ == Parameter.Type.DOUBLE_ARRAY
+    assert node.get_parameter('state_timeout').value == 30.0
+
+
+def test_refused_parameter_change_keeps_the_old_value(ros: Harness) -> None:
+    node = _controller(ros)
+    result = node.set_parameters([Parameter('xi', value=1.5)])[0]
+    assert not result.successful and 'xi' in result.reason
+    bad_eta = node.set_parameters([Parameter('eta', value=[3.0, 0.5, 0.1])])[0]
+    assert not bad_eta.successful
+    assert 'eta[0]' in bad_eta.reason and 'eq. 24' in bad_eta.reason
+    c2 = node.set_parameters([Parameter('c2', value=0.9)])[0]  # C1 > C2 (A12)
+    assert not c2.successful and 'c2' in c2.reason
+    assert node.get_parameter('xi').value == 0.01 and node.params.xi == 0.01
+    assert list(node.get_parameter('eta').value) == [0.5726, 0.5745, 0.1045]
+    assert node.controller.params == ControllerParams()
+
+
+def test_accepted_parameter_change_applies_and_keeps_the_estimate(ros: Harness) -> None:
+    graph = FakeGraph(ros)
+    node = _controller(ros)
+    graph.wait_matched()
+    graph.send(0, Q0, CHI0, GOAL)
+    graph.send(1, Q0 + 0.002, CHI0 + 0.001, GOAL)
+    assert ros.spin_until(lambda: len(graph.errors) == 2)
+    J = node.controller.J_hat.copy()
+    result = node.set_parameters([Parameter('xi', value=0.1), Parameter('state_timeout', value=2.0)])[0]
+    assert result.successful, result.reason
+    assert node.params.xi == 0.1 and node.controller.params.xi == 0.1
+    np.testing.assert_array_equal(node.controller.J_hat, J)
+    assert node.controller.k == 2
+
+
+def test_one_step_per_complete_stamp_in_any_order_and_joint_order(ros: Harness) -> None:
+    graph = FakeGraph(ros)
+    _controller(ros)
+    graph.wait_matched()
+    core = PJMController(ControllerParams())
+    perm = (3, 0, 7, 1, 5, 2, 6, 4)
+    names = tuple(YOUBOT_JOINT_NAMES[i] for i in perm)
+    q1 = Q0 + 0.002 * np.arange(N)
+    expected = [core.step(Q0, CHI0, GOAL).omega, core.step(q1, CHI0 + 0.001, GOAL).omega]
+    graph.send(0, Q0[list(perm)], CHI0, GOAL, names=names, order='vrpj')
+    assert ros.spin_until(lambda: len(graph.commands) == 1)
+    graph.send(0, Q0, CHI0, GOAL)  # a repeat of the processed stamp: re-published, no step
+    assert ros.spin_until(lambda: len(graph.commands) == 2)
+    graph.send(1, q1[list(perm)], CHI0 + 0.001, GOAL, names=names, order='pjvr')
+    assert ros.spin_until(lambda: len(graph.commands) == 3)
+    ros.spin_for(0.1)
+    assert len(graph.commands) == 3 and len(graph.errors) == 3
+    np.testing.assert_array_equal(graph.commands[0], expected[0])
+    np.testing.assert_array_equal(graph.commands[1], expected[0])
+    np.testing.assert_array_equal(graph.commands[2], expected[1])
+    assert [e.header.stamp.nanosec for e in graph.errors] == [0, 0, 10_000_000]
+    jac = graph.jacobians[-1]
+    assert jac.layout == matrix_layout(3, N) and len(jac.data) == 3 * N
+    assert vector_layout(N).dim[0].label == 'joints'
+
+
+def test_layout_matches_the_recording_convention() -> None:
+    from pjm_sim.recording import array_layout
+
+    for layout, shape in ((vector_layout(8), 8), (matrix_layout(3, 8), (3, 8))):
+        assert tuple((d.label, d.size, d.stride) for d in layout.dim) == array_layout(shape)
+        assert layout.data_offset == 0
+
+
+def test_missing_joint_or_no_reference_means_no_step(ros: Harness) -> None:
+    graph = FakeGraph(ros)
+    _controller(ros)
+    graph.wait_matched()
+    graph.send(0, Q0[:7], CHI0, GOAL, names=YOUBOT_JOINT_NAMES[:7])
+    graph.send(1, Q0, CHI0, GOAL, order='jpv')  # no reference
+    ros.spin_for(0.3)
+    assert graph.commands == []
+
+
+def test_stale_input_gives_zero_commands(ros: Harness) -> None:
+    graph = FakeGraph(ros)
+    _controller(ros, state_timeout=0.3)
+    graph.wait_matched()
+    graph.send(0, Q0, CHI0, GOAL)
+    assert ros.spin_until(lambda: len(graph.commands) >= 1)
+    assert graph.commands[0].tolist() == [0.2] * N  # omega_0
+    assert ros.spin_until(lambda: len(graph.commands) >= 2, timeout=5.0)
+    assert graph.commands[1].tolist() == [0.0] * N
+    ros.spin_for(0.4)
+    assert len(graph.commands) == 2  # once per stale spell
+    graph.send(1, Q0, CHI0, GOAL)  # a good step re-arms the watchdog
+    assert ros.spin_until(lambda: len(graph.commands) >= 4, timeout=5.0)
+    assert graph.commands[3].tolist() == [0.0] * N
+
+
+def test_nan_state_gives_zero_command(ros: Harness) -> None:
+    graph = FakeGraph(ros)
+    node = _controller(ros)
+    graph.wait_matched()
+    graph.send(0, Q0, CHI0, GOAL)
+    assert ros.spin_until(lambda: len(graph.commands) == 1)
+    bad = Q0.copy()
+    bad[2] = float('nan')
+    graph.send(1, bad, CHI0, GOAL)
+    assert ros.spin_until(lambda: len(graph.commands) == 2)
+    assert graph.commands[1].tolist() == [0.0] * N
+    graph.send(2, Q0, np.array([np.nan, 0.0, 0.3]), GOAL)
+    assert ros.spin_until(lambda: len(graph.commands) == 3)
+    assert graph.commands[2].tolist() == [0.0] * N
+    assert len(graph.errors) == 1 and node.controller.k == 1
+    graph.send(3, Q0 + 0.001, CHI0, GOAL)  # a good state steps again
+    assert ros.spin_until(lambda: len(graph.errors) == 2)
+    assert np.isfinite(graph.commands[3]).all() and node.controller.k == 2
+
+
+def test_reset_service_restores_the_initial_estimate(ros: Harness) -> None:
+    graph = FakeGraph(ros)
+    node = _controller(ros)
+    graph.wait_matched()
+    graph.send(0, Q0, CHI0, GOAL)
+    graph.send(1, Q0 + 0.01, CHI0 + 0.003, GOAL)
+    assert ros.spin_until(lambda: len(graph.errors) == 2)
+    assert not np.array_equal(node.controller.J_hat, node.controller.J0)
+    client = graph.node.create_client(Trigger, '/pjm_controller/reset')
+    assert ros.spin_until(client.service_is_ready)
+    future = client.call_async(Trigger.Request())
+    assert ros.spin_until(future.done)
+    assert future.result().success
+    assert node.controller.k == 0
+    np.testing.assert_array_equal(node.controller.J_hat, node.controller.J0)
+
+
+def test_time_going_back_restarts_the_controller(ros: Harness) -> None:
+    graph = FakeGraph(ros)
+    node = _controller(ros)
+    graph.wait_matched()
+    graph.send(0, Q0, CHI0, GOAL)
+    graph.send(1, Q0 + 0.01, CHI0 + 0.003, GOAL)
+    assert ros.spin_until(lambda: len(graph.errors) == 2)
+    graph.send(0, Q0, CHI0, GOAL, order='rvpj')  # the simulator was reset
+    assert ros.spin_until(lambda: len(graph.errors) == 3)
+    assert node.controller.k == 1 and graph.commands[-1].tolist() == [0.2] * N
+
+
+def test_never_subscribes_the_true_jacobian(ros: Harness) -> None:
+    node = _controller(ros)
+    topics = {s.topic_name for s in node.subscriptions}
+    assert '/pjm/true_jacobian' not in topics
+    assert {'/joint_states', '/ee_pose', '/pjm/reference', '/pjm/reference_velocity'} <= topics
+    assert {p.topic_name for p in node.publishers} >= {
+        '/velocity_controller/commands', '/pjm/jacobian', '/pjm/error', '/pjm/gains', '/pjm/fren_input'}
+
+
+def test_bad_parameter_file_exits_with_one_line(tmp_path: Path) -> None:
+    params = tmp_path / 'bad.yaml'
+    params.write_text('pjm_controller:\n  ros__parameters:\n    eta: [3.0, 0.5, 0.1]\n')
+    exe = Path(sys.executable).parent / 'pjm_controller'
+    proc = subprocess.run([str(exe), '--ros-args', '--params-file', str(params)], env=os.environ.copy(),
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 1
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and 'eta[0]' in lines[0] and 'Traceback' not in proc.stderr, proc.stderr

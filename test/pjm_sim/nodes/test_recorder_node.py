@@ -1,0 +1,112 @@
+"""The ``pjm_recorder`` node: every interface topic into a bag that reads back with rosbags."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy', reason='rclpy is required: install .[ros] or source ROS 2')
+
+from geometry_msgs.msg import Point, PointStamped, PoseStamped, Vector3, Vector3Stamped  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Header  # noqa: E402
+
+from ros_harness import Harness  # noqa: E402
+
+from pjm_control.nodes._ros import PUBLISH_QOS, matrix_msg, stamp_msg, vector_msg  # noqa: E402
+from pjm_sim.nodes.recorder import META_PARAMS, RecorderNode  # noqa: E402
+from pjm_sim.recording import INTERFACE_TOPICS, BagExistsError, read_bag  # noqa: E402
+
+COUNT = 5
+
+
+def _messages(k: int) -> dict[str, object]:
+    ns = k * 10_000_000
+    header = Header(stamp=stamp_msg(ns), frame_id='odom')
+    v = Vector3(x=0.1 * k, y=-0.2, z=0.3)
+    pose = PoseStamped(header=header)
+    pose.pose.position = Point(x=0.4 + k, y=0.0, z=0.3)
+    pose.pose.orientation.w = 1.0
+    rng = np.random.default_rng(k)
+    return {
+        '/clock': Clock(clock=stamp_msg(ns)),
+        '/joint_states': JointState(header=Header(stamp=stamp_msg(ns)), name=['a', 'b'],
+                                    position=[float(k), 2.0], velocity=[0.5, -0.5]),
+        '/ee_pose': pose,
+        '/pjm/true_jacobian': matrix_msg(rng.normal(size=(3, 8))),
+        '/velocity_controller/commands': vector_msg(rng.normal(size=8)),
+        '/pjm/jacobian': matrix_msg(rng.normal(size=(3, 8))),
+        '/pjm/error': Vector3Stamped(header=header, vector=v),
+        '/pjm/gains': Vector3Stamped(header=header, vector=v),
+        '/pjm/fren_input': Vector3Stamped(header=header, vector=v),
+        '/pjm/reference': PointStamped(header=header, point=Point(x=1.0, y=2.0, z=float(k))),
+        '/pjm/reference_velocity': Vector3Stamped(header=header, vector=v),
+    }
+
+
+def _recorder(ros: Harness, bag: Path, **extra: object) -> RecorderNode:
+    overrides = [Parameter('bag_path', value=str(bag))] + [Parameter(k, value=v) for k, v in extra.items()]
+    return ros.add(RecorderNode(context=ros.context, parameter_overrides=overrides))
+
+
+def test_every_interface_topic_reads_back(ros: Harness, tmp_path: Path) -> None:
+    params = tmp_path / 'params.yaml'
+    params.write_text('pjm_sim:\n  ros__parameters:\n    sample_time: 0.01\n')
+    bag = tmp_path / 'bag'
+    recorder = _recorder(ros, bag, metadata_file=str(params))
+    source = ros.add(rclpy.create_node('source', context=ros.context))
+    sample = _messages(0)
+    pubs = {t: source.create_publisher(type(m), t.lstrip('/'), PUBLISH_QOS) for t, m in sample.items()}
+    assert ros.spin_until(lambda: all(p.get_subscription_count() > 0 for p in pubs.values()))
+    sent = [_messages(k) for k in range(COUNT)]
+    for msgs in sent:
+        for topic, msg in msgs.items():
+            pubs[topic].publish(msg)
+    assert ros.spin_until(lambda: min(recorder.message_count.values()) >= COUNT)
+    recorder.set_custom_metadata('pjm/engine', 'test')
+    recorder.close()
+    recorder.close()  # idempotent
+    contents = read_bag(bag)
+    assert set(contents.topics) == set(INTERFACE_TOPICS)
+    assert {t: len(s) for t, s in contents.topics.items()} == dict.fromkeys(INTERFACE_TOPICS, COUNT)
+    assert contents.custom_metadata[META_PARAMS] == params.read_text()
+    assert contents.custom_metadata['pjm/engine'] == 'test'
+    np.testing.assert_array_equal(contents['/pjm/reference'].array('point')[:, 2], np.arange(COUNT))
+    np.testing.assert_array_equal(contents['/joint_states'].array('position')[:, 0], np.arange(COUNT))
+    np.testing.assert_array_equal(contents['/pjm/error'].header_stamps_ns, np.arange(COUNT) * 10_000_000)
+    for k in range(COUNT):
+        np.testing.assert_array_equal(contents['/pjm/jacobian'].array('data')[k],
+                                      np.array(sent[k]['/pjm/jacobian'].data).reshape(3, 8))
+        np.testing.assert_array_equal(contents['/velocity_controller/commands'].array('data')[k],
+                                      np.array(sent[k]['/velocity_controller/commands'].data))
+
+
+def test_a_topic_subset(ros: Harness, tmp_path: Path) -> None:
+    recorder = _recorder(ros, tmp_path / 'bag', topics=['pjm/error', '/clock'], storage='sqlite3')
+    assert set(recorder.message_count) == {'/pjm/error', '/clock'}
+    recorder.close()
+    contents = read_bag(tmp_path / 'bag')
+    assert contents.storage == 'sqlite3' and set(contents.topics) == {'/pjm/error', '/clock'}
+
+
+def test_refuses_an_existing_bag(ros: Harness, tmp_path: Path) -> None:
+    bag = tmp_path / 'bag'
+    bag.mkdir()
+    (bag / 'keep.txt').write_text('old run')
+    with pytest.raises(BagExistsError):
+        _recorder(ros, bag)
+    assert (bag / 'keep.txt').read_text() == 'old run'
+    exe = Path(sys.executable).parent / 'pjm_recorder'
+    proc = subprocess.run([str(exe), '--ros-args', '-p', f'bag_path:={bag}'], env=os.environ.copy(),
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode != 0
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and 'exists' in lines[0] and 'Traceback' not in proc.stderr, proc.stderr
+    assert sorted(p.name for p in bag.iterdir()) == ['keep.txt']

@@ -1,0 +1,141 @@
+"""The ``pjm_sim`` node over real rclpy topics: lockstep, bad commands, reset, realtime."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy', reason='rclpy is required: install .[ros] or source ROS 2')
+
+from geometry_msgs.msg import PoseStamped  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+from ros_harness import Harness  # noqa: E402
+
+from pjm_control.nodes._ros import stamp_ns  # noqa: E402
+from pjm_sim.nodes.sim import SimNode, max_steps, stamp_of  # noqa: E402
+from pjm_sim.plant import YOUBOT_JOINTS, YOUBOT_Q0  # noqa: E402
+
+N = len(YOUBOT_JOINTS)
+
+
+class Driver:
+    """Sends commands and collects states like a controller would."""
+
+    def __init__(self, ros: Harness) -> None:
+        self.node = ros.add(rclpy.create_node('driver', context=ros.context))
+        self.cmd = self.node.create_publisher(Float64MultiArray, 'velocity_controller/commands', 10)
+        self.states: list[JointState] = []
+        self.poses: list[PoseStamped] = []
+        self.clocks: list[int] = []
+        self.node.create_subscription(JointState, 'joint_states', self.states.append, 100)
+        self.node.create_subscription(PoseStamped, 'ee_pose', self.poses.append, 100)
+        self.node.create_subscription(Clock, 'clock', lambda m: self.clocks.append(stamp_ns(m.clock)), 100)
+        self.ros = ros
+
+    def send(self, values: list[float]) -> None:
+        self.cmd.publish(Float64MultiArray(data=[float(v) for v in values]))
+
+    def step(self, values: list[float]) -> JointState:
+        """Send one command and wait for the next state (lockstep)."""
+        before = len(self.states)
+        self.send(values)
+        assert self.ros.spin_until(lambda: len(self.states) > before), 'no state after a command'
+        return self.states[-1]
+
+
+def _sim(ros: Harness, **params: object) -> SimNode:
+    return ros.add(SimNode(context=ros.context,
+                           parameter_overrides=[Parameter(k, value=v) for k, v in params.items()]))
+
+
+def test_stamps_and_step_count() -> None:
+    assert stamp_of(0, 0.01) == 0 and stamp_of(3000, 0.01) == 30_000_000_000
+    assert stamp_of(7, 0.004) == 28_000_000
+    assert max_steps(0.0, 0.01) is None and max_steps(2.0, 0.01) == 200 and max_steps(0.015, 0.01) == 1
+
+
+def test_lockstep_publishes_t0_then_one_state_per_command(ros: Harness) -> None:
+    driver = Driver(ros)
+    sim = _sim(ros, duration=0.03)
+    assert ros.spin_until(lambda: driver.states and driver.poses)
+    first = driver.states[0]
+    assert stamp_ns(first.header.stamp) == 0 and list(first.name) == list(YOUBOT_JOINTS)
+    np.testing.assert_allclose(first.position, YOUBOT_Q0, atol=1e-12)
+    assert driver.poses[0].header.frame_id == 'odom'
+    states = [driver.step([0.1] + [0.0] * (N - 1)) for _ in range(3)]
+    assert [stamp_ns(s.header.stamp) for s in states] == [10_000_000, 20_000_000, 30_000_000]
+    assert states[-1].position[0] == pytest.approx(0.003, abs=1e-6)
+    # duration 0.03 s reached: further commands are ignored
+    driver.send([0.1] + [0.0] * (N - 1))
+    ros.spin_for(0.2)
+    assert stamp_ns(driver.states[-1].header.stamp) == 30_000_000 and sim.steps == 3
+    assert max(driver.clocks) == 30_000_000
+
+
+def test_initial_state_is_republished_until_a_command_arrives(ros: Harness) -> None:
+    driver = Driver(ros)
+    _sim(ros)
+    assert ros.spin_until(lambda: len(driver.states) >= 2, timeout=5.0)
+    assert all(stamp_ns(s.header.stamp) == 0 for s in driver.states)
+    driver.step([0.0] * N)
+    count = len(driver.states)
+    ros.spin_for(0.7)
+    assert len(driver.states) == count
+
+
+@pytest.mark.parametrize('bad', [[float('nan')] + [0.3] * (N - 1), [0.3] * (N - 1) + [float('inf')],
+                                 [0.3] * (N - 1), [0.3] * (N + 1), []])
+def test_bad_command_applies_zero_velocity(ros: Harness, bad: list[float]) -> None:
+    driver = Driver(ros)
+    _sim(ros)
+    assert ros.spin_until(lambda: bool(driver.states))
+    q0 = np.array(driver.states[0].position)
+    state = driver.step(bad)  # still steps in lockstep
+    assert stamp_ns(state.header.stamp) == 10_000_000
+    np.testing.assert_allclose(state.position, q0, atol=1e-9)
+    np.testing.assert_allclose(state.velocity, 0.0, atol=1e-9)
+
+
+def test_reset_service_republishes_t0(ros: Harness) -> None:
+    driver = Driver(ros)
+    sim = _sim(ros)
+    assert ros.spin_until(lambda: bool(driver.states))
+    for _ in range(3):
+        driver.step([0.2] * N)
+    assert sim.steps == 3
+    client = driver.node.create_client(Trigger, '/pjm_sim/reset')
+    assert ros.spin_until(client.service_is_ready)
+    count = len(driver.states)
+    future = client.call_async(Trigger.Request())
+    assert ros.spin_until(lambda: future.done() and len(driver.states) > count)
+    assert future.result().success and sim.steps == 0
+    state = driver.states[count]
+    assert stamp_ns(state.header.stamp) == 0
+    np.testing.assert_allclose(state.position, YOUBOT_Q0, atol=1e-12)
+
+
+def test_realtime_holds_the_command_then_zeros_after_the_timeout(ros: Harness) -> None:
+    driver = Driver(ros)
+    _sim(ros, mode='realtime', command_timeout=0.3)
+    assert ros.spin_until(lambda: len(driver.states) >= 5)  # steps on its own, with zero velocity
+    assert abs(driver.states[-1].position[0]) < 1e-9
+    sent = time.monotonic()
+    driver.send([0.2] + [0.0] * (N - 1))
+    assert ros.spin_until(lambda: driver.states[-1].position[0] > 1e-4)
+    # the command is held, then the base stops: x no longer changes
+    assert ros.spin_until(lambda: time.monotonic() - sent > 0.5
+                          and abs(driver.states[-1].position[0] - driver.states[-3].position[0]) < 1e-9
+                          and abs(driver.states[-1].velocity[0]) < 1e-9)
+    held = driver.states[-1].position[0]
+    # 0.2 m/s for at most 0.3 s of wall time (sim time never runs ahead of wall time at RTF 1)
+    assert 0.0 < held <= 0.2 * 0.3 + 0.2 * 0.02
+    assert held >= 0.2 * 0.05  # and for a good part of it
+    stamps = [stamp_ns(s.header.stamp) for s in driver.states]
+    assert stamps == sorted(stamps) and len(set(stamps)) == len(stamps)

@@ -1,0 +1,127 @@
+"""The in-process node graph (:func:`pjm_sim.graph.run_graph`): closed loop over real topics."""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip('rclpy', reason='rclpy is required: install .[ros] or source ROS 2')
+
+from pjm_control.controller import PJMController  # noqa: E402
+from pjm_sim.config import RunConfig  # noqa: E402
+from pjm_sim.graph import run_graph  # noqa: E402
+from pjm_sim.plant import SimConfig, Simulator  # noqa: E402
+from pjm_sim.recording import INTERFACE_TOPICS, BagExistsError, read_bag  # noqa: E402
+from pjm_sim.scenarios import make_reference  # noqa: E402
+
+CONTROLLER_TOPICS = ('/velocity_controller/commands', '/pjm/jacobian', '/pjm/error', '/pjm/gains',
+                     '/pjm/fren_input')
+
+
+def _config(scenario: str = 'regulation', duration: float = 2.0) -> RunConfig:
+    base = RunConfig()
+    return RunConfig(base.sim, base.controller, base.scenario.replace(scenario=scenario, duration=duration),
+                     base.recorder)
+
+
+def test_regulation_converges_over_topics(tmp_path: Path) -> None:
+    config = _config(duration=15.0)
+    n = 1500
+    fractions: list[float] = []
+    result = run_graph(config, tmp_path / 'bag', metadata={'pjm/engine': 'ros'}, progress=fractions.append,
+                       timeout_s=120.0)
+    assert not result.interrupted and not result.timed_out
+    assert result.steps == n and result.sim_time_s == pytest.approx(15.0)
+    assert fractions[-1] == 1.0 and fractions == sorted(fractions)
+    bag = read_bag(tmp_path / 'bag')
+    assert set(bag.topics) == set(INTERFACE_TOPICS)
+    counts = {t: len(s) for t, s in bag.topics.items()}
+    assert counts == dict.fromkeys(INTERFACE_TOPICS, n + 1)  # nothing lost, nothing repeated
+    for topic in CONTROLLER_TOPICS:
+        assert len(bag[topic]) == n + 1
+    stamps = bag['/pjm/error'].header_stamps_ns
+    np.testing.assert_array_equal(stamps, np.round(np.arange(n + 1) * 0.01 * 1e9).astype(np.int64))
+    error = np.linalg.norm(bag['/pjm/error'].array('vector'), axis=1)
+    assert error[0] == pytest.approx(np.linalg.norm([0.4, 0.3, 0.1]))
+    assert error[-1] < 0.05 * error[0]
+    assert error[-100:].max() < 0.1 * error[0]
+    assert bag.custom_metadata['pjm/engine'] == 'ros'
+    assert bag.custom_metadata['pjm/steps'] == str(n)
+    assert bag.custom_metadata['pjm/interrupted'] == 'false'
+
+
+def _core_loop(config: RunConfig) -> dict[str, np.ndarray]:
+    """The reference loop of the ROS-free engine, written out."""
+    ts = config.sim.sample_time
+    n = int(round(config.scenario.duration / ts))
+    controller = PJMController(config.controller)
+    out: dict[str, list[np.ndarray]] = {'q': [], 'chi': [], 'chi_d': [], 'omega': [], 'J_hat': [], 'error': []}
+    with Simulator(SimConfig(sample_time=ts, substeps=config.sim.substeps)) as sim:
+        state = sim.reset()
+        ref = make_reference(config.scenario, state.ee_position)
+        for k in range(n + 1):
+            chi_d, nu_d = ref(k * ts)
+            step = controller.step(state.q, state.ee_position, chi_d, nu_d)
+            for key, value in (('q', state.q), ('chi', state.ee_position), ('chi_d', chi_d),
+                               ('omega', step.omega), ('J_hat', step.J_hat), ('error', step.error)):
+                out[key].append(np.array(value))
+            if k < n:
+                state = sim.step(step.omega)
+    return {k: np.array(v) for k, v in out.items()}
+
+
+@pytest.mark.parametrize('scenario', ['regulation', 'circle'])
+def test_same_trajectory_as_the_core_loop(tmp_path: Path, scenario: str) -> None:
+    config = _config(scenario, duration=2.0)
+    result = run_graph(config, tmp_path / 'bag', timeout_s=60.0)
+    assert result.steps == 200
+    bag = read_bag(tmp_path / 'bag')
+    core = _core_loop(config)
+    got = {
+        'q': bag['/joint_states'].array('position'),
+        'chi': bag['/ee_pose'].array('pose.position'),
+        'chi_d': bag['/pjm/reference'].array('point'),
+        'omega': bag['/velocity_controller/commands'].array('data'),
+        'J_hat': bag['/pjm/jacobian'].array('data'),
+        'error': bag['/pjm/error'].array('vector'),
+    }
+    for key, expected in core.items():
+        assert got[key].shape == expected.shape, key
+        np.testing.assert_allclose(got[key], expected, rtol=0.0, atol=1e-9, err_msg=key)
+
+
+def test_stop_event_ends_the_run_with_a_closed_bag(tmp_path: Path) -> None:
+    stop = threading.Event()
+
+    def progress(fraction: float) -> None:
+        if fraction > 0.0:
+            stop.set()
+
+    result = run_graph(_config(duration=30.0), tmp_path / 'bag', progress=progress, stop=stop, timeout_s=60.0)
+    assert result.interrupted and 0 < result.steps < 3000
+    bag = read_bag(tmp_path / 'bag')
+    assert bag.custom_metadata['pjm/interrupted'] == 'true'
+    assert len(bag['/pjm/error']) >= 1
+
+
+def test_refuses_an_existing_bag(tmp_path: Path) -> None:
+    (tmp_path / 'bag').mkdir()
+    with pytest.raises(BagExistsError):
+        run_graph(_config(), tmp_path / 'bag')
+
+
+def test_timeout_ends_the_run(tmp_path: Path) -> None:
+    result = run_graph(_config(duration=30.0), tmp_path / 'bag', timeout_s=1.5)
+    assert result.timed_out and not result.interrupted and result.steps < 3000
+    assert read_bag(tmp_path / 'bag').custom_metadata['pjm/steps'] == str(result.steps)
+
+
+def test_a_refused_node_parameter_leaves_no_bag(tmp_path: Path) -> None:
+    base = _config()
+    config = RunConfig(base.sim.replace(q0=(1.0,)), base.controller, base.scenario, base.recorder)
+    with pytest.raises(ValueError, match='q0'):
+        run_graph(config, tmp_path / 'bag')
+    assert not (tmp_path / 'bag').exists()

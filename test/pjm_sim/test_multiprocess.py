@@ -1,0 +1,128 @@
+"""The four console scripts as separate processes, configured by a parameter file.
+
+Started the way ``ros2 run`` would (``--ros-args --params-file``), in this test's environment
+(DDS on localhost, the run's domain id). The simulator runs 2 s of sim time in lockstep; then
+every process gets SIGINT and must exit 0, and the recorder's bag must be complete.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import pytest
+import yaml
+
+rclpy = pytest.importorskip('rclpy', reason='rclpy is required: install .[ros] or source ROS 2')
+
+from geometry_msgs.msg import Vector3Stamped  # noqa: E402
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+
+from pjm_control.nodes._ros import stamp_ns  # noqa: E402
+from pjm_sim.recording import INTERFACE_TOPICS, read_bag  # noqa: E402
+
+BIN = Path(sys.executable).parent
+DURATION = 2.0
+END_NS = int(DURATION * 1e9)
+
+
+def _params(bag: Path) -> dict:
+    return {
+        'pjm_sim': {'ros__parameters': {'mode': 'lockstep', 'duration': DURATION, 'sample_time': 0.01,
+                                        'wait_for_recorder': True}},
+        'pjm_controller': {'ros__parameters': {'use_sim_time': True, 'state_timeout': 10.0}},
+        'pjm_reference': {'ros__parameters': {'use_sim_time': True, 'sample_time': 0.01,
+                                              'scenario': 'regulation', 'duration': DURATION}},
+        'pjm_recorder': {'ros__parameters': {'use_sim_time': True, 'bag_path': str(bag)}},
+    }
+
+
+@pytest.fixture
+def observer() -> Iterator[tuple[rclpy.node.Node, Callable[[Callable[[], bool], float], bool]]]:
+    context = Context()
+    rclpy.init(context=context, args=[])
+    node = rclpy.create_node('observer', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+
+    def spin_until(done: Callable[[], bool], timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while not done():
+            if time.monotonic() > deadline:
+                return False
+            executor.spin_once(timeout_sec=0.05)
+        return True
+
+    try:
+        yield node, spin_until
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        context.try_shutdown()
+
+
+def test_four_processes_record_a_complete_bag(tmp_path: Path, observer) -> None:  # noqa: ANN001
+    node, spin_until = observer
+    bag = tmp_path / 'bag'
+    params = tmp_path / 'params.yaml'
+    params.write_text(yaml.safe_dump(_params(bag)))
+    errors: list[int] = []
+    node.create_subscription(Vector3Stamped, 'pjm/error', lambda m: errors.append(stamp_ns(m.header.stamp)), 100)
+    env = os.environ.copy()
+    assert env.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST' and env.get('ROS_DOMAIN_ID')
+    procs: dict[str, subprocess.Popen] = {}
+    logs: dict[str, Path] = {}
+
+    def start(name: str) -> None:
+        logs[name] = tmp_path / f'{name}.log'
+        with logs[name].open('w') as log:
+            procs[name] = subprocess.Popen([str(BIN / name), '--ros-args', '--params-file', str(params)],
+                                           env=env, stdout=log, stderr=subprocess.STDOUT)
+
+    def report() -> str:
+        return '\n'.join(f'--- {n} (rc {p.poll()}):\n{logs[n].read_text()[-3000:]}' for n, p in procs.items())
+
+    try:
+        for name in ('pjm_recorder', 'pjm_controller', 'pjm_reference'):
+            start(name)
+        # start the simulator once the others listen, so the recorder sees t = 0
+        assert spin_until(lambda: node.count_subscribers('/joint_states') >= 2
+                          and node.count_subscribers('/ee_pose') >= 3
+                          and node.count_publishers('/velocity_controller/commands') >= 1
+                          and node.count_subscribers('/pjm/error') >= 2, 45.0), report()
+        start('pjm_sim')
+        assert spin_until(lambda: END_NS in errors, 60.0), report()
+        for p in procs.values():
+            p.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + 20.0
+        for name, p in procs.items():
+            try:
+                rc = p.wait(timeout=max(deadline - time.monotonic(), 0.1))
+            except subprocess.TimeoutExpired:
+                pytest.fail(f'{name} did not exit after SIGINT\n{report()}')
+            assert rc == 0, f'{name} exited {rc}\n{report()}'
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.kill()
+                p.wait(timeout=10)
+
+    assert (bag / 'metadata.yaml').is_file(), report()
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    counted = {t['topic_metadata']['name']: t['message_count'] for t in meta['topics_with_message_count']}
+    contents = read_bag(bag)
+    assert set(counted) == set(INTERFACE_TOPICS) == set(contents.topics)
+    assert counted == {t: len(s) for t, s in contents.topics.items()}
+    assert meta['message_count'] == contents.message_count
+    assert all(counted[t] > 0 for t in INTERFACE_TOPICS), f'{counted}\n{report()}'
+    # the observer may see the last step before the recorder does
+    assert contents['/pjm/error'].header_stamps_ns[-1] >= END_NS - 50_000_000
+    assert counted['/pjm/error'] >= int(DURATION / 0.01)  # every step, give or take a missed start
+    for name in procs:
+        assert 'Traceback' not in logs[name].read_text(), report()

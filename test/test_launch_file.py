@@ -1,0 +1,153 @@
+"""The launch file and the node parameter files (launch itself is not installable here).
+
+The launch file must compile and start the four executables setup.py installs; the config files
+must be what the nodes declare (the dataclass defaults, floats written as floats) and must be
+accepted by the real nodes through rcl's own parameter-file parser.
+"""
+
+from __future__ import annotations
+
+import ast
+import py_compile
+from pathlib import Path
+
+import pytest
+import yaml
+
+from pjm_control.parameters import specs_of
+from pjm_sim.config import RecorderParams, RunConfig, ScenarioParams, SimParams
+
+ROOT = Path(__file__).resolve().parents[1]
+LAUNCH = ROOT / 'launch' / 'pjm.launch.py'
+CONFIG = ROOT / 'config'
+NODES = ('pjm_sim', 'pjm_controller', 'pjm_reference', 'pjm_recorder')
+
+
+def _console_scripts() -> dict[str, str]:
+    tree = ast.parse((ROOT / 'setup.py').read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Dict):
+            for key, value in zip(node.keys, node.values):
+                if isinstance(key, ast.Constant) and key.value == 'console_scripts':
+                    entries = ast.literal_eval(value)
+                    return dict(e.replace(' ', '').split('=', 1) for e in entries)
+    raise AssertionError('setup.py has no console_scripts')
+
+
+def _launch_nodes() -> list[dict[str, object]]:
+    tree = ast.parse(LAUNCH.read_text())
+    calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call) and getattr(n.func, 'id', '') == 'Node']
+    out = []
+    for call in calls:
+        kw = {k.arg: k.value for k in call.keywords}
+        out.append({k: (v.value if isinstance(v, ast.Constant) else v) for k, v in kw.items()})
+    return out
+
+
+def test_launch_file_compiles(tmp_path: Path) -> None:
+    py_compile.compile(str(LAUNCH), cfile=str(tmp_path / 'launch.pyc'), doraise=True)
+    tree = ast.parse(LAUNCH.read_text())
+    assert any(isinstance(n, ast.FunctionDef) and n.name == 'generate_launch_description' for n in tree.body)
+    assert 'get_package_share_directory' in LAUNCH.read_text()
+
+
+def test_launch_file_starts_the_four_installed_executables() -> None:
+    scripts = _console_scripts()
+    nodes = _launch_nodes()
+    assert sorted(str(n['executable']) for n in nodes) == sorted(NODES)
+    for node in nodes:
+        assert node['package'] == 'pjm_youbot'
+        assert node['executable'] in scripts and node['name'] == node['executable']
+    text = LAUNCH.read_text()
+    assert "DeclareLaunchArgument('scenario'" in text
+    for name in ('pjm_sim.yaml', 'pjm_controller.yaml', 'pjm_reference.yaml', 'pjm_recorder.yaml'):
+        assert name in text and (CONFIG / name).is_file()
+
+
+def _section(path: Path, node: str) -> dict[str, object]:
+    doc = yaml.safe_load(path.read_text())
+    assert list(doc) == [node] and list(doc[node]) == ['ros__parameters']
+    return doc[node]['ros__parameters']
+
+
+def _check_against(cls: type, values: dict[str, object], extra: dict[str, object]) -> None:
+    specs = specs_of(cls)
+    defaults = cls().to_dict()
+    for key, value in values.items():
+        if key in extra:
+            assert value == extra[key], key
+            continue
+        assert key in specs, f'unknown key {key}'
+        assert value == defaults[key], key
+        kind = specs[key].kind
+        if kind == 'double':
+            assert isinstance(value, float), f'{key}: write {value!r} as a float'
+        if kind == 'double_array':
+            assert all(isinstance(v, float) for v in value), key
+    assert set(values) | {k for k, v in defaults.items() if v == []} >= set(specs)
+
+
+def test_node_config_files_are_the_defaults() -> None:
+    _check_against(SimParams, _section(CONFIG / 'pjm_sim.yaml', 'pjm_sim'),
+                   {'duration': 0.0, 'wait_for_recorder': False})
+    _check_against(ScenarioParams, _section(CONFIG / 'pjm_reference.yaml', 'pjm_reference'),
+                   {'sample_time': SimParams().sample_time, 'use_sim_time': True})
+    _check_against(RecorderParams, _section(CONFIG / 'pjm_recorder.yaml', 'pjm_recorder'),
+                   {'metadata_file': '', 'use_sim_time': True})
+
+
+@pytest.mark.parametrize('scenario', ['regulation', 'disturbance', 'circle'])
+def test_scenario_files_load_as_run_configs(scenario: str) -> None:
+    config = RunConfig.load(CONFIG / f'{scenario}.yaml')
+    assert config.scenario.scenario == scenario
+    assert config.scenario.duration == (40.0 if scenario == 'circle' else 30.0)
+    assert config.scenario == ScenarioParams(scenario=scenario, duration=config.scenario.duration)
+
+
+def test_rcl_parses_the_controller_config(tmp_path: Path) -> None:
+    """rcl's YAML parser reads a bare y/n as a bool: strings like the axis 'y' must be quoted."""
+    rclpy = pytest.importorskip('rclpy')
+    from rclpy.context import Context
+
+    from pjm_control.nodes.controller import ControllerNode
+    from pjm_control.params import ControllerParams
+
+    context = Context()
+    rclpy.init(context=context, args=['--ros-args', '--params-file', str(CONFIG / 'pjm_controller.yaml')])
+    try:
+        node = ControllerNode(context=context)
+        assert node.params == ControllerParams()
+        node.destroy_node()
+    finally:
+        context.try_shutdown()
+
+
+def test_nodes_accept_the_config_files(tmp_path: Path) -> None:
+    rclpy = pytest.importorskip('rclpy')
+    from rclpy.context import Context
+
+    from pjm_sim.nodes.recorder import RecorderNode
+    from pjm_sim.nodes.reference import ReferenceNode
+    from pjm_sim.nodes.sim import SimNode
+
+    files = ['pjm_sim.yaml', 'pjm_reference.yaml', 'circle.yaml', 'pjm_recorder.yaml']
+    args = ['--ros-args']
+    for name in files:
+        args += ['--params-file', str(CONFIG / name)]
+    args += ['-p', f'pjm_recorder:bag_path:={tmp_path / "bag"}']
+    context = Context()
+    rclpy.init(context=context, args=args)
+    nodes = []
+    try:
+        nodes.append(SimNode(context=context))
+        reference = ReferenceNode(context=context)
+        nodes.append(reference)
+        nodes.append(RecorderNode(context=context))
+        assert nodes[0].params == SimParams()
+        assert reference.get_parameter('scenario').value == 'circle'
+        assert reference.get_parameter('use_sim_time').value is True
+        assert reference.get_parameter('sample_time').value == 0.01
+    finally:
+        for node in reversed(nodes):
+            node.destroy_node()
+        context.try_shutdown()
