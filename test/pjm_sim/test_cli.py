@@ -107,3 +107,19 @@ def test_help_on_every_subcommand():
     for args in (['--help'], ['run', '--help'], ['report', '--help']):
         res = subprocess.run([*PJM, *args], capture_output=True, text=True, timeout=60)
         assert res.returncode == 0 and 'usage: pjm' in res.stdout
+
+
+def test_ros_and_core_engines_agree_and_report_reproduces(tmp_path):
+    reports = {}
+    for engine in ('ros', 'core'):
+        out = tmp_path / engine
+        assert main(['run', 'disturbance', '--engine', engine, '--duration', '16.0', '--out', str(out)]) == 0
+        reports[engine] = json.loads((out / 'report.json').read_text())
+    text = (tmp_path / 'ros' / 'report.json').read_text()
+    assert main(['report', str(tmp_path / 'ros')]) == 0
+    assert (tmp_path / 'ros' / 'report.json').read_text() == text
+    ros, core = reports['ros'], reports['core']
+    assert ros['engine'] == 'ros' and core['engine'] == 'core'
+    for key in ('engine', 'wall_time_s', 'real_time_factor'):
+        ros.pop(key), core.pop(key)
+    assert ros == core
