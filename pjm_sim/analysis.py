@@ -82,6 +82,18 @@ def _paired(stamped: TopicSeries, plain: TopicSeries, field_path: str) -> dict[i
     return {int(s): values[i] for i, s in enumerate(stamped.header_stamps_ns)}
 
 
+def _common_prefix(notes: list[str], *series: TopicSeries | None) -> list[TopicSeries | None]:
+    present = [x for x in series if x is not None]
+    n = min(len(x) for x in present)
+    out: list[TopicSeries | None] = []
+    for x in series:
+        if x is not None and len(x) > n:
+            notes.append(f'{x.topic}: {len(x) - n} message(s) after the interruption dropped to pair it')
+            x = TopicSeries(x.topic, x.msgtype, x.stamps_ns[:n], x.header_stamps_ns[:n], x.messages[:n])
+        out.append(x)
+    return out
+
+
 def _config_from(meta: dict[str, str], notes: list[str]) -> tuple[RunConfig, bool]:
     text = meta.get(META_PARAMS)
     if not text:
@@ -107,22 +119,29 @@ def load_run(bag: BagContents | str | Path) -> RunData:
                                 f'(record the interface topics, see README)')
     notes: list[str] = []
     config, has_params = _config_from(dict(contents.custom_metadata), notes)
-    err_s = contents['/pjm/error']
-    js = contents['/joint_states']
+    interrupted = contents.custom_metadata.get('pjm/interrupted') == 'true'
+    err_s, js = contents['/pjm/error'], contents['/joint_states']
+    cmd_s = contents['/velocity_controller/commands']
+    jac_s = contents['/pjm/jacobian'] if '/pjm/jacobian' in contents else None
+    tj_s = contents['/pjm/true_jacobian'] if '/pjm/true_jacobian' in contents else None
+    if interrupted:  # a stopped run may end between a publisher's messages: keep the common prefix
+        err_s, cmd_s, jac_s = _common_prefix(notes, err_s, cmd_s, jac_s)
+        js, tj_s = _common_prefix(notes, js, tj_s)[:2]
     stamps = sorted(set(int(s) for s in err_s.header_stamps_ns))
     error = _keyed(err_s, 'vector')
-    omega = _paired(err_s, contents['/velocity_controller/commands'], 'data')
+    omega = _paired(err_s, cmd_s, 'data')
     if omega is None:
         raise AnalysisError(
-            f'/velocity_controller/commands ({len(contents["/velocity_controller/commands"])}) and '
-            f'/pjm/error ({len(err_s)}) differ in count, so commands cannot be paired with steps: the '
-            f'recording lost messages, or the controller watchdog sent zero commands on stale input')
-    J_hat = _paired(err_s, contents['/pjm/jacobian'], 'data') if '/pjm/jacobian' in contents else None
-    J_true = _paired(js, contents['/pjm/true_jacobian'], 'data') if '/pjm/true_jacobian' in contents else None
+            f'/velocity_controller/commands ({len(cmd_s)}) and /pjm/error ({len(err_s)}) differ in '
+            f'count, so commands cannot be paired with steps: the recording lost messages, or the '
+            f'controller watchdog sent zero commands on stale input')
+    J_hat = _paired(err_s, jac_s, 'data') if jac_s is not None else None
+    J_true = _paired(js, tj_s, 'data') if tj_s is not None else None
     if J_hat is None:
-        notes.append('no /pjm/jacobian: estimation figures and metrics are missing')
+        notes.append('no /pjm/jacobian paired with /pjm/error: estimation figures and metrics are missing')
     if J_true is None:
-        notes.append('no /pjm/true_jacobian: ||epsilon|| and ||I - P_k|| are missing (Fig. 1)')
+        notes.append('no /pjm/true_jacobian paired with /joint_states: ||epsilon|| and ||I - P_k|| are '
+                     'missing (Fig. 1)')
     q, dq = _keyed(js, 'position'), _keyed(js, 'velocity')
     ee = _keyed(contents['/ee_pose'], 'pose.position')
     ref = _keyed(contents['/pjm/reference'], 'point')

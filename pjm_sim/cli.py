@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -27,6 +28,7 @@ from pjm_sim.runner import (
     ensure_local_dds,
     metadata_for,
     run_core,
+    sigint_sets,
 )
 
 __all__ = ['main']
@@ -96,7 +98,10 @@ def _config(args: argparse.Namespace) -> RunConfig:
                            config.recorder)
     if args.gui:
         config = RunConfig(config.sim.replace(gui=True), config.controller, config.scenario, config.recorder)
-    return apply_init(config, args.init, seed=args.seed)
+    config = apply_init(config, args.init, seed=args.seed)
+    for violation in config.controller.tuning_violations():  # only with allow_unsafe_tuning
+        print(f'pjm: warning: allow_unsafe_tuning: {violation}', file=sys.stderr)
+    return config
 
 
 def _out_dir(args: argparse.Namespace) -> Path:
@@ -135,15 +140,16 @@ def _run(args: argparse.Namespace) -> int:
     metadata = metadata_for(config, engine=args.engine, init=args.init)
     progress = Progress(sys.stderr, f'{args.scenario} ({args.engine})')
     if args.engine == 'core':
-        result = run_core(config, bag, metadata=metadata, progress=progress)
+        engine = run_core
     else:
         ensure_local_dds()
         try:
-            from pjm_sim.graph import run_graph
+            from pjm_sim.graph import run_graph as engine
         except ImportError as exc:
             raise RunError(f'--engine ros needs rclpy ({exc}): install .[ros], source ROS 2, '
                            f'or use --engine core') from exc
-        result = run_graph(config, bag, metadata=metadata, progress=progress)
+    with sigint_sets(threading.Event()) as stop:
+        result = engine(config, bag, metadata=metadata, progress=progress, stop=stop)
     from pjm_sim.report import write_report
     report = write_report(bag, out, tolerance=args.tolerance)
     print(_summary(report, out))

@@ -6,6 +6,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+from pjm_control.controller import PJMController
+from pjm_control.errors import ControlError
 from pjm_sim.analysis import RunData, analyse
 from pjm_sim.figures import FIGURES, write_figures
 
@@ -47,6 +49,10 @@ def markdown(report: dict[str, Any], data: RunData, figures: dict[str, str]) -> 
         f'| J_hat(0) | {c.init_method} |',
         f"| duration | {_fmt(report['duration_s'], ' s')} |",
         '',
+        '## J_hat(0) against Corollary 1',
+        '',
+        *_init_lines(data),
+        '',
         '## Results beside the paper',
         '',
         '| quantity | this run | paper |', '|---|---|---|',
@@ -83,6 +89,14 @@ def markdown(report: dict[str, Any], data: RunData, figures: dict[str, str]) -> 
     if report.get('interrupted'):
         lines += ['', '**The run was interrupted; the report covers what was run.**']
     return '\n'.join(lines) + '\n'
+
+
+def _init_lines(data: RunData) -> list[str]:
+    try:
+        report = PJMController(data.config.controller).init_report
+    except ControlError as exc:
+        return [f'- not rebuilt: {exc}']
+    return [f'- {line}' for line in report.summary().splitlines()]
 
 
 def write_report(bag: Path, out_dir: Path, *, tolerance: float = 0.01) -> dict[str, Any]:

@@ -17,10 +17,12 @@ metadata, so :mod:`pjm_sim.analysis` can rebuild the report from the bag alone.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -42,6 +44,7 @@ __all__ = [
     'metadata_for',
     'resolve_urdf',
     'run_core',
+    'sigint_sets',
     'sim_config',
     'stamp_ns',
 ]
@@ -201,6 +204,25 @@ def _record(bag: BagWriter, f: MessageFactory, stamp: int, names, frame: str, re
     bag.write('/pjm/error', stamp, f.vector3_stamped(stamp, frame, out.error))
     bag.write('/pjm/gains', stamp, f.vector3_stamped(stamp, frame, out.gains))
     bag.write('/pjm/fren_input', stamp, f.vector3_stamped(stamp, frame, out.fren_input))
+
+
+@contextlib.contextmanager
+def sigint_sets(stop: threading.Event) -> Iterator[threading.Event]:
+    """Inside the block, the first Ctrl-C only sets ``stop`` (the engines end between steps, so no
+    KeyboardInterrupt lands mid-write); a second one interrupts as usual."""
+    if threading.current_thread() is not threading.main_thread():
+        yield stop
+        return
+
+    def handler(signum: int, frame: object) -> None:
+        stop.set()
+        signal.signal(signal.SIGINT, previous)
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield stop
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def ensure_local_dds(environ: dict[str, str] | None = None) -> None:

@@ -80,9 +80,10 @@ def test_report_on_missing_path(tmp_path, capsys):
     assert 'no such run folder or bag' in capsys.readouterr().err
 
 
-def test_ctrl_c_closes_the_bag_and_still_reports(tmp_path):
+@pytest.mark.parametrize('engine', ['core', 'ros'])
+def test_ctrl_c_closes_the_bag_and_still_reports(tmp_path, engine):
     out = tmp_path / 'run'
-    proc = subprocess.Popen([*PJM, 'run', 'circle', '--engine', 'core', '--duration', '600.0', '--out', str(out)],
+    proc = subprocess.Popen([*PJM, 'run', 'circle', '--engine', engine, '--duration', '600.0', '--out', str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 60.0
@@ -123,3 +124,13 @@ def test_ros_and_core_engines_agree_and_report_reproduces(tmp_path):
     for key in ('engine', 'wall_time_s', 'real_time_factor'):
         ros.pop(key), core.pop(key)
     assert ros == core
+
+
+def test_unsafe_tuning_override_runs_with_a_warning(tmp_path, capsys):
+    params = tmp_path / 'p.yaml'
+    params.write_text('pjm_controller:\n  ros__parameters:\n    eta: [3.0, 0.5, 0.1]\n    allow_unsafe_tuning: true\n')
+    out = tmp_path / 'run'
+    assert main(['run', 'regulation', '--engine', 'core', '--duration', '1.0', '--params', str(params),
+                 '--out', str(out)]) == 0
+    assert 'warning: allow_unsafe_tuning: eta[0]: value 3.0 violates' in capsys.readouterr().err
+    assert '(ii) holds: rank 3 of 3' in (out / 'report.md').read_text()
