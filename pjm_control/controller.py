@@ -153,14 +153,15 @@ class PJMController:
         f = self._frens
         gains = np.array((f[0].gain(sx), f[1].gain(sy), f[2].gain(sz)))
         if first:
-            if not math.isfinite(float(q.sum()) + sx + sy + sz):
+            if not math.isfinite(float(q.sum()) + float(nu_d.sum()) + sx + sy + sz):
                 _raise_non_finite(q=q, chi=chi, chi_d=chi_d, nu_d=nu_d)
             omega = self._omega0.copy()
         else:
             # omega = -J^T (J J^T + xi I)^-1 (K_s e - nu_d), eqs. (32)-(34), via a 3x3 solve.
             y0, y1, y2 = _solve_spd3((J @ J.T).tolist(), p.xi, (gains * error - nu_d).tolist())
-            # A non-finite input reaches s or y (through J, e or u): refuse it before any state changes.
-            if not math.isfinite(sx + sy + sz + y0 + y1 + y2):
+            # A non-finite input reaches s or y (through J, e or u; q directly, for omega_source
+            # commanded): refuse it before any state changes.
+            if not math.isfinite(sx + sy + sz + y0 + y1 + y2 + float(q.sum())):
                 _raise_non_finite(q=q, chi=chi, chi_d=chi_d, nu_d=nu_d)
             omega = saturate(J.T @ np.array((y0, y1, y2)), p.omega_sat)
         J.flags.writeable = False

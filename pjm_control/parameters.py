@@ -203,7 +203,10 @@ def parse_ros_yaml(text: str, *, source: str = '<text>') -> dict[str, dict[str, 
     try:
         doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ParameterError(None, f'cannot parse parameter file {path}: {exc}') from exc
+        mark = getattr(exc, 'problem_mark', None)
+        where = f'{path}:{mark.line + 1}:{mark.column + 1}' if mark is not None else path
+        problem = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
+        raise ParameterError(None, f'{where}: not valid YAML: {problem}') from exc
     if doc is None:
         return {}
     if not isinstance(doc, dict):

@@ -153,13 +153,26 @@ class ControllerParams:
             if self.fren_small[i] >= self.fren_large[i]:
                 raise ParameterError(f'fren_small[{i}]', f'{self.fren_small[i]!r} must be below '
                                      f'fren_large[{i}] = {self.fren_large[i]!r} (axis {axis})')
-        try:
-            self.init_spec()
-        except ValueError as exc:
-            raise ParameterError('init_joint_axes', str(exc)) from exc
+        self._check_init_description()
         violations = self.tuning_violations()
         if violations and not self.allow_unsafe_tuning:
             raise violations[0]
+
+    def _check_init_description(self) -> None:
+        for j, (name, kind, axis) in enumerate(zip(self.joint_names, self.init_joint_types, self.init_joint_axes)):
+            if kind == 'revolute' and axis not in ('z', 'any'):
+                raise ParameterError(f'init_joint_axes[{j}]', f'{axis!r} for revolute joint {name}: use z '
+                                     f'(it turns about the vertical) or any')
+            if kind == 'prismatic' and axis == 'any':
+                raise ParameterError(f'init_joint_axes[{j}]', f'prismatic joint {name} needs the task axis '
+                                     f'it moves (x, y, z, -x, -y, -z)')
+            for key in ('init_b0', 'init_c0', 'init_d0'):
+                if kind == 'prismatic' and getattr(self, key)[j] != 0.0:
+                    raise ParameterError(f'{key}[{j}]', f'{getattr(self, key)[j]!r} for prismatic joint {name}: '
+                                         f'its column is its unit axis (eq. 6), set 0.0')
+        lo, hi = self.init_domain
+        if not lo < hi:
+            raise ParameterError('init_domain', f'[{lo!r}, {hi!r}]: need low < high')
 
     # --- derived views -------------------------------------------------------------------
     @property
@@ -178,9 +191,7 @@ class ControllerParams:
 
     def init_spec(self) -> InitSpec:
         """The joint description of J_hat(0)."""
-        axes = tuple('any' if t == 'revolute' and a not in ('z', 'any') else a
-                     for t, a in zip(self.init_joint_types, self.init_joint_axes))
-        return InitSpec(self.init_joint_types, axes, self.init_b0, self.init_c0, self.init_d0,
+        return InitSpec(self.init_joint_types, self.init_joint_axes, self.init_b0, self.init_c0, self.init_d0,
                         (self.init_domain[0], self.init_domain[1]), self.jacobian_bound)
 
     def init_matrix_array(self) -> np.ndarray | None:

@@ -53,6 +53,6 @@ def check(p: ControllerParams) -> list[TuningError]:
             out.append(TuningError(f'beta_{axis}', kmax, f'Ts * max(beta) < 2 with Ts = {p.sample_time:g} s',
                                    'A14 (discrete form)', 'the per-step error map 1 - Ts K_s would not contract'))
     if not math.fabs(p.omega_0) <= p.omega_sat:
-        out.append(TuningError('omega_0', p.omega_0, f'|omega_0| <= omega_sat = {p.omega_sat:g}', '24',
+        out.append(TuningError('omega_0', p.omega_0, f'|omega_0| <= omega_sat = {p.omega_sat:g}', 'Sec. 2.2, 4',
                                'the first command must respect the saturation'))
     return out

@@ -169,6 +169,17 @@ def load_run(bag: BagContents | str | Path) -> RunData:
         has_params=has_params, notes=notes)
 
 
+def reference_step_times(data: RunData) -> list[float]:
+    """Times at which chi_d jumps (moves much more than nu_d accounts for); always starts with t[0]."""
+    t = data.t
+    if t.size < 2:
+        return [float(t[0])]
+    moved = np.linalg.norm(np.diff(data.reference, axis=0), axis=1)
+    expected = np.linalg.norm(data.reference_velocity[1:], axis=1) * np.diff(t)
+    jumps = np.flatnonzero(moved > 10.0 * expected + 1e-6) + 1
+    return [float(t[0])] + [float(t[i]) for i in jumps]
+
+
 def _settling(t: FloatArray, e: FloatArray, t_step: float, tol: float) -> float | None:
     idx = np.flatnonzero(t >= t_step - 1e-12)
     if idx.size == 0:
@@ -200,9 +211,13 @@ def metrics(data: RunData, *, tolerance: float = 0.01) -> dict[str, Any]:
     cfg = data.config
     t = data.t
     ts = cfg.sim.sample_time if data.has_params else float(np.median(np.diff(t))) if t.size > 1 else 0.0
-    scenario = cfg.scenario.scenario
-    t_step = cfg.scenario.disturbance_time if scenario == 'disturbance' else 0.0
-    t_step = t_step if t_step <= t[-1] else 0.0
+    if data.has_params:
+        scenario = cfg.scenario.scenario
+        t_step = cfg.scenario.disturbance_time if scenario == 'disturbance' else 0.0
+        t_step = t_step if t_step <= t[-1] else 0.0
+    else:  # a bag from elsewhere: find the reference steps in the data itself
+        scenario = 'unknown'
+        t_step = reference_step_times(data)[-1]
     settle = [_settling(t, data.error[:, i], t_step, tolerance) for i in range(3)]
     half = t >= 0.5 * (t[0] + t[-1])
     rms = np.sqrt(np.mean(data.error[half] ** 2, axis=0))
@@ -213,7 +228,7 @@ def metrics(data: RunData, *, tolerance: float = 0.01) -> dict[str, Any]:
     out: dict[str, Any] = {
         'scenario': scenario,
         'engine': data.metadata.get('pjm/engine', 'unknown'),
-        'init': data.metadata.get('pjm/init', cfg.controller.init_method),
+        'init': data.metadata.get('pjm/init', cfg.controller.init_method if data.has_params else 'unknown'),
         'sample_time_s': ts,
         'duration_s': duration,
         'settling_tolerance_m': tolerance,
@@ -228,7 +243,7 @@ def metrics(data: RunData, *, tolerance: float = 0.01) -> dict[str, Any]:
         'wall_time_s': wall,
         'real_time_factor': duration / wall if wall else None,
         'reference_step_time_s': t_step,
-        'settling_time_after_step_s': _axes([None if s is None else s - t_step for s in settle]),
+        'settling_time_after_step_s': _axes([None if s is None else round(s - t_step, 9) for s in settle]),
         'steps': int(t.size),
         'interrupted': data.metadata.get('pjm/interrupted', 'false') == 'true',
         'notes': list(data.notes),

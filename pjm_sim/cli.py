@@ -8,6 +8,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import threading
 import time
@@ -27,6 +28,7 @@ from pjm_sim.runner import (
     apply_init,
     ensure_local_dds,
     metadata_for,
+    preflight,
     run_core,
     sigint_sets,
 )
@@ -132,8 +134,11 @@ def _summary(report: dict[str, Any], out: Path) -> str:
 
 
 def _run(args: argparse.Namespace) -> int:
+    if not (args.tolerance > 0.0 and math.isfinite(args.tolerance)):
+        raise RunError(f'--tolerance {args.tolerance!r}: give a settling tolerance > 0 in metres')
     config = _config(args)
     out = _out_dir(args)
+    preflight(config)
     out.mkdir(parents=True, exist_ok=True)
     (out / 'params.yaml').write_text(config.dump())
     bag = out / 'bag'
@@ -160,6 +165,8 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
+    if not (args.tolerance > 0.0 and math.isfinite(args.tolerance)):
+        raise RunError(f'--tolerance {args.tolerance!r}: give a settling tolerance > 0 in metres')
     path: Path = args.path
     if (path / 'bag').is_dir():
         bag, out = path / 'bag', args.out or path

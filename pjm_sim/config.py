@@ -30,6 +30,7 @@ from pjm_control.parameters import (
     from_mapping,
     param,
     read_ros_yaml,
+    specs_of,
     to_mapping,
     to_ros_yaml,
 )
@@ -194,9 +195,15 @@ class RunConfig:
         """Build from ``{node: params}``; ``scenario`` overrides the reference's scenario (and its
         default duration: 40 s for the circle)."""
         wild = sections.get('**', {})
+        declared = {SIM_NODE: SimParams, CONTROLLER_NODE: ControllerParams, REFERENCE_NODE: ScenarioParams,
+                    RECORDER_NODE: RecorderParams}
+        for key in wild:  # as in ROS, a wildcard key goes to the nodes that declare it
+            if not any(key in specs_of(cls) or key in NODE_ONLY_KEYS[n] for n, cls in declared.items()):
+                raise ParameterError('/**', f'{key}: no pjm node declares this parameter')
 
         def part(node: str) -> dict[str, Any]:
-            merged = {**wild, **sections.get(node, {})}
+            mine = {k: v for k, v in wild.items() if k in specs_of(declared[node])}
+            merged = {**mine, **sections.get(node, {})}
             return {k: v for k, v in merged.items() if k not in NODE_ONLY_KEYS[node]}
 
         ref = part(REFERENCE_NODE)

@@ -45,7 +45,7 @@ from pjm_sim.nodes.reference import ReferenceNode
 from pjm_sim.nodes.sim import NODE_PARAMS as SIM_PARAMS
 from pjm_sim.nodes.sim import SimNode
 from pjm_sim.recording import BagExistsError
-from pjm_sim.runner import META_INTERRUPTED, META_STEPS, META_WALL, RunError
+from pjm_sim.runner import META_INTERRUPTED, META_STEPS, META_WALL, RunError, check_sample_times
 
 __all__ = ['GraphResult', 'graph_overrides', 'run_graph']
 
@@ -107,10 +107,8 @@ def run_graph(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | N
         ParameterError: a parameter is refused by a node.
     """
     bag_path = Path(bag_path)
+    check_sample_times(config)
     ts = config.sim.sample_time
-    if abs(config.controller.sample_time - ts) > 1e-15:
-        raise RunError(f'pjm_controller sample_time {config.controller.sample_time} differs from '
-                       f'pjm_sim sample_time {ts}: set both to the same value')
     if bag_path.exists():
         raise BagExistsError(f'bag path {str(bag_path)!r} exists already; bags are never overwritten')
     n = int(round(config.scenario.duration / ts))

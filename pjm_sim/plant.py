@@ -45,28 +45,31 @@ from numpy.typing import ArrayLike, NDArray
 
 
 @contextlib.contextmanager
-def _quiet_c_stdout() -> Iterator[None]:
-    """Discard what C code writes to file descriptor 1 inside the block (best effort)."""
+def _quiet_c_stdout(fds: tuple[int, ...] = (1,)) -> Iterator[None]:
+    """Discard what C code writes to the file descriptors ``fds`` inside the block (best effort)."""
     try:
         libc: Any = ctypes.CDLL(None)
         sys.stdout.flush()
+        sys.stderr.flush()
         libc.fflush(None)  # pending C output still goes to the real stdout
-        saved = os.dup(1)
-    except (OSError, AttributeError, TypeError, ValueError):  # no libc or no fd 1: do not silence
+        saved = [os.dup(fd) for fd in fds]
+    except (OSError, AttributeError, TypeError, ValueError):  # no libc or no fd: do not silence
         yield
         return
     devnull = os.open(os.devnull, os.O_WRONLY)
     try:
-        os.dup2(devnull, 1)
+        for fd in fds:
+            os.dup2(devnull, fd)
         yield
     finally:
         libc.fflush(None)
-        os.dup2(saved, 1)
-        os.close(saved)
+        for fd, copy in zip(fds, saved):
+            os.dup2(copy, fd)
+            os.close(copy)
         os.close(devnull)
 
 
-with _quiet_c_stdout():  # pybullet prints its build time to C stdout on import
+with _quiet_c_stdout((1, 2)):  # pybullet prints its build time on import
     import pybullet as pb
 
 __all__ = [
@@ -343,8 +346,8 @@ class Simulator:
         self.max_forces: FloatArray = _readonly(np.array([j.max_force for j in self._joints]))
         self._forces = [j.max_force for j in self._joints]
         self._zeros = [0.0] * self.n_joints
-        self._ee_local, self._ee_local_orn = self._ee_local_frame()
         try:
+            self._ee_local, self._ee_local_orn = self._ee_local_frame()
             self._default_q0 = self._resolve_default_q0()
         except BaseException:
             self.close()

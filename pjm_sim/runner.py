@@ -30,7 +30,7 @@ import numpy as np
 
 from pjm_control.controller import PJMController
 from pjm_sim.config import RunConfig, SimParams
-from pjm_sim.plant import SimConfig, Simulator
+from pjm_sim.plant import InvalidConfigError, SimConfig, Simulator
 from pjm_sim.recording import BagWriter, MessageFactory
 from pjm_sim.scenarios import make_reference
 
@@ -40,8 +40,10 @@ __all__ = [
     'EngineResult',
     'RunError',
     'apply_init',
+    'check_sample_times',
     'ensure_local_dds',
     'metadata_for',
+    'preflight',
     'resolve_urdf',
     'run_core',
     'sigint_sets',
@@ -102,7 +104,7 @@ def resolve_urdf(path: str) -> Path:
     """A URDF path as given, or relative to ``pybullet_data`` (e.g. ``kuka_iiwa/model.urdf``).
 
     Raises:
-        RunError: neither exists.
+        InvalidConfigError: neither exists (names the field ``urdf_path``).
     """
     given = Path(path).expanduser()
     if given.exists():
@@ -112,7 +114,7 @@ def resolve_urdf(path: str) -> Path:
     bundled = Path(pybullet_data.getDataPath()) / path
     if bundled.exists():
         return bundled
-    raise RunError(f'urdf_path {path!r}: no such file here or in pybullet_data')
+    raise InvalidConfigError('urdf_path', f'{path!r}: no such file here or in pybullet_data')
 
 
 def apply_init(config: RunConfig, init: str, *, seed: int | None = None) -> RunConfig:
@@ -135,6 +137,36 @@ def apply_init(config: RunConfig, init: str, *, seed: int | None = None) -> RunC
     return RunConfig(config.sim, config.controller.replace(**changes), config.scenario, config.recorder)
 
 
+def check_sample_times(config: RunConfig) -> None:
+    """The controller must run at the plant's sample time.
+
+    Raises:
+        RunError: they differ.
+    """
+    ts = config.sim.sample_time
+    if abs(config.controller.sample_time - ts) > 1e-15:
+        raise RunError(f'pjm_controller sample_time {config.controller.sample_time} differs from '
+                       f'pjm_sim sample_time {ts}: set both to the same value')
+
+
+def preflight(config: RunConfig) -> None:
+    """Check what can fail before a run writes anything: sample times, the robot model (URDF,
+    end-effector link, q0), joint names against the controller's, and J_hat(0) (rank).
+
+    Raises:
+        RunError, SimulatorError, ControlError: with the offending key named.
+    """
+    check_sample_times(config)
+    with Simulator(sim_config(config.sim.replace(gui=False))) as sim:
+        sim.reset()
+        names = tuple(sim.joint_names)
+    if names != tuple(config.controller.joint_names):
+        raise RunError(f'pjm_controller joint_names {list(config.controller.joint_names)} differ from the '
+                       f'simulated robot\'s joints {list(names)}: set joint_names (and the J_hat(0) '
+                       f'description) for this robot')
+    PJMController(config.controller)
+
+
 def metadata_for(config: RunConfig, *, engine: str, init: str) -> dict[str, str]:
     """Custom metadata that lets a bag be analysed alone."""
     return {META_PARAMS: config.dump(), META_ENGINE: engine, META_INIT: init}
@@ -147,10 +179,8 @@ def run_core(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | No
 
     Ctrl-C (KeyboardInterrupt) or ``stop`` ends the loop early; the bag is closed either way.
     """
+    check_sample_times(config)
     ts = config.sim.sample_time
-    if abs(config.controller.sample_time - ts) > 1e-15:
-        raise RunError(f'pjm_controller sample_time {config.controller.sample_time} differs from '
-                       f'pjm_sim sample_time {ts}: set both to the same value')
     n_steps = int(round(config.scenario.duration / ts))
     factory = MessageFactory()
     controller = PJMController(config.controller)
@@ -166,7 +196,7 @@ def run_core(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | No
             raise RunError(f'pjm_controller joint_names {list(config.controller.joint_names)} differ '
                            f'from the simulated robot\'s joints {list(names)}')
         state = sim.reset()
-        reference = make_reference(config.scenario, state.ee_position)
+        reference = make_reference(config.scenario, state.ee_position, sample_time=ts)
         try:
             for k in range(n_steps + 1):
                 stamp = stamp_ns(k, ts)

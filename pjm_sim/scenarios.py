@@ -1,8 +1,14 @@
 """The paper's three reference scenarios (Section 4) as functions of sim time.
 
-A :class:`Reference` gives chi_d(t) and nu_d(t) (the feed-forward of eq. 33). Goals are offsets
+A :class:`Reference` gives chi_d(t) and the feed-forward nu_d of eq. (33). Goals are offsets
 from the initial end-effector position chi(0); see :mod:`pjm_sim.config` for the chosen values
 and why.
+
+Eq. (33) feeds nu_d(k+1), and (A4)-(A6) show what cancels the reference motion in the discrete
+loop: Delta chi_d(k+1) = chi_d(k+1) - chi_d(k). With a sample time, nu_d at step k is therefore the
+forward difference (chi_d(t + Ts) - chi_d(t)) / Ts of the smooth reference, not its derivative at
+t (which lags by half a sample on the circle). A setpoint jump (the disturbance) gets no
+feed-forward: nu_d = 0 for piecewise-constant references.
 """
 
 from __future__ import annotations
@@ -31,23 +37,29 @@ class Reference:
 
     params: ScenarioParams
     chi0: tuple[float, float, float]
+    sample_time: float | None = None
 
     def __call__(self, t: float) -> tuple[FloatArray, FloatArray]:
-        """Reference position (m) and velocity (m/s) at sim time ``t`` (s)."""
+        """Reference position chi_d(t) (m) and feed-forward nu_d (m/s) at sim time ``t`` (s)."""
         p = self.params
-        chi0 = np.array(self.chi0)
         if p.scenario == 'circle':
+            pos = self._circle(t)
+            if self.sample_time:
+                return pos, (self._circle(t + self.sample_time) - pos) / self.sample_time
             w = 2.0 * math.pi / p.circle_period
-            c = chi0 + np.array(p.circle_center_offset)
             r = p.circle_radius
-            phase = w * t
-            pos = c + np.array([r * math.cos(phase), r * math.sin(phase), 0.0])
-            vel = np.array([-r * w * math.sin(phase), r * w * math.cos(phase), 0.0])
-            return pos, vel
+            return pos, np.array([-r * w * math.sin(w * t), r * w * math.cos(w * t), 0.0])
+        chi0 = np.array(self.chi0)
         goal = chi0 + np.array(p.goal_offset)
         if p.scenario == 'disturbance' and t >= p.disturbance_time:
             goal = goal + np.array(p.disturbance_offset)
         return goal, np.zeros(3)
+
+    def _circle(self, t: float) -> FloatArray:
+        p = self.params
+        phase = 2.0 * math.pi / p.circle_period * t
+        c = np.array(self.chi0) + np.array(p.circle_center_offset)
+        return c + np.array([p.circle_radius * math.cos(phase), p.circle_radius * math.sin(phase), 0.0])
 
     def step_times(self) -> tuple[float, ...]:
         """Times at which the reference jumps (t = 0 included)."""
@@ -56,7 +68,15 @@ class Reference:
         return (0.0,)
 
 
-def make_reference(params: ScenarioParams, chi0: FloatArray) -> Reference:
-    """The reference of ``params.scenario`` anchored at ``chi0``."""
+def make_reference(params: ScenarioParams, chi0: FloatArray, *,
+                   sample_time: float | None = None) -> Reference:
+    """The reference of ``params.scenario`` anchored at ``chi0``.
+
+    Args:
+        params: Scenario parameters.
+        chi0: Initial end-effector position, m.
+        sample_time: Ts for the discrete feed-forward of eq. (33); ``None`` gives the analytic
+            derivative instead.
+    """
     c = np.asarray(chi0, dtype=float).reshape(3)
-    return Reference(params, (float(c[0]), float(c[1]), float(c[2])))
+    return Reference(params, (float(c[0]), float(c[1]), float(c[2])), sample_time or None)

@@ -106,7 +106,7 @@ def test_scenario_files_load_as_run_configs(scenario: str) -> None:
 
 def test_rcl_parses_the_controller_config(tmp_path: Path) -> None:
     """rcl's YAML parser reads a bare y/n as a bool: strings like the axis 'y' must be quoted."""
-    rclpy = pytest.importorskip('rclpy')
+    import rclpy
     from rclpy.context import Context
 
     from pjm_control.nodes.controller import ControllerNode
@@ -123,7 +123,7 @@ def test_rcl_parses_the_controller_config(tmp_path: Path) -> None:
 
 
 def test_nodes_accept_the_config_files(tmp_path: Path) -> None:
-    rclpy = pytest.importorskip('rclpy')
+    import rclpy
     from rclpy.context import Context
 
     from pjm_sim.nodes.recorder import RecorderNode

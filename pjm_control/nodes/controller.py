@@ -131,6 +131,10 @@ class ControllerNode(Node):
         if entry is None:
             if len(self._pending) >= _MAX_PENDING:
                 del self._pending[min(self._pending)]
+                self.get_logger().warn(
+                    f'{_MAX_PENDING} stamps without a complete set (joint_states, ee_pose, reference, '
+                    f'reference_velocity of one stamp): dropping the oldest; do the publishers share stamps?',
+                    throttle_duration_sec=_THROTTLE_S)
             entry = self._pending[t] = [None, None, None, None]
         entry[slot] = msg
         if None in entry:
@@ -155,7 +159,12 @@ class ControllerNode(Node):
             self._warn_tuning(new)
             self._joint_map = None
             self._params = new
-        self._state_timeout = extra.get('state_timeout', self._state_timeout)
+        if extra.get('state_timeout', self._state_timeout) != self._state_timeout:
+            self._state_timeout = extra['state_timeout']
+            self._watchdog.cancel()
+            self.destroy_timer(self._watchdog)
+            self._watchdog = self.create_timer(min(0.1, self._state_timeout / 2.0), self._check_stale,
+                                               clock=steady_clock())
         return SetParametersResult(successful=True)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:

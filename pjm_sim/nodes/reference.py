@@ -75,7 +75,8 @@ class ReferenceNode(Node):
 
     def _anchor(self, msg: PoseStamped) -> None:
         p = msg.pose.position
-        self._reference = make_reference(self._params, np.array((p.x, p.y, p.z)))
+        self._reference = make_reference(self._params, np.array((p.x, p.y, p.z)),
+                                         sample_time=self._ts or None)
         self.get_logger().info(f'{self._params.scenario}: anchored at chi0 = '
                                f'({p.x:.4f}, {p.y:.4f}, {p.z:.4f}) m, t = {stamp_ns(msg.header.stamp)} ns')
 

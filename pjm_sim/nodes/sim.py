@@ -100,6 +100,8 @@ class SimNode(Node):
         self._k = 0
         self._started = False
         self._commanded = False  # a command arrived since the start / last reset
+        self._extra_t0 = 0  # re-publications of t = 0 before the first command
+        self._first_cmd: np.ndarray | None = None
         self._last_publish = 0.0
         self._finished_logged = False
         self._last_cmd: np.ndarray = self._zero
@@ -165,10 +167,25 @@ class SimNode(Node):
         if not self._lockstep:
             self._last_cmd, self._last_cmd_time = omega, time.monotonic()
             return
-        self._commanded = True
+        if self._is_late_duplicate(omega):
+            return
+        if not self._commanded:
+            self._commanded = True
+            self._first_cmd = omega
         if self._done():
             return
         self._step(omega)
+
+    def _is_late_duplicate(self, omega: np.ndarray) -> bool:
+        """A controller answers every re-published t = 0 state; when the first answer was only late,
+        the extra copies arrive after the first step. Stepping on them would leave the loop one
+        command behind for the rest of the run, so at k = 1 they are dropped (at most one per
+        re-publication, and only when bit-identical to the first command)."""
+        if self._k != 1 or self._extra_t0 <= 0 or not np.array_equal(omega, self._first_cmd):
+            return False
+        self._extra_t0 -= 1
+        self.get_logger().info('dropped a late duplicate of the first command (t = 0 was re-published)')
+        return True
 
     def _supervise(self) -> None:
         if not self._started:
@@ -177,6 +194,7 @@ class SimNode(Node):
             return
         if (self._republish is not None and not self._commanded
                 and time.monotonic() - self._last_publish >= self._republish):
+            self._extra_t0 += 1
             self._publish_state()
 
     def _tick(self) -> None:
@@ -192,6 +210,7 @@ class SimNode(Node):
         self._state = self._sim.reset()
         self._k = 0
         self._commanded = False
+        self._extra_t0 = 0
         self._finished_logged = False
         self._last_cmd, self._last_cmd_time = self._zero, -math.inf
         if self._started:

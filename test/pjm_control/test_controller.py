@@ -145,11 +145,12 @@ def test_set_params_keeps_the_estimate():
                                       init_d0=(0.1,)))
 
 
-@pytest.mark.parametrize('field, at_step', [  # omega(0) does not use nu_d, so it is checked from k = 1
-    ('q', 0), ('chi', 0), ('chi_d', 0), ('q', 1), ('chi', 1), ('chi_d', 1), ('nu_d', 1)])
+@pytest.mark.parametrize('source', ['measured', 'commanded'])
+@pytest.mark.parametrize('field', ['q', 'chi', 'chi_d', 'nu_d'])
+@pytest.mark.parametrize('at_step', [0, 1])
 @pytest.mark.parametrize('bad', [np.nan, np.inf])
-def test_every_non_finite_input_is_refused(field, at_step, bad):
-    c = PJMController(ControllerParams())
+def test_every_non_finite_input_is_refused(field, at_step, bad, source):
+    c = PJMController(ControllerParams(omega_source=source))
     args = {'q': Q0.copy(), 'chi': forward(Q0), 'chi_d': forward(Q0) + GOAL_OFFSET, 'nu_d': np.zeros(3)}
     for _ in range(at_step):
         c.step(**args)

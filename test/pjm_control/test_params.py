@@ -65,3 +65,23 @@ def test_boolish_strings_are_quoted_for_rcl():
     assert "- 'y'" in text or "'y'" in text
     assert ControllerParams.from_dict(__import__('yaml').safe_load(text)['pjm_controller']['ros__parameters']) \
         == ControllerParams()
+
+
+@pytest.mark.parametrize('changes, key', [
+    ({'init_joint_axes': ('x', 'y', 'z', 'z', 'x', 'any', 'any', 'any')}, 'init_joint_axes[4]'),
+    ({'init_joint_axes': ('any', 'y', 'z', 'z', 'any', 'any', 'any', 'any')}, 'init_joint_axes[0]'),
+    ({'init_b0': (0.5,) + (0.0,) * 7}, 'init_b0[0]'),
+    ({'init_domain': (0.1, -0.1)}, 'init_domain'),
+])
+def test_init_description_errors_name_the_entry(changes, key):
+    with pytest.raises(ParameterError) as info:
+        ControllerParams(**changes)
+    assert info.value.key == key
+
+
+def test_yaml_syntax_error_is_one_line(tmp_path):
+    path = tmp_path / 'p.yaml'
+    path.write_text('pjm_controller:\n  ros__parameters:\n    eta: [1, 2\n')
+    with pytest.raises(ParameterError) as info:
+        ControllerParams.load(path)
+    assert '\n' not in str(info.value) and 'p.yaml:' in str(info.value) and 'not valid YAML' in str(info.value)

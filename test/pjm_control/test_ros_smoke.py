@@ -6,7 +6,7 @@ import time
 
 import pytest
 
-rclpy = pytest.importorskip('rclpy', reason='rclpy is required: install .[ros] or source ROS 2')
+import rclpy  # noqa: E402 - required: `make test` installs .[ros]; on ROS 2, source it
 
 
 def test_real_node_publishes_and_receives():

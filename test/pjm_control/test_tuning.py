@@ -25,7 +25,7 @@ def test_defaults_satisfy_every_bound():
     ({'beta_x': (1.0, 0.75, 0.5, 0.75, 1.2)}, 'beta_x[4]', 'A10'),
     ({'beta_z': (1.0, 2.5, 5.0, 7.5, 9.0)}, 'beta_z[4]', 'A10'),
     ({'sample_time': 0.3}, 'beta_z', 'A14 (discrete form)'),
-    ({'omega_0': 0.9}, 'omega_0', '24'),
+    ({'omega_0': 0.9}, 'omega_0', 'Sec. 2.2, 4'),
 ])
 def test_violation_refused_with_its_message(changes, key, equation):
     with pytest.raises(TuningError) as info:

@@ -134,3 +134,21 @@ def test_unsafe_tuning_override_runs_with_a_warning(tmp_path, capsys):
                  '--out', str(out)]) == 0
     assert 'warning: allow_unsafe_tuning: eta[0]: value 3.0 violates' in capsys.readouterr().err
     assert '(ii) holds: rank 3 of 3' in (out / 'report.md').read_text()
+
+
+@pytest.mark.parametrize('text', [
+    'pjm_controller:\n  ros__parameters:\n    mu: 1\n',
+    'pjm_sim:\n  ros__parameters:\n    urdf_path: nope.urdf\n',
+    'pjm_sim:\n  ros__parameters:\n    q0: [0.0, 0.0]\n',
+    'pjm_controller:\n  ros__parameters:\n    eta: [1, 2\n',
+])
+def test_bad_input_is_one_line_on_stderr_and_writes_nothing(tmp_path, text):
+    params = tmp_path / 'p.yaml'
+    params.write_text(text)
+    out = tmp_path / 'run'
+    res = subprocess.run([*PJM, 'run', 'regulation', '--engine', 'core', '--params', str(params), '--out', str(out)],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('pjm: error: '), res.stderr
+    assert res.stdout == '' and not out.exists()

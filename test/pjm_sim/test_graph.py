@@ -8,8 +8,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip('rclpy', reason='rclpy is required: install .[ros] or source ROS 2')
-
 from pjm_control.controller import PJMController  # noqa: E402
 from pjm_sim.config import RunConfig  # noqa: E402
 from pjm_sim.graph import run_graph  # noqa: E402
@@ -61,7 +59,7 @@ def _core_loop(config: RunConfig) -> dict[str, np.ndarray]:
     out: dict[str, list[np.ndarray]] = {'q': [], 'chi': [], 'chi_d': [], 'omega': [], 'J_hat': [], 'error': []}
     with Simulator(SimConfig(sample_time=ts, substeps=config.sim.substeps)) as sim:
         state = sim.reset()
-        ref = make_reference(config.scenario, state.ee_position)
+        ref = make_reference(config.scenario, state.ee_position, sample_time=ts)
         for k in range(n + 1):
             chi_d, nu_d = ref(k * ts)
             step = controller.step(state.q, state.ee_position, chi_d, nu_d)

@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-rclpy = pytest.importorskip('rclpy', reason='rclpy is required: install .[ros] or source ROS 2')
+import rclpy  # noqa: E402 - required: `make test` installs .[ros]; on ROS 2, source it
 
 from geometry_msgs.msg import Vector3Stamped  # noqa: E402
 from rclpy.context import Context  # noqa: E402

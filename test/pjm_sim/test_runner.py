@@ -95,3 +95,26 @@ def test_node_parameter_files_load_as_run_config():
     config_dir = Path(__file__).resolve().parents[2] / 'config'
     for name in ('pjm_sim', 'pjm_controller', 'pjm_reference', 'pjm_recorder'):
         RunConfig.load(config_dir / f'{name}.yaml')  # node-only keys are accepted and ignored
+
+
+def test_wildcard_keys_go_to_the_nodes_that_declare_them(tmp_path):
+    from pjm_control.errors import ParameterError
+
+    path = tmp_path / 'p.yaml'
+    path.write_text('/**:\n  ros__parameters:\n    sample_time: 0.02\n    frame_id: map\n')
+    config = RunConfig.load(path)
+    assert config.sim.sample_time == config.controller.sample_time == 0.02
+    assert config.sim.frame_id == config.scenario.frame_id == 'map'
+    path.write_text('/**:\n  ros__parameters:\n    sampel_time: 0.02\n')
+    with pytest.raises(ParameterError, match=r'^/\*\*: sampel_time: no pjm node declares'):
+        RunConfig.load(path)
+
+
+def test_bag_without_parameters_finds_its_reference_step(tmp_path):
+    config = apply_init(RunConfig.from_sections({}, scenario='disturbance'), 'paper')
+    config = RunConfig(config.sim, config.controller, config.scenario.replace(duration=17.0), config.recorder)
+    run_core(config, tmp_path / 'bag', metadata={})  # recorded "elsewhere": no pjm metadata
+    _, report = analyse(tmp_path / 'bag')
+    assert report['scenario'] == 'unknown' and report['init'] == 'unknown'
+    assert report['reference_step_time_s'] == pytest.approx(15.0)
+    assert any('no pjm/params.yaml' in n for n in report['notes'])

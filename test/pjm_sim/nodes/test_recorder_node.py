@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-rclpy = pytest.importorskip('rclpy', reason='rclpy is required: install .[ros] or source ROS 2')
+import rclpy  # noqa: E402 - required: `make test` installs .[ros]; on ROS 2, source it
 
 from geometry_msgs.msg import Point, PointStamped, PoseStamped, Vector3, Vector3Stamped  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402

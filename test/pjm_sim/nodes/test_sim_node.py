@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-rclpy = pytest.importorskip('rclpy', reason='rclpy is required: install .[ros] or source ROS 2')
+import rclpy  # noqa: E402 - required: `make test` installs .[ros]; on ROS 2, source it
 
 from geometry_msgs.msg import PoseStamped  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
@@ -139,3 +139,34 @@ def test_realtime_holds_the_command_then_zeros_after_the_timeout(ros: Harness) -
     assert held >= 0.2 * 0.05  # and for a good part of it
     stamps = [stamp_ns(s.header.stamp) for s in driver.states]
     assert stamps == sorted(stamps) and len(set(stamps)) == len(stamps)
+
+
+def test_late_first_command_does_not_leave_the_loop_one_behind(ros: Harness):
+    """t = 0 is re-published while the controller is busy; its late answers must not each step."""
+    from rclpy.executors import SingleThreadedExecutor
+
+    from pjm_control.nodes.controller import ControllerNode
+    from pjm_sim.nodes.reference import ReferenceNode
+
+    sim = ros.add(SimNode(context=ros.context, republish_period=0.2))
+    slow = SingleThreadedExecutor(context=ros.context)
+    controller = ControllerNode(context=ros.context)
+    reference = ReferenceNode(context=ros.context, parameter_overrides=[Parameter('sample_time', value=0.01)])
+    for node in (controller, reference):
+        slow.add_node(node)
+    try:
+        # Only the simulator runs: it re-publishes t = 0 a few times, unanswered.
+        assert ros.spin_until(lambda: sim._extra_t0 >= 3, timeout=20.0)
+        deadline = time.monotonic() + 20.0
+        while sim.steps < 100 and time.monotonic() < deadline:
+            ros.executor.spin_once(timeout_sec=0.0)
+            slow.spin_once(timeout_sec=0.0)
+        assert sim.steps >= 100
+        for _ in range(50):  # let the last command in flight arrive
+            ros.executor.spin_once(timeout_sec=0.0)
+            slow.spin_once(timeout_sec=0.0)
+        assert abs(sim.steps - controller.controller.k) <= 1
+    finally:
+        slow.shutdown()
+        controller.destroy_node()
+        reference.destroy_node()
