@@ -98,15 +98,18 @@ def test_four_processes_record_a_complete_bag(tmp_path: Path, observer) -> None:
                           and node.count_subscribers('/pjm/error') >= 2, 45.0), report()
         start('pjm_sim')
         assert spin_until(lambda: END_NS in errors, 60.0), report()
-        for p in procs.values():
-            p.send_signal(signal.SIGINT)
-        deadline = time.monotonic() + 20.0
-        for name, p in procs.items():
-            try:
-                rc = p.wait(timeout=max(deadline - time.monotonic(), 0.1))
-            except subprocess.TimeoutExpired:
-                pytest.fail(f'{name} did not exit after SIGINT\n{report()}')
-            assert rc == 0, f'{name} exited {rc}\n{report()}'
+        # Publishers first: once they have exited, nothing is in flight, and the recorder is
+        # interrupted last -- so the bag must hold every step, exactly.
+        for group in (('pjm_sim', 'pjm_controller', 'pjm_reference'), ('pjm_recorder',)):
+            for name in group:
+                procs[name].send_signal(signal.SIGINT)
+            deadline = time.monotonic() + 20.0
+            for name in group:
+                try:
+                    rc = procs[name].wait(timeout=max(deadline - time.monotonic(), 0.1))
+                except subprocess.TimeoutExpired:
+                    pytest.fail(f'{name} did not exit after SIGINT\n{report()}')
+                assert rc == 0, f'{name} exited {rc}\n{report()}'
     finally:
         for p in procs.values():
             if p.poll() is None:
@@ -121,8 +124,10 @@ def test_four_processes_record_a_complete_bag(tmp_path: Path, observer) -> None:
     assert counted == {t: len(s) for t, s in contents.topics.items()}
     assert meta['message_count'] == contents.message_count
     assert all(counted[t] > 0 for t in INTERFACE_TOPICS), f'{counted}\n{report()}'
-    # the observer may see the last step before the recorder does
-    assert contents['/pjm/error'].header_stamps_ns[-1] >= END_NS - 50_000_000
-    assert counted['/pjm/error'] >= int(DURATION / 0.01)  # every step, give or take a missed start
+    steps = int(round(DURATION / 0.01))
+    expected = {int(round(k * 0.01 * 1e9)) for k in range(steps + 1)}
+    for topic in ('/pjm/error', '/joint_states', '/pjm/reference'):
+        assert set(contents[topic].header_stamps_ns.tolist()) == expected, topic  # no step missing
+    assert set(errors) == expected  # and the observer saw the same
     for name in procs:
         assert 'Traceback' not in logs[name].read_text(), report()
