@@ -5,5 +5,6 @@ pjm_recorder:
   ros__parameters:
     bag_path: ''
     storage: mcap
+    state_reliability: reliable
     metadata_file: ''
     use_sim_time: true

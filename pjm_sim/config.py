@@ -134,6 +134,10 @@ class RecorderParams(_Params):
     storage: str = param('mcap', ParamSpec('string', 'rosbag2 storage plugin', choices=('mcap', 'sqlite3')))
     topics: tuple[str, ...] = param((), ParamSpec(
         'string_array', 'Topics to record (empty: every interface topic)'))
+    state_reliability: str = param('reliable', ParamSpec(
+        'string', 'QoS of the /joint_states and /ee_pose subscriptions: reliable loses nothing from a '
+                  'reliable publisher; best_effort also matches a best-effort driver',
+        choices=('reliable', 'best_effort')))
 
 
 # Node-only parameters: the nodes declare them beside the dataclass fields; `pjm run` sets them

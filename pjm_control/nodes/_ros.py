@@ -47,6 +47,7 @@ from pjm_control.parameters import ParamSpec, specs_of
 __all__ = [
     'COMMAND_QOS',
     'PUBLISH_QOS',
+    'RECORD_BEST_EFFORT_QOS',
     'RECORD_QOS',
     'RELIABLE_STATE_QOS',
     'STATE_QOS',
@@ -84,6 +85,8 @@ COMMAND_QOS = _qos(100, ReliabilityPolicy.RELIABLE)
 """Command and reference subscriptions: reliable."""
 RECORD_QOS = _qos(1000, ReliabilityPolicy.RELIABLE)
 """Recorder subscriptions: reliable, deep."""
+RECORD_BEST_EFFORT_QOS = _qos(1000, ReliabilityPolicy.BEST_EFFORT)
+"""Recorder state subscriptions that must match a best-effort driver."""
 
 _TYPES = {
     'double': Parameter.Type.DOUBLE,

@@ -20,13 +20,16 @@ from typing import Any
 from rclpy.node import Node
 
 from pjm_control.errors import ControlError, ParameterError
-from pjm_control.nodes._ros import RECORD_QOS, declare_snapshot, run_node
+from pjm_control.nodes._ros import RECORD_BEST_EFFORT_QOS, RECORD_QOS, declare_snapshot, run_node
 from pjm_sim.config import META_PARAMS, RECORDER_NODE, RecorderParams
 from pjm_sim.config import RECORDER_NODE_PARAMS as NODE_PARAMS
 from pjm_sim.recording import INTERFACE_TOPICS, BagWriter, RecordingError
 
 __all__ = ['META_PARAMS', 'NODE_PARAMS', 'RecorderNode', 'main']
 
+
+
+_STATE_TOPICS = ('/joint_states', '/ee_pose')
 
 
 def _message_class(msgtype: str) -> type:
@@ -68,9 +71,10 @@ class RecorderNode(Node):
         self._writer.open()
         try:
             for topic, msgtype in topics.items():
+                qos = RECORD_BEST_EFFORT_QOS if topic in _STATE_TOPICS and p.state_reliability == 'best_effort' \
+                    else RECORD_QOS
                 self.create_subscription(_message_class(msgtype), topic.lstrip('/'),
-                                         lambda data, topic=topic: self._write(topic, data), RECORD_QOS,
-                                         raw=True)
+                                         lambda data, topic=topic: self._write(topic, data), qos, raw=True)
         except BaseException:
             self._writer.close()
             raise

@@ -110,3 +110,21 @@ def test_refuses_an_existing_bag(ros: Harness, tmp_path: Path) -> None:
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and 'exists' in lines[0] and 'Traceback' not in proc.stderr, proc.stderr
     assert sorted(p.name for p in bag.iterdir()) == ['keep.txt']
+
+
+@pytest.mark.parametrize('reliability, recorded', [('best_effort', True), ('reliable', False)])
+def test_state_reliability_decides_whether_a_best_effort_driver_is_recorded(
+        ros: Harness, tmp_path: Path, reliability: str, recorded: bool) -> None:
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    rec = _recorder(ros, tmp_path / 'bag', state_reliability=reliability, topics=['/joint_states'])
+    driver = ros.add(rclpy.create_node('driver', context=ros.context))
+    pub = driver.create_publisher(JointState, 'joint_states',
+                                  QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+    msg = JointState(header=Header(stamp=stamp_msg(0)), name=['a'], position=[1.0], velocity=[0.0])
+    if recorded:
+        assert ros.spin_until(lambda: pub.get_subscription_count() > 0)
+        assert ros.spin_until(lambda: (pub.publish(msg), rec.message_count['/joint_states'] > 0)[1])
+    else:
+        ros.spin_for(0.5)
+        assert pub.get_subscription_count() == 0  # reliable readers do not match best-effort writers
