@@ -45,7 +45,7 @@ from pjm_sim.nodes.reference import ReferenceNode
 from pjm_sim.nodes.sim import NODE_PARAMS as SIM_PARAMS
 from pjm_sim.nodes.sim import SimNode
 from pjm_sim.recording import BagExistsError
-from pjm_sim.runner import META_INTERRUPTED, META_STEPS, META_WALL, RunError, check_sample_times
+from pjm_sim.runner import META_INTERRUPTED, META_STEPS, META_WALL, RunError, check_joint_names, check_sample_times
 
 __all__ = ['GraphResult', 'graph_overrides', 'run_graph']
 
@@ -130,9 +130,7 @@ def run_graph(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | N
         sim = SimNode(context=context, parameter_overrides=overrides['sim'], autostart=False,
                       republish_period=None)
         nodes.append(sim)
-        if tuple(sim.joint_names) != tuple(config.controller.joint_names):
-            raise RunError(f'pjm_controller joint_names {list(config.controller.joint_names)} differ '
-                           f'from the simulated robot\'s joints {sim.joint_names}')
+        check_joint_names(config, sim.joint_names)
         # Last, so that a refused parameter of another node leaves no bag behind.
         recorder = RecorderNode(context=context, parameter_overrides=overrides['recorder'])
         nodes.append(recorder)

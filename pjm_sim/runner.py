@@ -40,6 +40,7 @@ __all__ = [
     'EngineResult',
     'RunError',
     'apply_init',
+    'check_joint_names',
     'check_sample_times',
     'ensure_local_dds',
     'metadata_for',
@@ -149,6 +150,18 @@ def check_sample_times(config: RunConfig) -> None:
                        f'pjm_sim sample_time {ts}: set both to the same value')
 
 
+def check_joint_names(config: RunConfig, names: tuple[str, ...] | list[str]) -> None:
+    """The controller must drive the simulated robot's joints, in its order.
+
+    Raises:
+        RunError: they differ.
+    """
+    if tuple(names) != tuple(config.controller.joint_names):
+        raise RunError(f'pjm_controller joint_names {list(config.controller.joint_names)} differ from the '
+                       f'simulated robot\'s joints {list(names)}: set joint_names (and the J_hat(0) '
+                       f'description) for this robot')
+
+
 def preflight(config: RunConfig) -> None:
     """Check what can fail before a run writes anything: sample times, the robot model (URDF,
     end-effector link, q0), joint names against the controller's, and J_hat(0) (rank).
@@ -160,10 +173,7 @@ def preflight(config: RunConfig) -> None:
     with Simulator(sim_config(config.sim.replace(gui=False))) as sim:
         sim.reset()
         names = tuple(sim.joint_names)
-    if names != tuple(config.controller.joint_names):
-        raise RunError(f'pjm_controller joint_names {list(config.controller.joint_names)} differ from the '
-                       f'simulated robot\'s joints {list(names)}: set joint_names (and the J_hat(0) '
-                       f'description) for this robot')
+    check_joint_names(config, names)
     PJMController(config.controller)
 
 
@@ -189,33 +199,31 @@ def run_core(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | No
     interrupted = False
     k = 0
     t0 = time.perf_counter()
-    with Simulator(sim_config(config.sim)) as sim, \
-            BagWriter(bag_path, storage=config.recorder.storage, custom_metadata=metadata) as bag:
+    with Simulator(sim_config(config.sim)) as sim:
         names = sim.joint_names
-        if tuple(names) != tuple(config.controller.joint_names):
-            raise RunError(f'pjm_controller joint_names {list(config.controller.joint_names)} differ '
-                           f'from the simulated robot\'s joints {list(names)}')
+        check_joint_names(config, names)  # before the bag exists: a refusal leaves nothing behind
         state = sim.reset()
         reference = make_reference(config.scenario, state.ee_position, sample_time=ts)
-        try:
-            for k in range(n_steps + 1):
-                stamp = stamp_ns(k, ts)
-                chi_d, nu_d = reference(k * ts)
-                out = controller.step(state.q, state.ee_position, chi_d, nu_d)
-                _record(bag, factory, stamp, names, frame, ref_frame, state, chi_d, nu_d, out)
-                if stop is not None and stop.is_set():
-                    interrupted = True
-                    break
-                if k < n_steps:
-                    state = sim.step(out.omega)
-                if progress is not None and k % 50 == 0:
-                    progress(k / max(n_steps, 1))
-        except KeyboardInterrupt:
-            interrupted = True
-        wall = time.perf_counter() - t0
-        bag.set_custom_metadata(META_WALL, repr(wall))
-        bag.set_custom_metadata(META_STEPS, str(k))
-        bag.set_custom_metadata(META_INTERRUPTED, 'true' if interrupted else 'false')
+        with BagWriter(bag_path, storage=config.recorder.storage, custom_metadata=metadata) as bag:
+            try:
+                for k in range(n_steps + 1):
+                    stamp = stamp_ns(k, ts)
+                    chi_d, nu_d = reference(k * ts)
+                    out = controller.step(state.q, state.ee_position, chi_d, nu_d)
+                    _record(bag, factory, stamp, names, frame, ref_frame, state, chi_d, nu_d, out)
+                    if stop is not None and stop.is_set():
+                        interrupted = True
+                        break
+                    if k < n_steps:
+                        state = sim.step(out.omega)
+                    if progress is not None and k % 50 == 0:
+                        progress(k / max(n_steps, 1))
+            except KeyboardInterrupt:
+                interrupted = True
+            wall = time.perf_counter() - t0
+            bag.set_custom_metadata(META_WALL, repr(wall))
+            bag.set_custom_metadata(META_STEPS, str(k))
+            bag.set_custom_metadata(META_INTERRUPTED, 'true' if interrupted else 'false')
     if progress is not None:
         progress(1.0)
     return EngineResult(k, k * ts, wall, interrupted)

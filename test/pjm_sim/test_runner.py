@@ -118,3 +118,11 @@ def test_bag_without_parameters_finds_its_reference_step(tmp_path):
     assert report['scenario'] == 'unknown' and report['init'] == 'unknown'
     assert report['reference_step_time_s'] == pytest.approx(15.0)
     assert any('no pjm/params.yaml' in n for n in report['notes'])
+
+
+def test_wrong_joint_names_refused_before_the_bag_exists(tmp_path):
+    config = RunConfig()
+    iiwa = config.sim.replace(urdf_path='kuka_iiwa/model.urdf', ee_link='lbr_iiwa_link_7')
+    with pytest.raises(RunError, match='joint_names'):
+        run_core(RunConfig(iiwa, config.controller, config.scenario, config.recorder), tmp_path / 'bag')
+    assert not (tmp_path / 'bag').exists()
