@@ -82,6 +82,19 @@ def _paired(stamped: TopicSeries, plain: TopicSeries, field_path: str) -> dict[i
     return {int(s): values[i] for i, s in enumerate(stamped.header_stamps_ns)}
 
 
+def _drop_trailing_watchdog_zeros(notes: list[str], cmd: TopicSeries, steps: int) -> TopicSeries:
+    """The controller's stale-input watchdog publishes one zero command and no step outputs, e.g.
+    after the plant stopped at the end of a run: such trailing zeros pair with no step."""
+    if len(cmd) <= steps:
+        return cmd
+    extra = cmd.messages[steps:]
+    if not all(not np.any(np.asarray(m.data)) for m in extra):
+        return cmd
+    notes.append(f'{len(extra)} zero command(s) after the last step (stale-input watchdog) not paired')
+    return TopicSeries(cmd.topic, cmd.msgtype, cmd.stamps_ns[:steps], cmd.header_stamps_ns[:steps],
+                       cmd.messages[:steps])
+
+
 def _common_prefix(notes: list[str], *series: TopicSeries | None) -> list[TopicSeries | None]:
     present = [x for x in series if x is not None]
     n = min(len(x) for x in present)
@@ -127,6 +140,7 @@ def load_run(bag: BagContents | str | Path) -> RunData:
     if interrupted:  # a stopped run may end between a publisher's messages: keep the common prefix
         err_s, cmd_s, jac_s = _common_prefix(notes, err_s, cmd_s, jac_s)
         js, tj_s = _common_prefix(notes, js, tj_s)[:2]
+    cmd_s = _drop_trailing_watchdog_zeros(notes, cmd_s, len(err_s))
     stamps = sorted(set(int(s) for s in err_s.header_stamps_ns))
     error = _keyed(err_s, 'vector')
     omega = _paired(err_s, cmd_s, 'data')

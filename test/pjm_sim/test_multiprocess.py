@@ -129,5 +129,8 @@ def test_four_processes_record_a_complete_bag(tmp_path: Path, observer) -> None:
     for topic in ('/pjm/error', '/joint_states', '/pjm/reference'):
         assert set(contents[topic].header_stamps_ns.tolist()) == expected, topic  # no step missing
     assert set(errors) == expected  # and the observer saw the same
+    from pjm_sim.analysis import analyse
+    _, report = analyse(bag)  # a bag from separate processes is analysed like a pjm run's
+    assert report['steps'] == steps + 1 and report['scenario'] == 'unknown'
     for name in procs:
         assert 'Traceback' not in logs[name].read_text(), report()
