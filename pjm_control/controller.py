@@ -27,9 +27,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pjm_control.errors import InvalidInputError, ParameterError
+from pjm_control.estimator import pjm_update
 from pjm_control.initialization import InitReport, initial_jacobian, validate_initial_jacobian
 from pjm_control.law import damped_pinv, saturate
-from pjm_control.estimator import pjm_update
 from pjm_control.params import ControllerParams
 
 __all__ = ['ControlOutput', 'PJMController']
@@ -82,6 +82,8 @@ class PJMController:
         self._frens = params.frens()
         self._eta = np.array(params.eta)
         self._omega0 = np.full(params.n_joints, params.omega_0)
+        self._inv_ts = 1.0 / params.sample_time
+        self._measured = params.omega_source == 'measured'
 
     def set_params(self, params: ControllerParams) -> None:
         """Switch to a new validated snapshot, keeping J_hat(k) and the step history.
@@ -137,33 +139,36 @@ class PJMController:
             InvalidInputError: non-finite or wrongly shaped input; the state is left unchanged.
         """
         p = self.params
-        q = _as_vector('q', q, p.n_joints)
+        q = _as_vector('q', q, p.n_joints)  # copies: kept as q(k-1), chi(k-1)
         chi = _as_vector('chi', chi, 3)
-        chi_d = _as_vector('chi_d', chi_d, 3)
-        nu_d = _ZERO3 if nu_d is None else _as_vector('nu_d', nu_d, 3)
+        chi_d = _as_view('chi_d', chi_d, 3)  # only read
+        nu_d = _ZERO3 if nu_d is None else _as_view('nu_d', nu_d, 3)
         first = self._q_prev is None
         J = self._J
         if not first:
-            inv_ts = 1.0 / p.sample_time
-            omega_m = (q - self._q_prev) * inv_ts if p.omega_source == 'measured' else self._omega_prev
+            inv_ts = self._inv_ts
+            omega_m = (q - self._q_prev) * inv_ts if self._measured else self._omega_prev
             J = pjm_update(J, omega_m, (chi - self._chi_prev) * inv_ts, eta=self._eta, mu=p.mu)
         error = chi - chi_d
         s = p.c1 * error + p.c2 * (error if first else self._e_prev)
         sx, sy, sz = s.tolist()
         f = self._frens
-        gains = np.array((f[0].gain(sx), f[1].gain(sy), f[2].gain(sz)))
+        kx, ky, kz = f[0].gain(sx), f[1].gain(sy), f[2].gain(sz)
+        gains = np.array((kx, ky, kz))
         if first:
             if not math.isfinite(float(q.sum()) + float(nu_d.sum()) + sx + sy + sz):
                 _raise_non_finite(q=q, chi=chi, chi_d=chi_d, nu_d=nu_d)
             omega = self._omega0.copy()
         else:
             # omega = -J^T (J J^T + xi I)^-1 (K_s e - nu_d), eqs. (32)-(34), via a 3x3 solve.
-            y0, y1, y2 = _solve_spd3((J @ J.T).tolist(), p.xi, (gains * error - nu_d).tolist())
+            ex, ey, ez = error.tolist()
+            nx, ny, nz = nu_d.tolist()
+            y0, y1, y2 = _solve_spd3((J @ J.T).tolist(), p.xi, (kx * ex - nx, ky * ey - ny, kz * ez - nz))
             # A non-finite input reaches s or y (through J, e or u; q directly, for omega_source
             # commanded): refuse it before any state changes.
             if not math.isfinite(sx + sy + sz + y0 + y1 + y2 + float(q.sum())):
                 _raise_non_finite(q=q, chi=chi, chi_d=chi_d, nu_d=nu_d)
-            omega = saturate(J.T @ np.array((y0, y1, y2)), p.omega_sat)
+            omega = saturate(np.array((y0, y1, y2)) @ J, p.omega_sat)
         J.flags.writeable = False
         self._J = J
         self._q_prev, self._chi_prev, self._e_prev, self._omega_prev = q, chi, error, omega
@@ -191,6 +196,13 @@ def _as_vector(name: str, value: FloatArray, size: int) -> FloatArray:
     return arr
 
 
+def _as_view(name: str, value: FloatArray, size: int) -> FloatArray:
+    arr = np.asarray(value, dtype=np.float64)  # no copy: the step only reads it
+    if arr.shape != (size,):
+        raise InvalidInputError(f'{name} must be a vector of {size} values, got shape {arr.shape}')
+    return arr
+
+
 def _raise_non_finite(**vectors: FloatArray) -> None:
     for name, arr in vectors.items():
         bad = np.flatnonzero(~np.isfinite(arr))
@@ -200,7 +212,7 @@ def _raise_non_finite(**vectors: FloatArray) -> None:
     raise InvalidInputError('the step overflowed to non-finite values; check the input scale')
 
 
-def _solve_spd3(A: list[list[float]], xi: float, u: list[float]) -> tuple[float, float, float]:
+def _solve_spd3(A: list[list[float]], xi: float, u: tuple[float, float, float]) -> tuple[float, float, float]:
     """Solve (A + xi I) y = -u for a symmetric 3x3 A by the adjugate (Cramer's rule).
 
     Returns ``-y`` so that ``J.T @ result`` is the command of eq. (32).
