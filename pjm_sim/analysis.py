@@ -26,13 +26,12 @@ from pjm_control.errors import ParameterError
 from pjm_control.estimator import p_deviation
 from pjm_control.law import damped_pinv
 from pjm_control.parameters import parse_ros_yaml
-from pjm_sim.config import RunConfig
+from pjm_sim.config import META_ENGINE, META_INIT, META_INTERRUPTED, META_PARAMS, META_WALL, RunConfig
 from pjm_sim.recording import BagContents, TopicSeries, read_bag
 
 __all__ = ['AnalysisError', 'RunData', 'analyse', 'load_run', 'metrics']
 
 FloatArray = NDArray[np.float64]
-META_PARAMS = 'pjm/params.yaml'
 REQUIRED = ('/pjm/error', '/velocity_controller/commands', '/joint_states', '/ee_pose', '/pjm/reference')
 
 
@@ -132,7 +131,7 @@ def load_run(bag: BagContents | str | Path) -> RunData:
                                 f'(record the interface topics, see README)')
     notes: list[str] = []
     config, has_params = _config_from(dict(contents.custom_metadata), notes)
-    interrupted = contents.custom_metadata.get('pjm/interrupted') == 'true'
+    interrupted = contents.custom_metadata.get(META_INTERRUPTED) == 'true'
     err_s, js = contents['/pjm/error'], contents['/joint_states']
     cmd_s = contents['/velocity_controller/commands']
     jac_s = contents['/pjm/jacobian'] if '/pjm/jacobian' in contents else None
@@ -237,12 +236,12 @@ def metrics(data: RunData, *, tolerance: float = 0.01) -> dict[str, Any]:
     rms = np.sqrt(np.mean(data.error[half] ** 2, axis=0))
     sat = cfg.controller.omega_sat
     est = estimation_series(data)
-    wall = _float_or_none(data.metadata.get('pjm/wall_time_s'))
+    wall = _float_or_none(data.metadata.get(META_WALL))
     duration = float(t[-1] - t[0])
     out: dict[str, Any] = {
         'scenario': scenario,
-        'engine': data.metadata.get('pjm/engine', 'unknown'),
-        'init': data.metadata.get('pjm/init', cfg.controller.init_method if data.has_params else 'unknown'),
+        'engine': data.metadata.get(META_ENGINE, 'unknown'),
+        'init': data.metadata.get(META_INIT, cfg.controller.init_method if data.has_params else 'unknown'),
         'sample_time_s': ts,
         'duration_s': duration,
         'settling_tolerance_m': tolerance,
@@ -259,7 +258,7 @@ def metrics(data: RunData, *, tolerance: float = 0.01) -> dict[str, Any]:
         'reference_step_time_s': t_step,
         'settling_time_after_step_s': _axes([None if s is None else round(s - t_step, 9) for s in settle]),
         'steps': int(t.size),
-        'interrupted': data.metadata.get('pjm/interrupted', 'false') == 'true',
+        'interrupted': data.metadata.get(META_INTERRUPTED, 'false') == 'true',
         'notes': list(data.notes),
     }
     return out

@@ -37,7 +37,12 @@ from pjm_control.parameters import (
 from pjm_control.params import CONTROLLER_NODE, CONTROLLER_NODE_PARAMS, ControllerParams
 
 __all__ = [
+    'META_ENGINE',
+    'META_INIT',
+    'META_INTERRUPTED',
     'META_PARAMS',
+    'META_STEPS',
+    'META_WALL',
     'NODE_ONLY_KEYS',
     'RECORDER_NODE',
     'REFERENCE_NODE',
@@ -54,8 +59,14 @@ REFERENCE_NODE = 'pjm_reference'
 RECORDER_NODE = 'pjm_recorder'
 SCENARIOS = ('regulation', 'disturbance', 'circle')
 _POS = {'low': 0.0, 'low_open': True}
+# Custom-metadata keys of a recorded run: what the analysis needs beyond the topics.
 META_PARAMS = 'pjm/params.yaml'
-"""Custom-metadata key of the effective parameters in a bag."""
+"""The effective parameters (all four node sections)."""
+META_ENGINE = 'pjm/engine'
+META_INIT = 'pjm/init'
+META_WALL = 'pjm/wall_time_s'
+META_STEPS = 'pjm/steps'
+META_INTERRUPTED = 'pjm/interrupted'
 
 
 class _Params:

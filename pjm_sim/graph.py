@@ -45,7 +45,8 @@ from pjm_sim.nodes.reference import ReferenceNode
 from pjm_sim.nodes.sim import NODE_PARAMS as SIM_PARAMS
 from pjm_sim.nodes.sim import SimNode
 from pjm_sim.recording import BagExistsError
-from pjm_sim.runner import META_INTERRUPTED, META_STEPS, META_WALL, RunError, check_joint_names, check_sample_times
+from pjm_sim.config import META_INTERRUPTED, META_STEPS, META_WALL
+from pjm_sim.runner import RunError, check_joint_names, check_sample_times
 
 __all__ = ['GraphResult', 'graph_overrides', 'run_graph']
 

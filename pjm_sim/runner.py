@@ -29,7 +29,16 @@ from pathlib import Path
 import numpy as np
 
 from pjm_control.controller import PJMController
-from pjm_sim.config import RunConfig, SimParams
+from pjm_sim.config import (
+    META_ENGINE,
+    META_INIT,
+    META_INTERRUPTED,
+    META_PARAMS,
+    META_STEPS,
+    META_WALL,
+    RunConfig,
+    SimParams,
+)
 from pjm_sim.plant import InvalidConfigError, SimConfig, Simulator
 from pjm_sim.recording import BagWriter, MessageFactory
 from pjm_sim.scenarios import make_reference
@@ -54,12 +63,6 @@ __all__ = [
 
 ENGINES = ('ros', 'core')
 INIT_CHOICES = ('paper', 'paper_literal', 'zero', 'random', 'true')
-META_PARAMS = 'pjm/params.yaml'
-META_ENGINE = 'pjm/engine'
-META_INIT = 'pjm/init'
-META_WALL = 'pjm/wall_time_s'
-META_STEPS = 'pjm/steps'
-META_INTERRUPTED = 'pjm/interrupted'
 
 
 class RunError(Exception):
