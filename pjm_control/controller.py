@@ -141,8 +141,8 @@ class PJMController:
         p = self.params
         q = _as_vector('q', q, p.n_joints)  # copies: kept as q(k-1), chi(k-1)
         chi = _as_vector('chi', chi, 3)
-        chi_d = _as_view('chi_d', chi_d, 3)  # only read
-        nu_d = _ZERO3 if nu_d is None else _as_view('nu_d', nu_d, 3)
+        chi_d = _as_vector('chi_d', chi_d, 3, copy=False)  # only read
+        nu_d = _ZERO3 if nu_d is None else _as_vector('nu_d', nu_d, 3, copy=False)
         first = self._q_prev is None
         J = self._J
         if not first:
@@ -189,15 +189,9 @@ _ZERO3 = np.zeros(3)
 _ZERO3.flags.writeable = False
 
 
-def _as_vector(name: str, value: FloatArray, size: int) -> FloatArray:
-    arr = np.array(value, dtype=np.float64)  # a copy: the caller may reuse its buffer
-    if arr.shape != (size,):
-        raise InvalidInputError(f'{name} must be a vector of {size} values, got shape {arr.shape}')
-    return arr
-
-
-def _as_view(name: str, value: FloatArray, size: int) -> FloatArray:
-    arr = np.asarray(value, dtype=np.float64)  # no copy: the step only reads it
+def _as_vector(name: str, value: FloatArray, size: int, *, copy: bool = True) -> FloatArray:
+    # A copy for what the controller keeps (the caller may reuse its buffer); a view otherwise.
+    arr = np.array(value, dtype=np.float64) if copy else np.asarray(value, dtype=np.float64)
     if arr.shape != (size,):
         raise InvalidInputError(f'{name} must be a vector of {size} values, got shape {arr.shape}')
     return arr

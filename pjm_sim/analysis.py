@@ -81,6 +81,12 @@ def _paired(stamped: TopicSeries, plain: TopicSeries, field_path: str) -> dict[i
     return {int(s): values[i] for i, s in enumerate(stamped.header_stamps_ns)}
 
 
+def _head(series: TopicSeries, n: int) -> TopicSeries:
+    """The first n messages of a series."""
+    return TopicSeries(series.topic, series.msgtype, series.stamps_ns[:n], series.header_stamps_ns[:n],
+                       series.messages[:n])
+
+
 def _drop_trailing_watchdog_zeros(notes: list[str], cmd: TopicSeries, steps: int) -> TopicSeries:
     """The controller's stale-input watchdog publishes one zero command and no step outputs, e.g.
     after the plant stopped at the end of a run: such trailing zeros pair with no step."""
@@ -90,8 +96,7 @@ def _drop_trailing_watchdog_zeros(notes: list[str], cmd: TopicSeries, steps: int
     if not all(not np.any(np.asarray(m.data)) for m in extra):
         return cmd
     notes.append(f'{len(extra)} zero command(s) after the last step (stale-input watchdog) not paired')
-    return TopicSeries(cmd.topic, cmd.msgtype, cmd.stamps_ns[:steps], cmd.header_stamps_ns[:steps],
-                       cmd.messages[:steps])
+    return _head(cmd, steps)
 
 
 def _common_prefix(notes: list[str], *series: TopicSeries | None) -> list[TopicSeries | None]:
@@ -101,7 +106,7 @@ def _common_prefix(notes: list[str], *series: TopicSeries | None) -> list[TopicS
     for x in series:
         if x is not None and len(x) > n:
             notes.append(f'{x.topic}: {len(x) - n} message(s) after the interruption dropped to pair it')
-            x = TopicSeries(x.topic, x.msgtype, x.stamps_ns[:n], x.header_stamps_ns[:n], x.messages[:n])
+            x = _head(x, n)
         out.append(x)
     return out
 

@@ -133,9 +133,13 @@ def _summary(report: dict[str, Any], out: Path) -> str:
     return '\n'.join(rows)
 
 
+def _check_tolerance(tolerance: float) -> None:
+    if not (tolerance > 0.0 and math.isfinite(tolerance)):
+        raise RunError(f'--tolerance {tolerance!r}: give a settling tolerance > 0 in metres')
+
+
 def _run(args: argparse.Namespace) -> int:
-    if not (args.tolerance > 0.0 and math.isfinite(args.tolerance)):
-        raise RunError(f'--tolerance {args.tolerance!r}: give a settling tolerance > 0 in metres')
+    _check_tolerance(args.tolerance)
     config = _config(args)
     out = _out_dir(args)
     preflight(config)
@@ -165,8 +169,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    if not (args.tolerance > 0.0 and math.isfinite(args.tolerance)):
-        raise RunError(f'--tolerance {args.tolerance!r}: give a settling tolerance > 0 in metres')
+    _check_tolerance(args.tolerance)
     path: Path = args.path
     if (path / 'bag').is_dir():
         bag, out = path / 'bag', args.out or path

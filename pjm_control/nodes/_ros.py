@@ -19,7 +19,6 @@ This module imports only rclpy, messages, numpy and :mod:`pjm_control` (never :m
 from __future__ import annotations
 
 import array
-import math
 import signal
 import sys
 from collections.abc import Callable, Iterable, Mapping
@@ -54,7 +53,6 @@ __all__ = [
     'check_changes',
     'declare_snapshot',
     'descriptor_of',
-    'finite',
     'float_array',
     'matrix_layout',
     'matrix_msg',
@@ -302,10 +300,6 @@ def matrix_msg(m: Any) -> Float64MultiArray:
     rows, cols = a.shape
     return Float64MultiArray(layout=matrix_layout(rows, cols), data=float_array(a))
 
-
-def finite(values: Iterable[float]) -> bool:
-    """Whether every value is finite."""
-    return all(math.isfinite(v) for v in values)
 
 
 # --------------------------------------------------------------------------- main()
