@@ -23,3 +23,9 @@ def test_two_commands_and_ci():
     makefile = (ROOT / 'Makefile').read_text()
     assert '\ntest:' in makefile and '\ndemo:' in makefile
     assert 'make test' in (ROOT / '.ci' / 'run').read_text()
+
+
+def test_interface_table_is_the_interface_module():
+    from pjm_control.interface import interface_table
+
+    assert interface_table() in (ROOT / 'README.md').read_text(), 'README interface table is stale'

@@ -1,0 +1,244 @@
+"""The interface contract of the pjm nodes, ROS-free: topics, message layouts, QoS and stamps.
+
+Every node, both engines, the recorder, the analysis and the tests take topic names, types,
+array layouts, QoS and the stamp rule from here; the README's interface table is generated
+from :data:`TOPICS` (and a test keeps it so). The rclpy side (QoS profiles, messages) is built
+from these values in :mod:`pjm_control.nodes._ros`; the rosbags side in
+:mod:`pjm_sim.recording`.
+
+Stamp rule: state k of a run with sample time Ts is stamped :func:`step_stamp_ns` ``(k, Ts)`` =
+``round(k Ts 1e9)`` ns, every message derived from that state carries the same stamp, and the
+reference is evaluated at :func:`step_time` of that stamp (= k Ts exactly), so that the node graph
+and the ROS-free engine give bit-identical runs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = [
+    'CLOCK',
+    'COMMANDS',
+    'EE_POSE',
+    'ERROR',
+    'FREN_INPUT',
+    'GAINS',
+    'JACOBIAN',
+    'JOINT_STATES',
+    'MATRIX_DIM_LABELS',
+    'NS_PER_S',
+    'QOS_COMMAND',
+    'QOS_PUBLISH',
+    'QOS_RECORD',
+    'QOS_STATE',
+    'REFERENCE',
+    'REFERENCE_VELOCITY',
+    'STATE_TOPICS',
+    'TOPICS',
+    'TRUE_JACOBIAN',
+    'VECTOR_DIM_LABEL',
+    'ArrayDim',
+    'QosSpec',
+    'Topic',
+    'interface_table',
+    'layout_shape',
+    'matrix_layout',
+    'ns_to_time',
+    'step_stamp_ns',
+    'step_time',
+    'time_to_ns',
+    'topic',
+    'vector_layout',
+]
+
+NS_PER_S = 1_000_000_000
+
+
+@dataclass(frozen=True)
+class QosSpec:
+    """A QoS profile as data (keep-last history, volatile durability).
+
+    Attributes:
+        depth: History depth.
+        reliable: Reliable (True) or best effort (False).
+    """
+
+    depth: int
+    reliable: bool
+
+    def best_effort(self) -> QosSpec:
+        """The same depth, best effort."""
+        return QosSpec(self.depth, reliable=False)
+
+
+QOS_PUBLISH = QosSpec(100, reliable=True)
+"""Every publisher of the pjm nodes."""
+QOS_STATE = QosSpec(100, reliable=False)
+"""State subscriptions (/joint_states, /ee_pose): best effort, so they match any driver."""
+QOS_COMMAND = QosSpec(100, reliable=True)
+"""Command and reference subscriptions."""
+QOS_RECORD = QosSpec(1000, reliable=True)
+"""Recorder subscriptions (deep, so a busy recorder loses nothing)."""
+
+
+@dataclass(frozen=True)
+class Topic:
+    """One topic of the interface.
+
+    Attributes:
+        name: Absolute default name (nodes use it relative, so it follows a namespace).
+        msgtype: ROS 2 type, ``pkg/msg/Name``.
+        publisher: The pjm node that publishes it.
+        meaning: One line for users.
+        stamped: The message has a header stamped with the state's stamp.
+    """
+
+    name: str
+    msgtype: str
+    publisher: str
+    meaning: str
+    stamped: bool = True
+
+    @property
+    def relative(self) -> str:
+        """The name without its leading slash, as the nodes create it."""
+        return self.name.lstrip('/')
+
+
+_SIM, _CTRL, _REF = 'pjm_sim', 'pjm_controller', 'pjm_reference'
+
+CLOCK = '/clock'
+JOINT_STATES = '/joint_states'
+EE_POSE = '/ee_pose'
+TRUE_JACOBIAN = '/pjm/true_jacobian'
+COMMANDS = '/velocity_controller/commands'
+JACOBIAN = '/pjm/jacobian'
+ERROR = '/pjm/error'
+GAINS = '/pjm/gains'
+FREN_INPUT = '/pjm/fren_input'
+REFERENCE = '/pjm/reference'
+REFERENCE_VELOCITY = '/pjm/reference_velocity'
+
+TOPICS: tuple[Topic, ...] = (
+    Topic(CLOCK, 'rosgraph_msgs/msg/Clock', _SIM, 'sim time', stamped=False),
+    Topic(JOINT_STATES, 'sensor_msgs/msg/JointState', _SIM,
+          'every movable joint of the robot (youBot: `base_x, base_y, base_yaw, arm_joint_1..5`): position, '
+          'velocity'),
+    Topic(EE_POSE, 'geometry_msgs/msg/PoseStamped', _SIM, 'end-effector pose, frame `odom`'),
+    Topic(TRUE_JACOBIAN, 'std_msgs/msg/Float64MultiArray', _SIM,
+          'ground-truth 3 x n Jacobian, dims rows(3) x cols(n), row-major; diagnostics only', stamped=False),
+    Topic(COMMANDS, 'std_msgs/msg/Float64MultiArray', _CTRL,
+          'n joint velocities in `joint_names` order (ros2_control JointGroupVelocityController)',
+          stamped=False),
+    Topic(JACOBIAN, 'std_msgs/msg/Float64MultiArray', _CTRL, 'J_hat(k) after the update at step k, same layout',
+          stamped=False),
+    Topic(ERROR, 'geometry_msgs/msg/Vector3Stamped', _CTRL, 'e(k) = chi(k) - chi_d(k)'),
+    Topic(GAINS, 'geometry_msgs/msg/Vector3Stamped', _CTRL, 'K_sx, K_sy, K_sz'),
+    Topic(FREN_INPUT, 'geometry_msgs/msg/Vector3Stamped', _CTRL, 's_x, s_y, s_z'),
+    Topic(REFERENCE, 'geometry_msgs/msg/PointStamped', _REF, 'chi_d(k)'),
+    Topic(REFERENCE_VELOCITY, 'geometry_msgs/msg/Vector3Stamped', _REF, 'nu_d(k), same stamp as chi_d'),
+)
+"""The topics of the experiment, in the order the README lists them."""
+
+STATE_TOPICS = (JOINT_STATES, EE_POSE)
+"""The driver's state topics (what a best-effort robot driver publishes)."""
+
+_BY_NAME = {t.name: t for t in TOPICS}
+
+
+def topic(name: str) -> Topic:
+    """The interface topic called ``name`` (absolute).
+
+    Raises:
+        KeyError: ``name`` is not an interface topic (the message lists them).
+    """
+    try:
+        return _BY_NAME[name]
+    except KeyError:
+        raise KeyError(f'{name!r} is not an interface topic; use one of {", ".join(_BY_NAME)}') from None
+
+
+# --------------------------------------------------------------------------- array layouts
+
+VECTOR_DIM_LABEL = 'joints'
+"""Dimension label of a vector in a ``Float64MultiArray``."""
+MATRIX_DIM_LABELS = ('rows', 'cols')
+"""Dimension labels of a row-major matrix in a ``Float64MultiArray``."""
+
+
+@dataclass(frozen=True)
+class ArrayDim:
+    """One ``std_msgs/MultiArrayDimension``: label, size, stride."""
+
+    label: str
+    size: int
+    stride: int
+
+
+def vector_layout(n: int) -> tuple[ArrayDim, ...]:
+    """Layout of a vector of ``n`` values: one dimension ``('joints', n, n)``."""
+    return (ArrayDim(VECTOR_DIM_LABEL, n, n),)
+
+
+def matrix_layout(rows: int, cols: int) -> tuple[ArrayDim, ...]:
+    """Layout of a row-major matrix: ``('rows', rows, rows cols), ('cols', cols, cols)``."""
+    return (ArrayDim(MATRIX_DIM_LABELS[0], rows, rows * cols), ArrayDim(MATRIX_DIM_LABELS[1], cols, cols))
+
+
+def layout_shape(dims: tuple[ArrayDim, ...] | list[ArrayDim], length: int) -> tuple[int, ...]:
+    """The array shape a layout describes, checked against the data length.
+
+    An empty layout is a flat vector of ``length`` values (a foreign publisher's commands).
+
+    Raises:
+        ValueError: the layout is not one of :func:`vector_layout` / :func:`matrix_layout` shapes
+            or does not match ``length``.
+    """
+    if not dims:
+        return (length,)
+    shape = tuple(int(d.size) for d in dims)
+    expected = vector_layout(shape[0]) if len(shape) == 1 else matrix_layout(*shape) if len(shape) == 2 else None
+    got = tuple(ArrayDim(d.label, int(d.size), int(d.stride)) for d in dims)
+    if expected is None or got != expected:
+        raise ValueError(f'layout {[(d.label, d.size, d.stride) for d in got]} is neither a vector '
+                         f"('joints', n, n) nor a row-major matrix ('rows', r, r*c), ('cols', c, c)")
+    size = 1
+    for s in shape:
+        size *= s
+    if size != length:
+        raise ValueError(f'layout {shape} needs {size} values, the message has {length}')
+    return shape
+
+
+# --------------------------------------------------------------------------- stamps
+
+def step_stamp_ns(k: int, sample_time: float) -> int:
+    """Stamp of state ``k``: ``round(k Ts 1e9)`` ns (the same in both engines)."""
+    return int(round(k * sample_time * 1e9))
+
+
+def step_time(stamp_ns: int, sample_time: float) -> float:
+    """Reference time of a state stamped ``stamp_ns``: ``k Ts`` with ``k = round(stamp / (Ts 1e9))``.
+
+    With ``sample_time`` 0 (a driver without a fixed rate) it is the stamp in seconds.
+    """
+    if sample_time > 0.0:
+        return round(stamp_ns / (sample_time * 1e9)) * sample_time
+    return stamp_ns * 1e-9
+
+
+def time_to_ns(sec: int, nanosec: int) -> int:
+    """Nanoseconds of a ``builtin_interfaces/Time`` given as ``(sec, nanosec)``."""
+    return int(sec) * NS_PER_S + int(nanosec)
+
+
+def ns_to_time(ns: int) -> tuple[int, int]:
+    """``(sec, nanosec)`` of ``ns`` nanoseconds (``nanosec`` in [0, 1e9))."""
+    return divmod(int(ns), NS_PER_S)
+
+
+def interface_table() -> str:
+    """The README's interface table (Markdown)."""
+    rows = ['| topic | type | from | meaning |', '|---|---|---|---|']
+    rows += [f'| {t.name} | {t.msgtype} | {t.publisher} | {t.meaning} |' for t in TOPICS]
+    return '\n'.join(rows)
