@@ -5,12 +5,8 @@ PYTHON ?= python3
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
-# DDS stays on this host; a run-unique domain unless the caller chose one.
-export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
-ifndef ROS_DOMAIN_ID
-export ROS_DOMAIN_ID := $(shell echo $$(( $$$$ % 90 + 10 )))
-endif
-export ROS_PYTHON_CHECK_FIELDS ?= 1
+# DDS stays on this host: the test suite (test/conftest.py) and `pjm run` choose the discovery
+# range and a run-unique domain in one place, pjm_sim.engines.common.local_dds_environment.
 RUN_DIR ?= runs/demo-$(shell date +%Y%m%d-%H%M%S)
 
 .PHONY: test demo venv bench clean

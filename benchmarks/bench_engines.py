@@ -14,7 +14,8 @@ import tempfile
 from pathlib import Path
 
 from pjm_sim.config import RunConfig
-from pjm_sim.runner import ensure_local_dds, metadata_for, run_core
+from pjm_sim.engines import local_dds_environment, metadata_for
+from pjm_sim.engines.core import run_core
 
 
 def main() -> None:
@@ -23,15 +24,15 @@ def main() -> None:
     parser.add_argument('--duration', type=float, default=5.0)
     parser.add_argument('--json', action='store_true')
     args = parser.parse_args()
-    ensure_local_dds()
-    from pjm_sim.graph import run_graph
+    local_dds_environment()
+    from pjm_sim.engines.ros import run_ros
 
     base = RunConfig()
     config = RunConfig(base.sim, base.controller, base.scenario.replace(duration=args.duration), base.recorder)
     meta = metadata_for(config, engine='bench', init='paper')
     with tempfile.TemporaryDirectory() as tmp:
         core = run_core(config, Path(tmp) / 'core', metadata=meta)
-        ros = run_graph(config, Path(tmp) / 'ros', metadata=meta)
+        ros = run_ros(config, Path(tmp) / 'ros', metadata=meta)
     out = {'core_steps_per_s': core.steps / core.wall_time_s, 'ros_steps_per_s': ros.steps / ros.wall_time_s,
            'core_real_time_factor': core.sim_time_s / core.wall_time_s,
            'ros_real_time_factor': ros.sim_time_s / ros.wall_time_s}

@@ -4,7 +4,8 @@
 
 Parameters come from share/pjm_youbot/config: pjm_sim.yaml, pjm_controller.yaml,
 pjm_reference.yaml overlaid by <scenario>.yaml, pjm_recorder.yaml. The controller, reference
-and recorder run on the simulator's clock (use_sim_time true); the simulator runs in lockstep
+and recorder run on the simulator's clock (use_sim_time true); the controller (a lifecycle node)
+configures and activates itself (autostart); the simulator runs in lockstep
 without a duration limit and, when recording, starts once the recorder listens (stop with
 Ctrl-C; the recorder closes its bag on the way out).
 """
@@ -37,7 +38,7 @@ def generate_launch_description():
              parameters=[os.path.join(config, 'pjm_sim.yaml'),
                          {'wait_for_recorder': LaunchConfiguration('record')}]),
         Node(package='pjm_youbot', executable='pjm_controller', name='pjm_controller', output='screen',
-             parameters=[os.path.join(config, 'pjm_controller.yaml'), {'use_sim_time': True}]),
+             parameters=[os.path.join(config, 'pjm_controller.yaml'), {'use_sim_time': True, 'autostart': True}]),
         Node(package='pjm_youbot', executable='pjm_reference', name='pjm_reference', output='screen',
              parameters=[os.path.join(config, 'pjm_reference.yaml'), scenario_file,
                          {'use_sim_time': True}]),

@@ -70,6 +70,10 @@ class QosSpec:
         """The same depth, best effort."""
         return QosSpec(self.depth, reliable=False)
 
+    def reliable_copy(self) -> QosSpec:
+        """The same depth, reliable (where nothing may be lost, e.g. the in-process graph)."""
+        return QosSpec(self.depth, reliable=True)
+
 
 QOS_PUBLISH = QosSpec(100, reliable=True)
 """Every publisher of the pjm nodes."""

@@ -48,6 +48,8 @@ CONTROLLER_NODE_PARAMS: dict[str, tuple[Any, ParamSpec]] = {
     'state_timeout': (0.5, ParamSpec(
         'double', 'Wall time without a control step after which zero velocity is commanded', 's',
         low=0.0, low_open=True)),
+    'autostart': (False, ParamSpec(
+        'bool', 'Configure and activate the lifecycle node at start-up')),
 }
 """Node-only parameters (not part of the ROS-free ControllerParams)."""
 

@@ -8,11 +8,13 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import signal
 import sys
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -21,17 +23,7 @@ from pjm_sim.analysis import AnalysisError
 from pjm_sim.config import SCENARIOS, RunConfig
 from pjm_sim.plant import SimulatorError
 from pjm_sim.recording import RecordingError
-from pjm_sim.runner import (
-    ENGINES,
-    INIT_CHOICES,
-    RunError,
-    apply_init,
-    ensure_local_dds,
-    metadata_for,
-    preflight,
-    run_core,
-    sigint_sets,
-)
+from pjm_sim.engines import ENGINES, INIT_CHOICES, RunError, apply_init, metadata_for, preflight, run
 
 __all__ = ['main']
 
@@ -59,6 +51,25 @@ class Progress:
             self.stream.write(f'{self.label}: {pct}%\n')
         self.last = pct
         self.stream.flush()
+
+
+@contextlib.contextmanager
+def sigint_sets(stop: threading.Event) -> Iterator[threading.Event]:
+    """Inside the block, the first Ctrl-C only sets ``stop`` (the engines end between steps, so no
+    KeyboardInterrupt lands mid-write); a second one interrupts as usual."""
+    if threading.current_thread() is not threading.main_thread():
+        yield stop
+        return
+
+    def handler(signum: int, frame: object) -> None:
+        stop.set()
+        signal.signal(signal.SIGINT, previous)
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield stop
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -148,17 +159,8 @@ def _run(args: argparse.Namespace) -> int:
     bag = out / 'bag'
     metadata = metadata_for(config, engine=args.engine, init=args.init)
     progress = Progress(sys.stderr, f'{args.scenario} ({args.engine})')
-    if args.engine == 'core':
-        engine = run_core
-    else:
-        ensure_local_dds()
-        try:
-            from pjm_sim.graph import run_graph as engine
-        except ImportError as exc:
-            raise RunError(f'--engine ros needs rclpy ({exc}): install .[ros], source ROS 2, '
-                           f'or use --engine core') from exc
     with sigint_sets(threading.Event()) as stop:
-        result = engine(config, bag, metadata=metadata, progress=progress, stop=stop)
+        result = run(args.engine, config, bag, metadata=metadata, progress=progress, stop=stop)
     from pjm_sim.report import write_report
     report = write_report(bag, out, tolerance=args.tolerance)
     print(_summary(report, out))

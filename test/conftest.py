@@ -1,15 +1,16 @@
 """Test-wide environment: DDS on this host only, a run-unique domain, strict message fields.
 
-Set before any test imports rclpy. A user's own ROS_AUTOMATIC_DISCOVERY_RANGE or ROS_DOMAIN_ID
-is respected.
+Set before any test imports rclpy, by the package's one DDS-environment function (a user's own
+ROS_AUTOMATIC_DISCOVERY_RANGE or ROS_DOMAIN_ID is respected).
 """
 
 from __future__ import annotations
 
 import os
 
-os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-os.environ.setdefault('ROS_DOMAIN_ID', str(10 + os.getpid() % 90))
+from pjm_sim.engines.common import local_dds_environment
+
+local_dds_environment()
 os.environ['ROS_PYTHON_CHECK_FIELDS'] = '1'
 
-from ros_harness import ros  # noqa: E402, F401 # pyflakes: ignore - the fresh-Context fixture
+from ros_harness import ros  # noqa: E402, F401 - the fresh-Context fixture

@@ -1,25 +1,14 @@
-"""rclpy helpers shared by every pjm node (the controller's and the simulator's).
+"""rclpy helpers shared by every pjm node: parameters, QoS, messages and ``main()``.
 
-* Parameters: each field of a parameter dataclass (:mod:`pjm_control.parameters`) is declared
-  from its :class:`ParamSpec` with a ``ParameterDescriptor`` (description with unit and
-  equation, a range when both bounds exist, the remaining rules as ``additional_constraints``),
-  and read back as ONE validated, immutable snapshot. Any error -- a wrong type in a params
-  file, an out-of-range value, an unknown key -- becomes a :class:`ParameterError` naming the key.
-* QoS: reliable publishers; best-effort state subscriptions (they also match a best-effort
-  driver); reliable command/reference subscriptions.
-* Messages from numpy, with the ``Float64MultiArray`` layout of
-  :func:`pjm_sim.recording.array_layout` (vector: ``('joints', n, n)``; matrix:
-  ``('rows', r, r*c), ('cols', c, c)``, row-major), so that the rclpy nodes and the ROS-free
-  engine record the same messages.
-* :func:`run_node`: the Jazzy ``main()`` of every node.
-
-This module imports only rclpy, messages, numpy and :mod:`pjm_control` (never :mod:`pjm_sim`).
+Everything here turns a ROS-free fact into its rclpy form: parameter specs
+(:mod:`pjm_control.parameters`) into declarations and one validated snapshot, interface QoS and
+array layouts (:mod:`pjm_control.interface`) into ``QoSProfile`` and ``Float64MultiArray``.
+It imports rclpy, messages, numpy and :mod:`pjm_control`, never :mod:`pjm_sim`.
 """
 
 from __future__ import annotations
 
 import array
-import signal
 import sys
 from collections.abc import Callable, Iterable, Mapping
 from typing import Any
@@ -27,6 +16,7 @@ from typing import Any
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Vector3
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import (
@@ -41,50 +31,33 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
 from pjm_control.errors import ParameterError
+from pjm_control.interface import ArrayDim, QosSpec, matrix_layout, ns_to_time, time_to_ns, vector_layout
 from pjm_control.parameters import ParamSpec, specs_of
 
 __all__ = [
-    'COMMAND_QOS',
-    'PUBLISH_QOS',
-    'RECORD_BEST_EFFORT_QOS',
-    'RECORD_QOS',
-    'RELIABLE_STATE_QOS',
-    'STATE_QOS',
     'check_changes',
     'declare_snapshot',
     'descriptor_of',
     'float_array',
-    'matrix_layout',
+    'layout_msg',
     'matrix_msg',
     'overrides_of',
-    'run_node',
+    'qos_profile',
+    'spin_node',
     'stamp_msg',
     'stamp_ns',
     'steady_clock',
-    'vector_layout',
+    'vector3',
     'vector_msg',
 ]
 
-NS_PER_S = 1_000_000_000
 
-
-def _qos(depth: int, reliability: ReliabilityPolicy) -> QoSProfile:
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=reliability,
+def qos_profile(spec: QosSpec) -> QoSProfile:
+    """The rclpy profile of an interface QoS (keep-last, volatile)."""
+    reliability = ReliabilityPolicy.RELIABLE if spec.reliable else ReliabilityPolicy.BEST_EFFORT
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=spec.depth, reliability=reliability,
                       durability=DurabilityPolicy.VOLATILE)
 
-
-PUBLISH_QOS = _qos(100, ReliabilityPolicy.RELIABLE)
-"""Every publisher: reliable, volatile, keep-last 100."""
-STATE_QOS = _qos(100, ReliabilityPolicy.BEST_EFFORT)
-"""State subscriptions (/joint_states, /ee_pose): best effort, matches any driver."""
-RELIABLE_STATE_QOS = _qos(100, ReliabilityPolicy.RELIABLE)
-"""State subscriptions where nothing may be lost (the in-process graph)."""
-COMMAND_QOS = _qos(100, ReliabilityPolicy.RELIABLE)
-"""Command and reference subscriptions: reliable."""
-RECORD_QOS = _qos(1000, ReliabilityPolicy.RELIABLE)
-"""Recorder subscriptions: reliable, deep."""
-RECORD_BEST_EFFORT_QOS = _qos(1000, ReliabilityPolicy.BEST_EFFORT)
-"""Recorder state subscriptions that must match a best-effort driver."""
 
 _TYPES = {
     'double': Parameter.Type.DOUBLE,
@@ -263,13 +236,13 @@ def check_changes(cls: type, current: Any, params: Iterable[Parameter],
 
 def stamp_msg(ns: int) -> Time:
     """``builtin_interfaces/Time`` of ``ns`` nanoseconds."""
-    sec, nanosec = divmod(int(ns), NS_PER_S)
+    sec, nanosec = ns_to_time(ns)
     return Time(sec=sec, nanosec=nanosec)
 
 
 def stamp_ns(stamp: Time) -> int:
     """Nanoseconds of a ``builtin_interfaces/Time``."""
-    return stamp.sec * NS_PER_S + stamp.nanosec
+    return time_to_ns(stamp.sec, stamp.nanosec)
 
 
 def float_array(values: Any) -> array.array:
@@ -277,79 +250,60 @@ def float_array(values: Any) -> array.array:
     return array.array('d', np.ascontiguousarray(values, dtype=np.float64).tobytes())
 
 
-def vector_layout(n: int) -> MultiArrayLayout:
-    """Layout of a vector of ``n``: one dimension ``('joints', n, n)``."""
-    return MultiArrayLayout(dim=[MultiArrayDimension(label='joints', size=n, stride=n)], data_offset=0)
-
-
-def matrix_layout(rows: int, cols: int) -> MultiArrayLayout:
-    """Layout of a row-major ``rows x cols`` matrix: ``('rows', rows, rows*cols), ('cols', cols, cols)``."""
-    return MultiArrayLayout(dim=[MultiArrayDimension(label='rows', size=rows, stride=rows * cols),
-                                 MultiArrayDimension(label='cols', size=cols, stride=cols)], data_offset=0)
+def layout_msg(dims: Iterable[ArrayDim]) -> MultiArrayLayout:
+    """The ``std_msgs/MultiArrayLayout`` of an interface layout."""
+    return MultiArrayLayout(dim=[MultiArrayDimension(label=d.label, size=d.size, stride=d.stride) for d in dims],
+                            data_offset=0)
 
 
 def vector_msg(v: Any) -> Float64MultiArray:
     """A ``Float64MultiArray`` holding a vector (e.g. joint velocities)."""
     a = np.asarray(v, dtype=np.float64).reshape(-1)
-    return Float64MultiArray(layout=vector_layout(a.shape[0]), data=float_array(a))
+    return Float64MultiArray(layout=layout_msg(vector_layout(a.shape[0])), data=float_array(a))
 
 
 def matrix_msg(m: Any) -> Float64MultiArray:
     """A ``Float64MultiArray`` holding a matrix (e.g. a 3 x n Jacobian), row-major."""
     a = np.asarray(m, dtype=np.float64)
-    rows, cols = a.shape
-    return Float64MultiArray(layout=matrix_layout(rows, cols), data=float_array(a))
+    return Float64MultiArray(layout=layout_msg(matrix_layout(*a.shape)), data=float_array(a))
 
+
+def vector3(v: Any) -> Vector3:
+    """A ``geometry_msgs/Vector3`` of three floats."""
+    x, y, z = np.asarray(v, dtype=np.float64).tolist()
+    return Vector3(x=x, y=y, z=z)
 
 
 # --------------------------------------------------------------------------- main()
 
-def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = None,
-             config_errors: tuple[type[BaseException], ...] = (ValueError,)) -> int:
-    """The Jazzy ``main()`` of a node: init, build, spin until Ctrl-C or shutdown, clean up.
+def spin_node(factory: Callable[[], Node], args: list[str] | None,
+              config_errors: tuple[type[BaseException], ...]) -> int:
+    """The Jazzy ``main()`` of a pjm node: init, build, spin until Ctrl-C, SIGTERM or shutdown.
 
-    A construction error of type ``config_errors`` (a bad parameter file, a bag that exists)
-    ends the process with one line on stderr naming the problem and exit code 1.
-
-    Ctrl-C (SIGINT) and SIGTERM while spinning are left to rclpy's signal handler, which shuts
-    the context down so that ``spin`` returns between callbacks: no ``KeyboardInterrupt`` is
-    raised in the middle of a callback (a half-written bag record). Before spinning, Ctrl-C
-    interrupts the construction as usual.
+    rclpy's signal handlers (SIGINT and SIGTERM) shut the context down, so ``spin`` returns
+    between callbacks and the node is destroyed in order (the recorder closes its bag). A
+    construction error of type ``config_errors`` (a bad parameter file, a bag that exists) is
+    one line on stderr and exit code 1. (``with rclpy.init():`` is not used: Jazzy's rclpy 7.1.6
+    returns None from ``init``.)
 
     Returns:
         The process exit code.
     """
-    spinning = False
-
-    def on_sigint(signum: int, frame: Any) -> None:
-        if not spinning:
-            raise KeyboardInterrupt
-
-    # rclpy's handler (installed by init) shuts the context down, then chains to this one.
-    previous = signal.signal(signal.SIGINT, on_sigint)
+    rclpy.init(args=args)
     try:
-        rclpy.init(args=args)
-        try:
-            node = factory()
-        except config_errors as exc:
-            print(f'[FATAL] [{name}]: {exc}', file=sys.stderr, flush=True)
-            return 1
-        except (KeyboardInterrupt, ExternalShutdownException):
-            return 0
-        try:
-            spinning = True
-            rclpy.spin(node)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-        except Exception:
-            # rclpy's executor races with a shutdown from the signal handler (RCLError "context
-            # is not valid" creating the wait set): a shutdown then, a real error otherwise.
-            if rclpy.ok():
-                raise
-        finally:
-            spinning = False
-            node.destroy_node()
-    finally:
+        node = factory()
+    except config_errors as exc:
+        print(f'[FATAL] {exc}', file=sys.stderr, flush=True)
         rclpy.try_shutdown()
-        signal.signal(signal.SIGINT, previous)
+        return 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        rclpy.try_shutdown()
+        return 0
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
     return 0

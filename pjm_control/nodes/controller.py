@@ -1,27 +1,22 @@
-"""``pjm_controller``: the PJM/FREN controller as an rclpy node.
+"""``pjm_controller``: the PJM/FREN controller as a managed (lifecycle) rclpy node.
 
-Subscribes /joint_states and /ee_pose (best effort: also matches a best-effort driver),
-/pjm/reference and /pjm/reference_velocity (reliable). It never subscribes /pjm/true_jacobian.
+The lifecycle states, as ros2_control controllers use them (README, "The controller's lifecycle"):
 
-One control step per state: messages are buffered by header stamp, and the step for stamp t
-runs when /joint_states, /ee_pose, /pjm/reference and /pjm/reference_velocity stamped t are all
-there and t is newer than the last step's stamp -- deterministic in lockstep whatever order the
-four arrive in. A complete set at the last step's stamp (the simulator re-publishing a state
-whose command got lost during discovery) re-publishes that step's outputs instead of stepping.
-/joint_states stamped before the last step (the clock went back: the simulator was reset)
-restarts the controller at J_hat(0).
+* unconfigured: parameters declared and validated (a bad file ends the process with one line);
+* configure: builds the ROS-free :class:`~pjm_control.controller.PJMController` (J_hat(0) is
+  validated against Corollary 1 here; a rank-deficient description fails the transition);
+* activate: resets to J_hat(0), k = 0, and starts stepping and commanding;
+* deactivate: commands zero velocity once and stops stepping; cleanup drops the controller.
 
-Publishes /velocity_controller/commands (n joint velocities in joint_names order, for a
-ros2_control JointGroupVelocityController) and the diagnostics /pjm/jacobian (J_hat(k) after
-the update of step k), /pjm/error, /pjm/gains, /pjm/fren_input, stamped like the state, in the
-frame of /ee_pose.
-
-Safety: a wall-time watchdog publishes zero velocity (once, with a warning) when no step
-happened within ``state_timeout`` (armed by the first step, re-armed by the next good one), and
-a non-finite state gives a zero command.
-Parameter changes are validated as a whole snapshot (ControllerParams.from_dict over the
-running one); a refused change keeps the old value and returns the reason. ``~/reset``
-(std_srvs/Trigger) restarts at J_hat(0).
+``autostart`` configures and activates at start-up (what ``pjm run``, the launch file and the
+README's multi-process recipe use). While active, one control step runs per state stamp: the
+step for stamp t runs once /joint_states, /ee_pose, /pjm/reference and /pjm/reference_velocity
+stamped t are all in and t is newer than the last step (deterministic in lockstep). A complete
+set at the last step's stamp re-publishes that step's outputs; /joint_states stamped before the
+last step (the simulator was reset) restarts at J_hat(0). A wall-time watchdog commands zero
+velocity once when no step happened for ``state_timeout``; a non-finite state commands zero.
+Parameter changes are validated as one snapshot; a refused change keeps the old value.
+``~/reset`` (std_srvs/Trigger) restarts at J_hat(0). It never subscribes /pjm/true_jacobian.
 """
 
 from __future__ import annotations
@@ -30,32 +25,32 @@ import time
 from typing import Any
 
 import numpy as np
-from geometry_msgs.msg import PointStamped, PoseStamped, Vector3, Vector3Stamped
+from geometry_msgs.msg import PointStamped, PoseStamped, Vector3Stamped
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header
 from std_srvs.srv import Trigger
 
+from pjm_control import interface as itf
 from pjm_control.controller import ControlOutput, PJMController
 from pjm_control.errors import ControlError, InvalidInputError
 from pjm_control.nodes._ros import (
-    COMMAND_QOS,
-    PUBLISH_QOS,
-    STATE_QOS,
     check_changes,
     declare_snapshot,
     matrix_msg,
-    run_node,
+    qos_profile,
+    spin_node,
     stamp_ns,
     steady_clock,
+    vector3,
     vector_msg,
 )
 from pjm_control.params import CONTROLLER_NODE, ControllerParams
 from pjm_control.params import CONTROLLER_NODE_PARAMS as NODE_PARAMS
 
-__all__ = ['NODE_PARAMS', 'ControllerNode', 'main']
+__all__ = ['ControllerNode', 'main']
 
 
 _JS, _POSE, _REF, _REFV = range(4)
@@ -63,13 +58,18 @@ _MAX_PENDING = 256  # buffered stamps (a few are in flight in lockstep)
 _THROTTLE_S = 2.0
 
 
-class ControllerNode(Node):
+class ControllerNode(LifecycleNode):
     """The PJM/FREN controller node.
 
     Args:
         state_qos: QoS of the state subscriptions (default best effort).
         resend_on_repeat: Re-publish the outputs of the last step when its state arrives again.
-        **kwargs: Passed to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``...).
+        **kwargs: Passed to :class:`rclpy.lifecycle.LifecycleNode` (``context``,
+            ``parameter_overrides``...).
+
+    Raises:
+        ParameterError: a parameter is refused (names the key).
+        ControlError: ``autostart`` is set and configuring failed (e.g. J_hat(0) rank deficient).
     """
 
     def __init__(self, *, state_qos: QoSProfile | None = None, resend_on_repeat: bool = True,
@@ -77,32 +77,30 @@ class ControllerNode(Node):
         super().__init__(CONTROLLER_NODE, **kwargs)
         self._params, extra = declare_snapshot(self, ControllerParams, NODE_PARAMS)
         self._state_timeout: float = extra['state_timeout']
-        self._controller = PJMController(self._params)
-        self._warn_tuning(self._params)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._controller: PJMController | None = None
+        self._active = False
         self._resend = resend_on_repeat
-        self._pending: dict[int, list[Any]] = {}
-        self._last_stamp: int | None = None
-        self._last_out: tuple[Any, ...] | None = None
-        self._last_step_wall: float | None = None  # watchdog armed after the first step
-        self._stale = False
+        self._reset_loop()
         self._joint_map: tuple[tuple[str, ...], np.ndarray] | None = None
-        self._zero = vector_msg(np.zeros(self._params.n_joints))
+        self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        self._cmd_pub = self.create_publisher(Float64MultiArray, 'velocity_controller/commands', PUBLISH_QOS)
-        self._jac_pub = self.create_publisher(Float64MultiArray, 'pjm/jacobian', PUBLISH_QOS)
-        self._err_pub = self.create_publisher(Vector3Stamped, 'pjm/error', PUBLISH_QOS)
-        self._gain_pub = self.create_publisher(Vector3Stamped, 'pjm/gains', PUBLISH_QOS)
-        self._fren_pub = self.create_publisher(Vector3Stamped, 'pjm/fren_input', PUBLISH_QOS)
-        sq = state_qos or STATE_QOS
-        self.create_subscription(JointState, 'joint_states', self._on_joint_state, sq)
-        self.create_subscription(PoseStamped, 'ee_pose', lambda m: self._put(_POSE, m), sq)
-        self.create_subscription(PointStamped, 'pjm/reference', lambda m: self._put(_REF, m), COMMAND_QOS)
-        self.create_subscription(Vector3Stamped, 'pjm/reference_velocity',
-                                 lambda m: self._put(_REFV, m), COMMAND_QOS)
+        pub = qos_profile(itf.QOS_PUBLISH)
+        self._cmd_pub = self.create_lifecycle_publisher(Float64MultiArray, itf.topic(itf.COMMANDS).relative, pub)
+        self._jac_pub = self.create_lifecycle_publisher(Float64MultiArray, itf.topic(itf.JACOBIAN).relative, pub)
+        self._err_pub = self.create_lifecycle_publisher(Vector3Stamped, itf.topic(itf.ERROR).relative, pub)
+        self._gain_pub = self.create_lifecycle_publisher(Vector3Stamped, itf.topic(itf.GAINS).relative, pub)
+        self._fren_pub = self.create_lifecycle_publisher(Vector3Stamped, itf.topic(itf.FREN_INPUT).relative, pub)
+        sq = state_qos or qos_profile(itf.QOS_STATE)
+        cq = qos_profile(itf.QOS_COMMAND)
+        self.create_subscription(JointState, itf.topic(itf.JOINT_STATES).relative, self._on_joint_state, sq)
+        self.create_subscription(PoseStamped, itf.topic(itf.EE_POSE).relative, lambda m: self._put(_POSE, m), sq)
+        self.create_subscription(PointStamped, itf.topic(itf.REFERENCE).relative, lambda m: self._put(_REF, m), cq)
+        self.create_subscription(Vector3Stamped, itf.topic(itf.REFERENCE_VELOCITY).relative,
+                                 lambda m: self._put(_REFV, m), cq)
         self.create_service(Trigger, '~/reset', self._on_reset)
-        period = min(0.1, self._state_timeout / 2.0)
-        self._watchdog = self.create_timer(period, self._check_stale, clock=steady_clock())
+        self._watchdog = self.create_timer(self._watchdog_period(), self._check_stale, clock=steady_clock())
+        if self.get_parameter('autostart').value:
+            self._autostart()
 
     # ------------------------------------------------------------------ properties
 
@@ -112,9 +110,60 @@ class ControllerNode(Node):
         return self._params
 
     @property
-    def controller(self) -> PJMController:
-        """The ROS-free controller."""
+    def controller(self) -> PJMController | None:
+        """The ROS-free controller (None until configured)."""
         return self._controller
+
+    @property
+    def active(self) -> bool:
+        """Whether the node is in the active state (stepping and commanding)."""
+        return self._active
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def _autostart(self) -> None:
+        if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+            raise ControlError(f'{CONTROLLER_NODE}: configure failed (see the log above); fix the '
+                               f'J_hat(0) description or set autostart false')
+        self.trigger_activate()
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Build the controller from the current snapshot (validates J_hat(0))."""
+        try:
+            self._controller = PJMController(self._params)
+        except ControlError as exc:
+            self.get_logger().error(f'configure: {exc}')
+            return TransitionCallbackReturn.FAILURE
+        self._warn_tuning(self._params)
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Start at J_hat(0), k = 0, and command."""
+        self._restart()
+        self._active = True
+        self.get_logger().info('active: J_hat(0), k = 0')
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Command zero velocity once, then stop stepping."""
+        self._stop()
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Drop the controller."""
+        self._controller = None
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Command zero velocity if active."""
+        self._stop()
+        self._controller = None
+        return TransitionCallbackReturn.SUCCESS
+
+    def _stop(self) -> None:
+        if self._active:
+            self._cmd_pub.publish(self._zero_command())
+            self._active = False
 
     # ------------------------------------------------------------------ callbacks
 
@@ -126,6 +175,8 @@ class ControllerNode(Node):
         self._put(_JS, msg)
 
     def _put(self, slot: int, msg: Any) -> None:
+        if not self._active:
+            return
         t = stamp_ns(msg.header.stamp)
         entry = self._pending.get(t)
         if entry is None:
@@ -151,7 +202,7 @@ class ControllerNode(Node):
         try:
             new, extra = check_changes(ControllerParams, self._params, params, {
                 k: spec for k, (_d, spec) in NODE_PARAMS.items()})
-            if new is not self._params:
+            if new is not self._params and self._controller is not None:
                 self._controller.set_params(new)
         except (ControlError, ValueError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
@@ -161,39 +212,52 @@ class ControllerNode(Node):
             self._params = new
         if extra.get('state_timeout', self._state_timeout) != self._state_timeout:
             self._state_timeout = extra['state_timeout']
-            self._watchdog.cancel()
             self.destroy_timer(self._watchdog)
-            self._watchdog = self.create_timer(min(0.1, self._state_timeout / 2.0), self._check_stale,
-                                               clock=steady_clock())
+            self._watchdog = self.create_timer(self._watchdog_period(), self._check_stale, clock=steady_clock())
         return SetParametersResult(successful=True)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        self._controller.reset()
-        self._last_out = None
-        self._last_step_wall = None
-        self._stale = False
+        if self._controller is None:
+            response.success = False
+            response.message = 'not configured: configure and activate the node first'
+            return response
+        self._restart()
         self.get_logger().info('reset: J_hat(0), k = 0')
         response.success = True
         response.message = 'controller reset to J_hat(0), k = 0'
         return response
 
     def _check_stale(self) -> None:
-        if self._stale or self._last_step_wall is None \
+        if not self._active or self._stale or self._last_step_wall is None \
                 or time.monotonic() - self._last_step_wall <= self._state_timeout:
             return
         # Once per stale spell: a velocity controller holds it, and a lockstep plant is not
         # driven on by a stream of zeros.
         self._stale = True
-        self._cmd_pub.publish(self._zero)
+        self._cmd_pub.publish(self._zero_command())
         self.get_logger().warn(f'no control step for {self._state_timeout:g} s: commanding zero velocity')
 
     # ------------------------------------------------------------------ step
 
+    def _watchdog_period(self) -> float:
+        return min(0.1, self._state_timeout / 2.0)
+
+    def _zero_command(self) -> Float64MultiArray:
+        return vector_msg(np.zeros(self._params.n_joints))
+
+    def _reset_loop(self) -> None:
+        self._pending: dict[int, list[Any]] = {}
+        self._last_stamp: int | None = None
+        self._last_out: tuple[Any, ...] | None = None
+        self._last_step_wall: float | None = None  # the watchdog is armed by the first step
+        self._stale = False
+
     def _restart(self) -> None:
-        self._controller.reset()
-        self._last_stamp = None
-        self._last_out = None
-        self._pending = {t: e for t, e in self._pending.items() if e[_JS] is None}
+        if self._controller is not None:
+            self._controller.reset()
+        pending = self._pending
+        self._reset_loop()
+        self._pending = {t: e for t, e in pending.items() if e[_JS] is None}
 
     def _joint_order(self, names: list[str]) -> np.ndarray | None:
         key = tuple(names)
@@ -212,7 +276,7 @@ class ControllerNode(Node):
     def _step(self, t: int, js: JointState, pose: PoseStamped, ref: PointStamped,
               refv: Vector3Stamped) -> None:
         order = self._joint_order(js.name)
-        if order is None:
+        if order is None or self._controller is None:
             return
         if len(js.position) != len(js.name):
             self.get_logger().error('/joint_states position and name differ in length: no step',
@@ -220,13 +284,11 @@ class ControllerNode(Node):
             return
         q = np.asarray(js.position, dtype=np.float64)[order]
         p, r, v = pose.pose.position, ref.point, refv.vector
-        chi = np.array((p.x, p.y, p.z))
-        chi_d = np.array((r.x, r.y, r.z))
-        nu_d = np.array((v.x, v.y, v.z))
         try:
-            out = self._controller.step(q, chi, chi_d, nu_d)
+            out = self._controller.step(q, np.array((p.x, p.y, p.z)), np.array((r.x, r.y, r.z)),
+                                        np.array((v.x, v.y, v.z)))
         except InvalidInputError as exc:
-            self._cmd_pub.publish(self._zero)
+            self._cmd_pub.publish(self._zero_command())
             self.get_logger().error(f'state at {t} ns: {exc}: commanding zero velocity',
                                     throttle_duration_sec=_THROTTLE_S)
             return
@@ -242,9 +304,9 @@ class ControllerNode(Node):
         header = Header(stamp=stamp, frame_id=frame_id)
         self._cmd_pub.publish(vector_msg(out.omega))
         self._jac_pub.publish(matrix_msg(out.J_hat))
-        self._err_pub.publish(_vector3_stamped(header, out.error))
-        self._gain_pub.publish(_vector3_stamped(header, out.gains))
-        self._fren_pub.publish(_vector3_stamped(header, out.fren_input))
+        self._err_pub.publish(Vector3Stamped(header=header, vector=vector3(out.error)))
+        self._gain_pub.publish(Vector3Stamped(header=header, vector=vector3(out.gains)))
+        self._fren_pub.publish(Vector3Stamped(header=header, vector=vector3(out.fren_input)))
 
     def _warn_tuning(self, params: ControllerParams) -> None:
         if params.allow_unsafe_tuning:
@@ -252,14 +314,9 @@ class ControllerNode(Node):
                 self.get_logger().warn(f'allow_unsafe_tuning: {violation}')
 
 
-def _vector3_stamped(header: Header, v: np.ndarray) -> Vector3Stamped:
-    x, y, z = v.tolist()
-    return Vector3Stamped(header=header, vector=Vector3(x=x, y=y, z=z))
-
-
 def main(args: list[str] | None = None) -> int:
-    """Run the controller node until Ctrl-C."""
-    return run_node(CONTROLLER_NODE, lambda: ControllerNode(), args, (ControlError, ValueError))
+    """Run the controller node until Ctrl-C or SIGTERM."""
+    return spin_node(ControllerNode, args, (ControlError, ValueError))
 
 
 if __name__ == '__main__':

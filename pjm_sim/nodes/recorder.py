@@ -20,16 +20,14 @@ from typing import Any
 from rclpy.node import Node
 
 from pjm_control.errors import ControlError, ParameterError
-from pjm_control.nodes._ros import RECORD_BEST_EFFORT_QOS, RECORD_QOS, declare_snapshot, run_node
+from pjm_control import interface as itf
+from pjm_control.nodes._ros import declare_snapshot, qos_profile, spin_node
 from pjm_sim.config import META_PARAMS, RECORDER_NODE, RecorderParams
 from pjm_sim.config import RECORDER_NODE_PARAMS as NODE_PARAMS
 from pjm_sim.recording import INTERFACE_TOPICS, BagWriter, RecordingError
 
 __all__ = ['META_PARAMS', 'NODE_PARAMS', 'RecorderNode', 'main']
 
-
-
-_STATE_TOPICS = ('/joint_states', '/ee_pose')
 
 
 def _message_class(msgtype: str) -> type:
@@ -71,8 +69,8 @@ class RecorderNode(Node):
         self._writer.open()
         try:
             for topic, msgtype in topics.items():
-                qos = RECORD_BEST_EFFORT_QOS if topic in _STATE_TOPICS and p.state_reliability == 'best_effort' \
-                    else RECORD_QOS
+                best_effort = topic in itf.STATE_TOPICS and p.state_reliability == 'best_effort'
+                qos = qos_profile(itf.QOS_RECORD.best_effort() if best_effort else itf.QOS_RECORD)
                 self.create_subscription(_message_class(msgtype), topic.lstrip('/'),
                                          lambda data, topic=topic: self._write(topic, data), qos, raw=True)
         except BaseException:
@@ -111,8 +109,7 @@ class RecorderNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the recorder node until Ctrl-C; the bag is closed on the way out."""
-    return run_node(RECORDER_NODE, lambda: RecorderNode(), args,
-                    (ControlError, RecordingError, OSError, ValueError))
+    return spin_node(RecorderNode, args, (ControlError, RecordingError, OSError, ValueError))
 
 
 if __name__ == '__main__':

@@ -4,10 +4,8 @@ Anchors the scenario at the first /ee_pose it receives (chi0) and answers every 
 (repeats included) with /pjm/reference and /pjm/reference_velocity stamped with that pose's
 stamp -- the reference follows sim time through the state stamps, no wall time is involved.
 
-Time convention: with ``sample_time`` = Ts > 0 (the simulator's sample time) a stamp of
-``s`` ns is state ``k = round(s / (Ts * 1e9))`` and the reference is evaluated at exactly
-``t = k * Ts``, the expression the ROS-free engine uses, so both give bit-identical references.
-With ``sample_time`` = 0 it is evaluated at ``t = s * 1e-9`` (a driver without a fixed rate).
+Time: the reference is evaluated at :func:`pjm_control.interface.step_time` of the stamp with
+``sample_time`` (k Ts exactly, as in the ROS-free engine; the stamp in seconds when 0).
 A pose stamped before the previous one (the simulator was reset) re-anchors the scenario.
 """
 
@@ -16,26 +14,19 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from geometry_msgs.msg import Point, PointStamped, PoseStamped, Vector3, Vector3Stamped
+from geometry_msgs.msg import Point, PointStamped, PoseStamped, Vector3Stamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from std_msgs.msg import Header
 
 from pjm_control.errors import ControlError
-from pjm_control.nodes._ros import PUBLISH_QOS, STATE_QOS, declare_snapshot, run_node, stamp_ns
+from pjm_control import interface as itf
+from pjm_control.nodes._ros import declare_snapshot, qos_profile, spin_node, stamp_ns, vector3
 from pjm_sim.config import REFERENCE_NODE, ScenarioParams
 from pjm_sim.config import REFERENCE_NODE_PARAMS as NODE_PARAMS
 from pjm_sim.scenarios import Reference, make_reference
 
-__all__ = ['NODE_PARAMS', 'ReferenceNode', 'main', 'time_of']
-
-
-
-def time_of(stamp: int, sample_time: float) -> float:
-    """Reference time of a state stamped ``stamp`` ns (see the module docstring)."""
-    if sample_time > 0.0:
-        return round(stamp / (sample_time * 1e9)) * sample_time
-    return stamp * 1e-9
+__all__ = ['ReferenceNode', 'main']
 
 
 class ReferenceNode(Node):
@@ -52,9 +43,11 @@ class ReferenceNode(Node):
         self._ts: float = extra['sample_time']
         self._reference: Reference | None = None
         self._last_stamp = -1
-        self._ref_pub = self.create_publisher(PointStamped, 'pjm/reference', PUBLISH_QOS)
-        self._vel_pub = self.create_publisher(Vector3Stamped, 'pjm/reference_velocity', PUBLISH_QOS)
-        self.create_subscription(PoseStamped, 'ee_pose', self._on_pose, state_qos or STATE_QOS)
+        pub = qos_profile(itf.QOS_PUBLISH)
+        self._ref_pub = self.create_publisher(PointStamped, itf.topic(itf.REFERENCE).relative, pub)
+        self._vel_pub = self.create_publisher(Vector3Stamped, itf.topic(itf.REFERENCE_VELOCITY).relative, pub)
+        self.create_subscription(PoseStamped, itf.topic(itf.EE_POSE).relative, self._on_pose,
+                                 state_qos or qos_profile(itf.QOS_STATE))
 
     @property
     def reference(self) -> Reference | None:
@@ -66,12 +59,11 @@ class ReferenceNode(Node):
         if self._reference is None or stamp < self._last_stamp:
             self._anchor(msg)
         self._last_stamp = stamp
-        chi_d, nu_d = self._reference(time_of(stamp, self._ts))
+        chi_d, nu_d = self._reference(itf.step_time(stamp, self._ts))
         header = Header(stamp=msg.header.stamp, frame_id=self._params.frame_id)
         x, y, z = chi_d.tolist()
         self._ref_pub.publish(PointStamped(header=header, point=Point(x=x, y=y, z=z)))
-        x, y, z = nu_d.tolist()
-        self._vel_pub.publish(Vector3Stamped(header=header, vector=Vector3(x=x, y=y, z=z)))
+        self._vel_pub.publish(Vector3Stamped(header=header, vector=vector3(nu_d)))
 
     def _anchor(self, msg: PoseStamped) -> None:
         p = msg.pose.position
@@ -83,7 +75,7 @@ class ReferenceNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the reference node until Ctrl-C."""
-    return run_node(REFERENCE_NODE, lambda: ReferenceNode(), args, (ControlError, ValueError))
+    return spin_node(ReferenceNode, args, (ControlError, ValueError))
 
 
 if __name__ == '__main__':

@@ -3,7 +3,7 @@
 Publishes, for every state, /clock, /joint_states (position, velocity of the simulated joints),
 /ee_pose (frame ``frame_id``) and /pjm/true_jacobian (3 x n, diagnostics only), all with the
 same stamp: the sim time of the state. State k is stamped ``round(k * Ts * 1e9)`` ns exactly
-(:func:`stamp_of`), the same stamps the ROS-free engine records; the node itself runs on its
+(:func:`pjm_control.interface.step_stamp_ns`), the same stamps the ROS-free engine records; the node itself runs on its
 own sim time and ignores ``use_sim_time``.
 
 Modes:
@@ -38,23 +38,22 @@ from std_msgs.msg import Float64MultiArray, Header
 from std_srvs.srv import Trigger
 
 from pjm_control.errors import ControlError
+from pjm_control import interface as itf
 from pjm_control.nodes._ros import (
-    COMMAND_QOS,
-    PUBLISH_QOS,
     declare_snapshot,
     float_array,
     matrix_msg,
-    run_node,
+    qos_profile,
+    spin_node,
     stamp_msg,
     steady_clock,
 )
 from pjm_sim.config import SIM_NODE, SimParams
 from pjm_sim.config import SIM_NODE_PARAMS as NODE_PARAMS
-from pjm_sim.plant import InvalidCommandError, SimState, Simulator, SimulatorError
-from pjm_sim.runner import sim_config
-from pjm_sim.runner import stamp_ns as stamp_of
+from pjm_sim.plant import SimState, Simulator, SimulatorError
+from pjm_sim.engines.common import sim_config
 
-__all__ = ['NODE_PARAMS', 'REPUBLISH_PERIOD_S', 'SimNode', 'main', 'max_steps', 'stamp_of']
+__all__ = ['REPUBLISH_PERIOD_S', 'SimNode', 'main', 'max_steps']
 
 
 REPUBLISH_PERIOD_S = 0.5
@@ -107,12 +106,13 @@ class SimNode(Node):
         self._last_cmd: np.ndarray = self._zero
         self._last_cmd_time = -math.inf
 
-        self._clock_pub = self.create_publisher(Clock, 'clock', PUBLISH_QOS)
-        self._js_pub = self.create_publisher(JointState, 'joint_states', PUBLISH_QOS)
-        self._pose_pub = self.create_publisher(PoseStamped, 'ee_pose', PUBLISH_QOS)
-        self._jac_pub = self.create_publisher(Float64MultiArray, 'pjm/true_jacobian', PUBLISH_QOS)
-        self._cmd_sub = self.create_subscription(Float64MultiArray, 'velocity_controller/commands',
-                                                 self._on_command, COMMAND_QOS)
+        pub = qos_profile(itf.QOS_PUBLISH)
+        self._clock_pub = self.create_publisher(Clock, itf.topic(itf.CLOCK).relative, pub)
+        self._js_pub = self.create_publisher(JointState, itf.topic(itf.JOINT_STATES).relative, pub)
+        self._pose_pub = self.create_publisher(PoseStamped, itf.topic(itf.EE_POSE).relative, pub)
+        self._jac_pub = self.create_publisher(Float64MultiArray, itf.topic(itf.TRUE_JACOBIAN).relative, pub)
+        self._cmd_sub = self.create_subscription(Float64MultiArray, itf.topic(itf.COMMANDS).relative,
+                                                 self._on_command, qos_profile(itf.QOS_COMMAND))
         self.create_service(Trigger, '~/reset', self._on_reset)
         if self._lockstep:
             self._timer = self.create_timer(_SUPERVISE_S, self._supervise, clock=steady_clock())
@@ -254,17 +254,13 @@ class SimNode(Node):
         return omega
 
     def _step(self, omega: np.ndarray) -> None:
-        try:
-            self._state = self._sim.step(omega)
-        except InvalidCommandError as exc:  # unreachable after _checked; kept for safety
-            self.get_logger().error(f'{exc}: applying zero velocity', throttle_duration_sec=_THROTTLE_S)
-            self._state = self._sim.step(self._zero)
+        self._state = self._sim.step(omega)
         self._k += 1
         self._publish_state()
 
     def _publish_state(self) -> None:
         s = self._state
-        stamp = stamp_msg(stamp_of(self._k, self._ts))
+        stamp = stamp_msg(itf.step_stamp_ns(self._k, self._ts))
         self._clock_pub.publish(Clock(clock=stamp))
         self._js_pub.publish(JointState(header=Header(stamp=stamp), name=self._names,
                                         position=float_array(s.q), velocity=float_array(s.dq)))
@@ -279,7 +275,7 @@ class SimNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the simulator node until Ctrl-C."""
-    return run_node(SIM_NODE, lambda: SimNode(), args, (ControlError, SimulatorError, ValueError))
+    return spin_node(SimNode, args, (ControlError, SimulatorError, ValueError))
 
 
 if __name__ == '__main__':

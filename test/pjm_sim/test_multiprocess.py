@@ -36,7 +36,7 @@ def _params(bag: Path) -> dict:
     return {
         'pjm_sim': {'ros__parameters': {'mode': 'lockstep', 'duration': DURATION, 'sample_time': 0.01,
                                         'wait_for_recorder': True}},
-        'pjm_controller': {'ros__parameters': {'use_sim_time': True, 'state_timeout': 10.0}},
+        'pjm_controller': {'ros__parameters': {'use_sim_time': True, 'state_timeout': 10.0, 'autostart': True}},
         'pjm_reference': {'ros__parameters': {'use_sim_time': True, 'sample_time': 0.01,
                                               'scenario': 'regulation', 'duration': DURATION}},
         'pjm_recorder': {'ros__parameters': {'use_sim_time': True, 'bag_path': str(bag)}},

@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 import rclpy  # noqa: E402 - required: `make test` installs .[ros]; on ROS 2, source it
 
 from geometry_msgs.msg import Point, PointStamped, PoseStamped, Vector3, Vector3Stamped  # noqa: E402
@@ -23,7 +24,8 @@ from std_srvs.srv import Trigger  # noqa: E402
 from ros_harness import Harness  # noqa: E402
 
 from pjm_control.controller import PJMController  # noqa: E402
-from pjm_control.nodes._ros import RELIABLE_STATE_QOS, matrix_layout, stamp_msg, vector_layout  # noqa: E402
+from pjm_control.interface import QOS_PUBLISH, matrix_layout, vector_layout  # noqa: E402
+from pjm_control.nodes._ros import layout_msg, qos_profile, stamp_msg  # noqa: E402
 from pjm_control.nodes.controller import ControllerNode  # noqa: E402
 from pjm_control.params import YOUBOT_JOINT_NAMES, ControllerParams  # noqa: E402
 
@@ -45,11 +47,15 @@ class FakeGraph:
         self.commands: list[np.ndarray] = []
         self.errors: list[Vector3Stamped] = []
         self.jacobians: list[Float64MultiArray] = []
-        self.node.create_subscription(Float64MultiArray, 'velocity_controller/commands',
-                                      lambda m: self.commands.append(np.array(m.data)), 100)
+        self.command_layouts: list[object] = []
+        self.node.create_subscription(Float64MultiArray, 'velocity_controller/commands', self._on_command, 100)
         self.node.create_subscription(Vector3Stamped, 'pjm/error', self.errors.append, 100)
         self.node.create_subscription(Float64MultiArray, 'pjm/jacobian', self.jacobians.append, 100)
         self.ros = ros
+
+    def _on_command(self, msg: Float64MultiArray) -> None:
+        self.commands.append(np.array(msg.data))
+        self.command_layouts.append(msg.layout)
 
     def wait_matched(self) -> None:
         assert self.ros.spin_until(lambda: all(p.get_subscription_count() > 0
@@ -79,9 +85,10 @@ def _pose(header: Header, chi: np.ndarray) -> PoseStamped:
 
 def _controller(ros: Harness, **params: object) -> ControllerNode:
     params.setdefault('state_timeout', 30.0)  # no zero commands from a slow test machine
+    params.setdefault('autostart', True)
     overrides = [Parameter(k, value=v) for k, v in params.items()]
     return ros.add(ControllerNode(context=ros.context, parameter_overrides=overrides,
-                                  state_qos=RELIABLE_STATE_QOS))
+                                  state_qos=qos_profile(QOS_PUBLISH)))
 
 
 def test_parameters_are_declared_with_descriptors(ros: Harness) -> None:
@@ -146,16 +153,8 @@ def test_one_step_per_complete_stamp_in_any_order_and_joint_order(ros: Harness) 
     np.testing.assert_array_equal(graph.commands[2], expected[1])
     assert [e.header.stamp.nanosec for e in graph.errors] == [0, 0, 10_000_000]
     jac = graph.jacobians[-1]
-    assert jac.layout == matrix_layout(3, N) and len(jac.data) == 3 * N
-    assert vector_layout(N).dim[0].label == 'joints'
-
-
-def test_layout_matches_the_recording_convention() -> None:
-    from pjm_sim.recording import array_layout
-
-    for layout, shape in ((vector_layout(8), 8), (matrix_layout(3, 8), (3, 8))):
-        assert tuple((d.label, d.size, d.stride) for d in layout.dim) == array_layout(shape)
-        assert layout.data_offset == 0
+    assert jac.layout == layout_msg(matrix_layout(3, N)) and len(jac.data) == 3 * N
+    assert graph.command_layouts[-1] == layout_msg(vector_layout(N))
 
 
 def test_missing_joint_or_no_reference_means_no_step(ros: Harness) -> None:
@@ -251,3 +250,59 @@ def test_bad_parameter_file_exits_with_one_line(tmp_path: Path) -> None:
     assert proc.returncode == 1
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and 'eta[0]' in lines[0] and 'Traceback' not in proc.stderr, proc.stderr
+
+
+def _change_state(ros: Harness, graph: FakeGraph, transition: int) -> bool:
+    from lifecycle_msgs.srv import ChangeState
+
+    client = graph.node.create_client(ChangeState, '/pjm_controller/change_state')
+    assert ros.spin_until(client.service_is_ready)
+    request = ChangeState.Request()
+    request.transition.id = transition
+    future = client.call_async(request)
+    assert ros.spin_until(future.done)
+    return future.result().success
+
+
+def test_lifecycle_configure_activate_deactivate_over_the_services(ros: Harness) -> None:
+    from lifecycle_msgs.msg import Transition
+
+    graph = FakeGraph(ros)
+    node = _controller(ros, autostart=False)
+    assert node.controller is None and not node.active
+    graph.wait_matched()
+    graph.send(0, Q0, CHI0, GOAL)
+    ros.spin_for(0.2)
+    assert graph.commands == []  # unconfigured: no step, no command
+    assert _change_state(ros, graph, Transition.TRANSITION_CONFIGURE)
+    assert node.controller is not None and not node.active
+    graph.send(1, Q0, CHI0, GOAL)
+    ros.spin_for(0.2)
+    assert graph.commands == []  # inactive: still nothing
+    assert _change_state(ros, graph, Transition.TRANSITION_ACTIVATE)
+    graph.send(2, Q0, CHI0, GOAL)
+    graph.send(3, Q0 + 0.01, CHI0 + 0.003, GOAL)
+    assert ros.spin_until(lambda: len(graph.errors) == 2)
+    assert graph.commands[0].tolist() == [0.2] * N  # activation starts at k = 0
+    assert not np.array_equal(node.controller.J_hat, node.controller.J0)
+    assert _change_state(ros, graph, Transition.TRANSITION_DEACTIVATE)
+    assert ros.spin_until(lambda: len(graph.commands) == 3)
+    assert graph.commands[2].tolist() == [0.0] * N  # deactivate commands zero once
+    graph.send(4, Q0, CHI0, GOAL)
+    ros.spin_for(0.2)
+    assert len(graph.commands) == 3 and len(graph.errors) == 2
+    assert _change_state(ros, graph, Transition.TRANSITION_ACTIVATE)  # re-activation: J_hat(0) again
+    np.testing.assert_array_equal(node.controller.J_hat, node.controller.J0)
+    assert node.controller.k == 0
+
+
+def test_configure_fails_on_a_rank_deficient_initial_jacobian(ros: Harness) -> None:
+    from lifecycle_msgs.msg import Transition
+
+    from pjm_control.errors import ControlError
+
+    zeros = [0.0] * (3 * N)
+    node = _controller(ros, autostart=False, init_method='matrix', init_matrix=zeros)
+    assert node.trigger_configure() != Transition.TRANSITION_CALLBACK_SUCCESS and node.controller is None
+    with pytest.raises(ControlError, match='configure failed'):
+        _controller(ros, init_method='matrix', init_matrix=zeros)

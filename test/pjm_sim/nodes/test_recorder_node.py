@@ -20,7 +20,8 @@ from std_msgs.msg import Header  # noqa: E402
 
 from ros_harness import Harness  # noqa: E402
 
-from pjm_control.nodes._ros import PUBLISH_QOS, matrix_msg, stamp_msg, vector_msg  # noqa: E402
+from pjm_control.interface import QOS_PUBLISH  # noqa: E402
+from pjm_control.nodes._ros import matrix_msg, qos_profile, stamp_msg, vector_msg  # noqa: E402
 from pjm_sim.nodes.recorder import META_PARAMS, RecorderNode  # noqa: E402
 from pjm_sim.recording import INTERFACE_TOPICS, BagExistsError, read_bag  # noqa: E402
 
@@ -63,7 +64,7 @@ def test_every_interface_topic_reads_back(ros: Harness, tmp_path: Path) -> None:
     recorder = _recorder(ros, bag, metadata_file=str(params))
     source = ros.add(rclpy.create_node('source', context=ros.context))
     sample = _messages(0)
-    pubs = {t: source.create_publisher(type(m), t.lstrip('/'), PUBLISH_QOS) for t, m in sample.items()}
+    pubs = {t: source.create_publisher(type(m), t.lstrip('/'), qos_profile(QOS_PUBLISH)) for t, m in sample.items()}
     assert ros.spin_until(lambda: all(p.get_subscription_count() > 0 for p in pubs.values()))
     sent = [_messages(k) for k in range(COUNT)]
     for msgs in sent:

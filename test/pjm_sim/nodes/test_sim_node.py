@@ -19,7 +19,8 @@ from std_srvs.srv import Trigger  # noqa: E402
 from ros_harness import Harness  # noqa: E402
 
 from pjm_control.nodes._ros import stamp_ns  # noqa: E402
-from pjm_sim.nodes.sim import SimNode, max_steps, stamp_of  # noqa: E402
+from pjm_control.interface import step_stamp_ns as stamp_of  # noqa: E402
+from pjm_sim.nodes.sim import SimNode, max_steps  # noqa: E402
 from pjm_sim.plant import YOUBOT_JOINTS, YOUBOT_Q0  # noqa: E402
 
 N = len(YOUBOT_JOINTS)
@@ -150,7 +151,7 @@ def test_late_first_command_does_not_leave_the_loop_one_behind(ros: Harness):
 
     sim = ros.add(SimNode(context=ros.context, republish_period=0.2))
     slow = SingleThreadedExecutor(context=ros.context)
-    controller = ControllerNode(context=ros.context)
+    controller = ControllerNode(context=ros.context, parameter_overrides=[Parameter('autostart', value=True)])
     reference = ReferenceNode(context=ros.context, parameter_overrides=[Parameter('sample_time', value=0.01)])
     for node in (controller, reference):
         slow.add_node(node)

@@ -1,6 +1,6 @@
 """The ROS engine of ``pjm run``: the four real nodes in one process, over real topics.
 
-:func:`run_graph` creates a fresh rclpy :class:`~rclpy.context.Context` (the global default
+:func:`run_ros` creates a fresh rclpy :class:`~rclpy.context.Context` (the global default
 context is never touched, no signal handlers are installed: Ctrl-C arrives as
 ``KeyboardInterrupt``), builds ``pjm_controller``, ``pjm_reference``, ``pjm_sim`` and
 ``pjm_recorder`` in it with ``parameter_overrides`` from the :class:`RunConfig`, and spins them with
@@ -10,15 +10,13 @@ controller's step count if /pjm/error is not recorded), then lets the other topi
 
 Set for the graph, whatever the config says: the simulator in lockstep with ``duration`` = N Ts
 and no re-publication, ``use_sim_time`` true for the other three nodes, the controller's
-``state_timeout`` 30 s (CPU load never inserts zero commands), reliable state subscriptions,
-and the reference's ``sample_time`` = the simulator's. The simulator publishes t = 0 only when
+``state_timeout`` 30 s (CPU load never inserts zero commands) and its lifecycle configured and
+activated, reliable state subscriptions, and the reference's ``sample_time`` = the simulator's. The simulator publishes t = 0 only when
 every publisher and subscription of the graph has matched, so nothing is lost and each topic
 carries exactly N + 1 messages.
 
-Same trajectory as :func:`pjm_sim.runner.run_core`, bit for bit: state k is stamped
-``round(k Ts 1e9)`` ns, the reference evaluates ``t = round(stamp / (Ts 1e9)) * Ts`` (= k Ts),
-the controller reads q from JointState.position and chi from PoseStamped.pose.position (float64
-all the way) and steps once per stamp.
+Same trajectory as :func:`pjm_sim.engines.core.run_core`, bit for bit: the stamp rule of
+:mod:`pjm_control.interface`, float64 all the way, one controller step per stamp.
 """
 
 from __future__ import annotations
@@ -28,27 +26,25 @@ import threading
 import time
 from collections import Counter
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
 from pathlib import Path
 
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.node import Node
 
-from pjm_control.nodes._ros import RELIABLE_STATE_QOS, overrides_of
+from pjm_control.interface import QOS_STATE
+from pjm_control.nodes._ros import overrides_of, qos_profile
 from pjm_control.nodes.controller import ControllerNode
-from pjm_sim.config import RunConfig
+from pjm_sim.config import META_INTERRUPTED, META_STEPS, META_WALL, REFERENCE_NODE_PARAMS, SIM_NODE_PARAMS, RunConfig
+from pjm_sim.engines.common import RunError, RunResult, check_joint_names, check_sample_times, step_count
 from pjm_sim.nodes.recorder import RecorderNode
-from pjm_sim.nodes.reference import NODE_PARAMS as REFERENCE_PARAMS
 from pjm_sim.nodes.reference import ReferenceNode
-from pjm_sim.nodes.sim import NODE_PARAMS as SIM_PARAMS
 from pjm_sim.nodes.sim import SimNode
 from pjm_sim.recording import BagExistsError
-from pjm_sim.config import META_INTERRUPTED, META_STEPS, META_WALL
-from pjm_sim.runner import RunError, check_joint_names, check_sample_times
 
-__all__ = ['GraphResult', 'graph_overrides', 'run_graph']
+__all__ = ['graph_overrides', 'run_ros']
 
 STATE_TIMEOUT_S = 30.0
 _MATCH_TIMEOUT_S = 20.0
@@ -56,31 +52,12 @@ _DRAIN_TIMEOUT_S = 5.0
 _PROGRESS_PERIOD_S = 0.25
 
 
-@dataclass(frozen=True)
-class GraphResult:
-    """What the graph did.
-
-    Attributes:
-        steps: Plant steps taken.
-        sim_time_s: Sim time reached.
-        wall_time_s: Wall time of the loop (from publishing t = 0 to the last /pjm/error).
-        interrupted: Stopped early by Ctrl-C or the stop event.
-        timed_out: Stopped early by ``timeout_s``.
-    """
-
-    steps: int
-    sim_time_s: float
-    wall_time_s: float
-    interrupted: bool
-    timed_out: bool = False
-
-
 def graph_overrides(config: RunConfig, bag_path: Path) -> dict[str, list[rclpy.parameter.Parameter]]:
     """``parameter_overrides`` of each node of the graph (keys: 'sim', 'controller',
     'reference', 'recorder')."""
     ts = config.sim.sample_time
-    n = int(round(config.scenario.duration / ts))
-    specs = {**{k: s for k, (_d, s) in SIM_PARAMS.items()}, **{k: s for k, (_d, s) in REFERENCE_PARAMS.items()}}
+    n = step_count(config)
+    specs = {k: s for k, (_d, s) in {**SIM_NODE_PARAMS, **REFERENCE_NODE_PARAMS}.items()}
     return {
         'sim': overrides_of(config.sim.replace(mode='lockstep'), {'duration': n * ts}, specs),
         'controller': overrides_of(config.controller, {'use_sim_time': True, 'state_timeout': STATE_TIMEOUT_S}),
@@ -89,9 +66,9 @@ def graph_overrides(config: RunConfig, bag_path: Path) -> dict[str, list[rclpy.p
     }
 
 
-def run_graph(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | None = None,
-              progress: Callable[[float], None] | None = None, stop: threading.Event | None = None,
-              timeout_s: float | None = None) -> GraphResult:
+def run_ros(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | None = None,
+            progress: Callable[[float], None] | None = None, stop: threading.Event | None = None,
+            timeout_s: float | None = None) -> RunResult:
     """Run the scenario on the node graph in this process and record it to ``bag_path``.
 
     Args:
@@ -112,7 +89,7 @@ def run_graph(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | N
     ts = config.sim.sample_time
     if bag_path.exists():
         raise BagExistsError(f'bag path {str(bag_path)!r} exists already; bags are never overwritten')
-    n = int(round(config.scenario.duration / ts))
+    n = step_count(config)
     overrides = graph_overrides(config, bag_path)
     deadline = math.inf if timeout_s is None else time.monotonic() + timeout_s
     context = Context()
@@ -122,12 +99,13 @@ def run_graph(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | N
     interrupted = timed_out = False
     wall = 0.0
     sim: SimNode | None = None
+    reliable_state = qos_profile(QOS_STATE.reliable_copy())
     try:
         controller = ControllerNode(context=context, parameter_overrides=overrides['controller'],
-                                    state_qos=RELIABLE_STATE_QOS, resend_on_repeat=False)
+                                    state_qos=reliable_state, resend_on_repeat=False)
         nodes.append(controller)
         nodes.append(ReferenceNode(context=context, parameter_overrides=overrides['reference'],
-                                   state_qos=RELIABLE_STATE_QOS))
+                                   state_qos=reliable_state))
         sim = SimNode(context=context, parameter_overrides=overrides['sim'], autostart=False,
                       republish_period=None)
         nodes.append(sim)
@@ -137,12 +115,15 @@ def run_graph(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | N
         nodes.append(recorder)
         for key, value in (metadata or {}).items():
             recorder.set_custom_metadata(key, value)
+        if controller.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+            raise RunError('pjm_controller did not configure (see its log); pjm run checks J_hat(0) first')
+        controller.trigger_activate()
         if '/pjm/error' in recorder.message_count:
             def steps_done() -> int:
                 return recorder.message_count['/pjm/error']
         else:  # not recorded: count the controller's steps
             def steps_done() -> int:
-                return controller.controller.k
+                return controller.controller.k if controller.controller is not None else 0
         executor = SingleThreadedExecutor(context=context)
         for node in nodes:
             executor.add_node(node)
@@ -198,7 +179,7 @@ def run_graph(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | N
         context.try_shutdown()
     if progress is not None:
         progress(1.0)
-    return GraphResult(sim.steps, sim.sim_time, wall, interrupted, timed_out)
+    return RunResult(sim.steps, sim.sim_time, wall, interrupted, timed_out)
 
 
 def _matched(nodes: Iterable[Node]) -> bool:

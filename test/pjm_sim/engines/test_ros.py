@@ -1,4 +1,4 @@
-"""The in-process node graph (:func:`pjm_sim.graph.run_graph`): closed loop over real topics."""
+"""The in-process node graph (:func:`pjm_sim.engines.ros.run_ros`): closed loop over real topics."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 
 from pjm_control.controller import PJMController  # noqa: E402
 from pjm_sim.config import RunConfig  # noqa: E402
-from pjm_sim.graph import run_graph  # noqa: E402
+from pjm_sim.engines.ros import run_ros  # noqa: E402
 from pjm_sim.plant import SimConfig, Simulator  # noqa: E402
 from pjm_sim.recording import INTERFACE_TOPICS, BagExistsError, read_bag  # noqa: E402
 from pjm_sim.scenarios import make_reference  # noqa: E402
@@ -29,7 +29,7 @@ def test_regulation_converges_over_topics(tmp_path: Path) -> None:
     config = _config(duration=15.0)
     n = 1500
     fractions: list[float] = []
-    result = run_graph(config, tmp_path / 'bag', metadata={'pjm/engine': 'ros'}, progress=fractions.append,
+    result = run_ros(config, tmp_path / 'bag', metadata={'pjm/engine': 'ros'}, progress=fractions.append,
                        timeout_s=120.0)
     assert not result.interrupted and not result.timed_out
     assert result.steps == n and result.sim_time_s == pytest.approx(15.0)
@@ -74,7 +74,7 @@ def _core_loop(config: RunConfig) -> dict[str, np.ndarray]:
 @pytest.mark.parametrize('scenario', ['regulation', 'circle'])
 def test_same_trajectory_as_the_core_loop(tmp_path: Path, scenario: str) -> None:
     config = _config(scenario, duration=2.0)
-    result = run_graph(config, tmp_path / 'bag', timeout_s=60.0)
+    result = run_ros(config, tmp_path / 'bag', timeout_s=60.0)
     assert result.steps == 200
     bag = read_bag(tmp_path / 'bag')
     core = _core_loop(config)
@@ -98,7 +98,7 @@ def test_stop_event_ends_the_run_with_a_closed_bag(tmp_path: Path) -> None:
         if fraction > 0.0:
             stop.set()
 
-    result = run_graph(_config(duration=30.0), tmp_path / 'bag', progress=progress, stop=stop, timeout_s=60.0)
+    result = run_ros(_config(duration=30.0), tmp_path / 'bag', progress=progress, stop=stop, timeout_s=60.0)
     assert result.interrupted and 0 < result.steps < 3000
     bag = read_bag(tmp_path / 'bag')
     assert bag.custom_metadata['pjm/interrupted'] == 'true'
@@ -108,11 +108,11 @@ def test_stop_event_ends_the_run_with_a_closed_bag(tmp_path: Path) -> None:
 def test_refuses_an_existing_bag(tmp_path: Path) -> None:
     (tmp_path / 'bag').mkdir()
     with pytest.raises(BagExistsError):
-        run_graph(_config(), tmp_path / 'bag')
+        run_ros(_config(), tmp_path / 'bag')
 
 
 def test_timeout_ends_the_run(tmp_path: Path) -> None:
-    result = run_graph(_config(duration=30.0), tmp_path / 'bag', timeout_s=1.5)
+    result = run_ros(_config(duration=30.0), tmp_path / 'bag', timeout_s=1.5)
     assert result.timed_out and not result.interrupted and result.steps < 3000
     assert read_bag(tmp_path / 'bag').custom_metadata['pjm/steps'] == str(result.steps)
 
@@ -121,5 +121,5 @@ def test_a_refused_node_parameter_leaves_no_bag(tmp_path: Path) -> None:
     base = _config()
     config = RunConfig(base.sim.replace(q0=(1.0,)), base.controller, base.scenario, base.recorder)
     with pytest.raises(ValueError, match='q0'):
-        run_graph(config, tmp_path / 'bag')
+        run_ros(config, tmp_path / 'bag')
     assert not (tmp_path / 'bag').exists()

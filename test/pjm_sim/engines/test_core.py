@@ -9,7 +9,8 @@ import pytest
 
 from pjm_sim.analysis import analyse
 from pjm_sim.config import RunConfig
-from pjm_sim.runner import RunError, apply_init, metadata_for, run_core
+from pjm_sim.engines import RunError, apply_init, metadata_for
+from pjm_sim.engines.core import run_core
 
 
 def run(tmp_path, scenario, init='paper', **changes):
@@ -78,7 +79,7 @@ def test_mismatched_sample_times_refused(tmp_path):
 def test_worked_example_kuka_iiwa_regulates(tmp_path):
     from pathlib import Path
 
-    params = Path(__file__).resolve().parents[2] / 'config' / 'robots' / 'kuka_iiwa.yaml'
+    params = Path(__file__).resolve().parents[3] / 'config' / 'robots' / 'kuka_iiwa.yaml'
     config = apply_init(RunConfig.load(params, scenario='regulation'), 'paper')
     assert config.controller.n_joints == 7
     bag = tmp_path / 'iiwa'
@@ -92,7 +93,7 @@ def test_worked_example_kuka_iiwa_regulates(tmp_path):
 def test_node_parameter_files_load_as_run_config():
     from pathlib import Path
 
-    config_dir = Path(__file__).resolve().parents[2] / 'config'
+    config_dir = Path(__file__).resolve().parents[3] / 'config'
     for name in ('pjm_sim', 'pjm_controller', 'pjm_reference', 'pjm_recorder'):
         RunConfig.load(config_dir / f'{name}.yaml')  # node-only keys are accepted and ignored
 

@@ -1,0 +1,94 @@
+"""The ROS-free engine of ``pjm run``: plant, reference and controller in one loop, recorded.
+
+For N = :func:`~pjm_sim.engines.common.step_count` and k = 0..N (states 0..N, N plant steps)::
+
+    state = sim.reset(); ref = make_reference(scenario, state.ee_position)
+    chi_d, nu_d = ref(k Ts); out = controller.step(state.q, state.ee_position, chi_d, nu_d)
+    record everything at stamp k Ts; if k < N: state = sim.step(out.omega)
+
+The same trajectory as the node graph (:mod:`pjm_sim.engines.ros`), bit for bit.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from pjm_control import interface as itf
+from pjm_control.controller import ControlOutput, PJMController
+from pjm_sim.config import META_INTERRUPTED, META_STEPS, META_WALL, RunConfig
+from pjm_sim.engines.common import RunResult, check_joint_names, check_sample_times, sim_config, step_count
+from pjm_sim.plant import SimState, Simulator
+from pjm_sim.recording import BagWriter, MessageFactory
+from pjm_sim.scenarios import make_reference
+
+__all__ = ['run_core']
+
+
+def run_core(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | None = None,
+             progress: Callable[[float], None] | None = None,
+             stop: threading.Event | None = None) -> RunResult:
+    """Run the scenario without ROS and record it to ``bag_path``.
+
+    ``stop`` (or a KeyboardInterrupt) ends the loop between steps; the bag is closed either way.
+    """
+    check_sample_times(config)
+    ts = config.sim.sample_time
+    n_steps = step_count(config)
+    controller = PJMController(config.controller)
+    record = _Recording(config)
+    interrupted = False
+    k = 0
+    t0 = time.perf_counter()
+    with Simulator(sim_config(config.sim)) as sim:
+        check_joint_names(config, sim.joint_names)  # before the bag exists: a refusal leaves nothing behind
+        state = sim.reset()
+        reference = make_reference(config.scenario, state.ee_position, sample_time=ts)
+        with BagWriter(bag_path, storage=config.recorder.storage, custom_metadata=metadata) as bag:
+            try:
+                for k in range(n_steps + 1):
+                    chi_d, nu_d = reference(k * ts)
+                    out = controller.step(state.q, state.ee_position, chi_d, nu_d)
+                    record(bag, itf.step_stamp_ns(k, ts), sim.joint_names, state, chi_d, nu_d, out)
+                    if stop is not None and stop.is_set():
+                        interrupted = True
+                        break
+                    if k < n_steps:
+                        state = sim.step(out.omega)
+                    if progress is not None and k % 50 == 0:
+                        progress(k / max(n_steps, 1))
+            except KeyboardInterrupt:
+                interrupted = True
+            wall = time.perf_counter() - t0
+            bag.set_custom_metadata(META_WALL, repr(wall))
+            bag.set_custom_metadata(META_STEPS, str(k))
+            bag.set_custom_metadata(META_INTERRUPTED, 'true' if interrupted else 'false')
+    if progress is not None:
+        progress(1.0)
+    return RunResult(k, k * ts, wall, interrupted)
+
+
+class _Recording:
+    """Writes one step's interface messages, as the nodes publish them."""
+
+    def __init__(self, config: RunConfig) -> None:
+        self.factory = MessageFactory()
+        self.frame = config.sim.frame_id
+        self.ref_frame = config.scenario.frame_id
+
+    def __call__(self, bag: BagWriter, stamp: int, names: Sequence[str], state: SimState,
+                 chi_d: object, nu_d: object, out: ControlOutput) -> None:
+        f, frame, ref_frame = self.factory, self.frame, self.ref_frame
+        bag.write(itf.CLOCK, stamp, f.clock(stamp))
+        bag.write(itf.JOINT_STATES, stamp, f.joint_state(stamp, names, state.q, state.dq))
+        bag.write(itf.EE_POSE, stamp, f.pose_stamped(stamp, frame, state.ee_position, state.ee_orientation))
+        bag.write(itf.TRUE_JACOBIAN, stamp, f.matrix_msg(state.jacobian))
+        bag.write(itf.REFERENCE, stamp, f.point_stamped(stamp, ref_frame, chi_d))
+        bag.write(itf.REFERENCE_VELOCITY, stamp, f.vector3_stamped(stamp, ref_frame, nu_d))
+        bag.write(itf.COMMANDS, stamp, f.vector_msg(out.omega))
+        bag.write(itf.JACOBIAN, stamp, f.matrix_msg(out.J_hat))
+        bag.write(itf.ERROR, stamp, f.vector3_stamped(stamp, frame, out.error))
+        bag.write(itf.GAINS, stamp, f.vector3_stamped(stamp, frame, out.gains))
+        bag.write(itf.FREN_INPUT, stamp, f.vector3_stamped(stamp, frame, out.fren_input))
