@@ -18,7 +18,7 @@ import time
 import numpy as np
 
 from pjm_control.controller import PJMController
-from pjm_control.params import ControllerParams
+from pjm_control.controller_params import ControllerParams
 
 
 def _time(fn, n: int, repeats: int) -> float:  # noqa: ANN001

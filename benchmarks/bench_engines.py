@@ -13,7 +13,7 @@ import json
 import tempfile
 from pathlib import Path
 
-from pjm_sim.config import RunConfig
+from pjm_sim.run_config import RunConfig
 from pjm_sim.runner import ensure_local_dds, metadata_for, run_core
 
 

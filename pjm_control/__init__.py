@@ -13,7 +13,7 @@ from pjm_control.errors import (
     RankDeficientError,
     TuningError,
 )
-from pjm_control.params import ControllerParams
+from pjm_control.controller_params import ControllerParams
 
 __all__ = [
     'ControlError',

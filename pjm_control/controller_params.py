@@ -15,52 +15,39 @@ Choices the paper leaves open, and why (see also README, "Choices the paper leav
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Any
+from typing import ClassVar
 
 import numpy as np
 
 from pjm_control import tuning
 from pjm_control.errors import ParameterError, TuningError
-from pjm_control.fren import SHAPES, Fren, MembershipFunctions
+from pjm_control.fren import SHAPES, Fren, MembershipFunctions, centres_problem
 from pjm_control.initialization import INIT_METHODS, PAPER_D0, InitSpec
-from pjm_control.parameters import (
-    ParamSpec,
-    check_fields,
-    from_mapping,
-    load_ros_yaml,
-    param,
-    to_mapping,
-    to_ros_yaml,
-)
+from pjm_control.param_spec import ParamSet, ParamSpec, param
 
 __all__ = ['CONTROLLER_NODE', 'YOUBOT_JOINT_NAMES', 'ControllerParams']
 
 CONTROLLER_NODE = 'pjm_controller'
 YOUBOT_JOINT_NAMES = ('base_x', 'base_y', 'base_yaw',
                       'arm_joint_1', 'arm_joint_2', 'arm_joint_3', 'arm_joint_4', 'arm_joint_5')
+"""Movable joints of the youBot (the bundled model's too), in order: SE(2) base, then the 5 arm joints."""
 _POS = {'low': 0.0, 'low_open': True}
 
 
-CONTROLLER_NODE_PARAMS: dict[str, tuple[Any, ParamSpec]] = {
-    'state_timeout': (0.5, ParamSpec(
-        'double', 'Wall time without a control step after which zero velocity is commanded', 's',
-        low=0.0, low_open=True)),
-}
-"""Node-only parameters (not part of the ROS-free ControllerParams)."""
-
-
 @dataclass(frozen=True)
-class ControllerParams:
-    """Every parameter of the PJM/FREN controller (one immutable snapshot).
+class ControllerParams(ParamSet):
+    """Every parameter of the ``pjm_controller`` node (one immutable snapshot).
 
     Construction validates each field against its spec, the array lengths against the joint
-    count, and the tuning bounds of the stability analysis (:mod:`pjm_control.tuning`); a
-    violating configuration raises :class:`TuningError` unless ``allow_unsafe_tuning`` is set,
-    in which case :meth:`tuning_violations` lists what to warn about.
+    count, the J_hat(0) description (:class:`~pjm_control.initialization.InitSpec`) and the tuning
+    bounds of the stability analysis (:mod:`pjm_control.tuning`); a violating configuration raises
+    :class:`TuningError` unless ``allow_unsafe_tuning`` is set, in which case
+    :meth:`tuning_violations` lists what to warn about. ``state_timeout`` is the node's only; the
+    ROS-free controller ignores it.
     """
+
+    node_name: ClassVar[str] = CONTROLLER_NODE
 
     sample_time: float = param(0.01, ParamSpec(
         'double', 'Sample time Ts of the control loop (not given in the paper)', 's',
@@ -135,44 +122,30 @@ class ControllerParams:
         'double_array', 'J_hat(0) for init_method matrix, 3 x n row-major', 'm/rad'))
     allow_unsafe_tuning: bool = param(False, ParamSpec(
         'bool', 'Run even when a tuning bound of the stability analysis is violated (warns)'))
+    state_timeout: float = param(0.5, ParamSpec(
+        'double', 'pjm_controller node: wall time without a control step after which zero velocity is '
+                  'commanded', 's', low=0.0, low_open=True))
 
-    def __post_init__(self) -> None:
-        check_fields(self)
+    def validate(self) -> None:
+        """Lengths against ``joint_names``, the FREN centres, J_hat(0)'s description, the tuning bounds."""
         n = len(self.joint_names)
         if n == 0:
             raise ParameterError('joint_names', 'give at least one joint')
-        for key in ('init_joint_types', 'init_joint_axes', 'init_b0', 'init_c0', 'init_d0'):
-            if len(getattr(self, key)) != n:
-                raise ParameterError(key, f'expected {n} values (one per joint in joint_names), '
-                                          f'got {len(getattr(self, key))}')
+        if len(self.init_joint_types) != n:
+            raise ParameterError('init_joint_types', f'expected {n} values (one per joint in joint_names), '
+                                                     f'got {len(self.init_joint_types)}')
         if self.init_matrix and len(self.init_matrix) != 3 * n:
             raise ParameterError('init_matrix', f'expected 3 x {n} = {3 * n} values, got {len(self.init_matrix)}')
         if self.init_method == 'matrix' and not self.init_matrix:
             raise ParameterError('init_matrix', 'init_method matrix needs init_matrix')
         for i, axis in enumerate('xyz'):
-            if self.fren_small[i] >= self.fren_large[i]:
-                raise ParameterError(f'fren_small[{i}]', f'{self.fren_small[i]!r} must be below '
-                                     f'fren_large[{i}] = {self.fren_large[i]!r} (axis {axis})')
-        self._check_init_description()
+            problem = centres_problem(self.fren_small[i], self.fren_large[i])
+            if problem:
+                raise ParameterError(f'fren_small[{i}]', f'{problem}; large is fren_large[{i}] (axis {axis})')
+        self.init_spec()  # validates the description
         violations = self.tuning_violations()
         if violations and not self.allow_unsafe_tuning:
             raise violations[0]
-
-    def _check_init_description(self) -> None:
-        for j, (name, kind, axis) in enumerate(zip(self.joint_names, self.init_joint_types, self.init_joint_axes)):
-            if kind == 'revolute' and axis not in ('z', 'any'):
-                raise ParameterError(f'init_joint_axes[{j}]', f'{axis!r} for revolute joint {name}: use z '
-                                     f'(it turns about the vertical) or any')
-            if kind == 'prismatic' and axis == 'any':
-                raise ParameterError(f'init_joint_axes[{j}]', f'prismatic joint {name} needs the task axis '
-                                     f'it moves (x, y, z, -x, -y, -z)')
-            for key in ('init_b0', 'init_c0', 'init_d0'):
-                if kind == 'prismatic' and getattr(self, key)[j] != 0.0:
-                    raise ParameterError(f'{key}[{j}]', f'{getattr(self, key)[j]!r} for prismatic joint {name}: '
-                                         f'its column is its unit axis (eq. 6), set 0.0')
-        lo, hi = self.init_domain
-        if not lo < hi:
-            raise ParameterError('init_domain', f'[{lo!r}, {hi!r}]: need low < high')
 
     # --- derived views -------------------------------------------------------------------
     @property
@@ -201,26 +174,3 @@ class ControllerParams:
     def tuning_violations(self) -> list[TuningError]:
         """Every violated tuning bound, :func:`pjm_control.tuning.check`."""
         return tuning.check(self)
-
-    # --- YAML --------------------------------------------------------------------------
-    def replace(self, **changes: Any) -> ControllerParams:
-        """A validated copy with some values changed."""
-        return dataclasses.replace(self, **changes)
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any], *, base: ControllerParams | None = None) -> ControllerParams:
-        """Validated parameters from a ``ros__parameters`` mapping."""
-        return from_mapping(cls, data, base=base)
-
-    def to_dict(self) -> dict[str, Any]:
-        """The ``ros__parameters`` mapping."""
-        return to_mapping(self)
-
-    @classmethod
-    def load(cls, path: str | Path, *, node: str = CONTROLLER_NODE) -> ControllerParams:
-        """Load the ``node`` section of a ROS 2 parameter YAML over the defaults."""
-        return cls.from_dict(load_ros_yaml(path, node))
-
-    def dump(self, *, node: str = CONTROLLER_NODE) -> str:
-        """This snapshot as a ROS 2 parameter YAML (loadable with ``--params-file``)."""
-        return to_ros_yaml({node: self.to_dict()})

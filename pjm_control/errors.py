@@ -20,10 +20,12 @@ class ParameterError(ControlError, ValueError):
 
     Attributes:
         key: Name of the offending parameter (``None`` when the whole file is wrong).
+        reason: The message without the key.
     """
 
     def __init__(self, key: str | None, message: str) -> None:
         self.key = key
+        self.reason = message
         super().__init__(f'{key}: {message}' if key else message)
 
 

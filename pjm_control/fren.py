@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['LINGUISTIC_SETS', 'SHAPES', 'Fren', 'MembershipFunctions', 'fren_gains']
+__all__ = ['LINGUISTIC_SETS', 'SHAPES', 'Fren', 'MembershipFunctions', 'centres_problem', 'fren_gains']
 
 LINGUISTIC_SETS = ('NL', 'NS', 'ZE', 'PS', 'PL')
 SHAPES = ('triangular', 'gaussian')
@@ -55,8 +55,9 @@ class MembershipFunctions:
     def __post_init__(self) -> None:
         if self.shape not in SHAPES:
             raise ValueError(f'shape must be one of {SHAPES}, got {self.shape!r}')
-        if not 0.0 < self.small < self.large:
-            raise ValueError(f'need 0 < small < large, got small={self.small}, large={self.large}')
+        problem = centres_problem(self.small, self.large)
+        if problem:
+            raise ValueError(f'membership centres: {problem}')
 
     @property
     def centres(self) -> tuple[float, float, float, float, float]:
@@ -68,6 +69,13 @@ class MembershipFunctions:
         if self.shape == 'triangular':
             return _triangular(s, self.small, self.large)
         return _gaussian(s, self.centres)
+
+
+def centres_problem(small: float, large: float) -> str | None:
+    """Why ``small`` and ``large`` cannot be the PS and PL centres (need 0 < small < large), or None."""
+    if not 0.0 < small < large:
+        return f'small = {small!r} must be above 0 and below large = {large!r} (need 0 < small < large)'
+    return None
 
 
 def _triangular(s: float, a: float, b: float) -> tuple[float, float, float, float, float]:

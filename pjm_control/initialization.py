@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from pjm_control.errors import RankDeficientError
+from pjm_control.errors import ParameterError, RankDeficientError
 
 __all__ = [
     'INIT_METHODS',
@@ -63,7 +63,7 @@ class InitSpec:
         joint_types: ``'prismatic'`` or ``'revolute'`` per joint.
         joint_axes: Prismatic: the task axis it moves (``'x'``, ``'-y'``...). Revolute: ``'z'`` if it
             turns about the vertical axis (it cannot change the end-effector height), else ``'any'``.
-        b0: x-row entries per joint (eq. 7); only revolute entries are used, others must be 0.
+        b0: x-row entries per joint (eq. 7); only revolute entries are used, prismatic ones must be 0.
         c0: y-row entries per joint (eq. 8).
         d0: z-row entries per joint (eq. 9).
         domain: The box D_i = [low, high] the free (revolute) entries of J_hat(0) must lie in
@@ -81,19 +81,33 @@ class InitSpec:
     jacobian_bound: float = 2.0
 
     def __post_init__(self) -> None:
+        """Validate the description; errors name the :class:`~pjm_control.controller_params.ControllerParams`
+        key (``init_`` + the field, e.g. ``init_joint_axes[4]``), the value and the fix."""
         n = len(self.joint_types)
         for name in ('joint_axes', 'b0', 'c0', 'd0'):
             if len(getattr(self, name)) != n:
-                raise ValueError(f'init {name} has {len(getattr(self, name))} entries, '
-                                 f'joint_types has {n}: give one per joint')
+                raise ParameterError(f'init_{name}', f'expected {n} values (one per joint), '
+                                                     f'got {len(getattr(self, name))}')
         for j, (kind, axis) in enumerate(zip(self.joint_types, self.joint_axes)):
-            allowed = PRISMATIC_AXES if kind == 'prismatic' else REVOLUTE_AXES
-            if kind not in ('prismatic', 'revolute'):
-                raise ValueError(f'joint_types[{j}] = {kind!r}: use prismatic or revolute')
-            if axis not in allowed:
-                raise ValueError(f'joint_axes[{j}] = {axis!r} for a {kind} joint: use one of {allowed}')
-        if not self.domain[0] < self.domain[1]:
-            raise ValueError(f'init domain {self.domain}: need low < high')
+            self._check_joint(j, kind, axis)
+        lo, hi = self.domain
+        if not lo < hi:
+            raise ParameterError('init_domain', f'[{lo!r}, {hi!r}]: need low < high')
+
+    def _check_joint(self, j: int, kind: str, axis: str) -> None:
+        if kind not in ('prismatic', 'revolute'):
+            raise ParameterError(f'init_joint_types[{j}]', f'{kind!r}: use prismatic or revolute')
+        if kind == 'revolute' and axis not in REVOLUTE_AXES:
+            raise ParameterError(f'init_joint_axes[{j}]', f'{axis!r} for revolute joint {j}: use z '
+                                                          f'(it turns about the vertical) or any')
+        if kind == 'prismatic' and axis not in PRISMATIC_AXES:
+            raise ParameterError(f'init_joint_axes[{j}]', f'{axis!r} for prismatic joint {j}: give the task '
+                                                          f'axis it moves ({", ".join(PRISMATIC_AXES)})')
+        for name in ('b0', 'c0', 'd0'):
+            value = getattr(self, name)[j]
+            if kind == 'prismatic' and value != 0.0:
+                raise ParameterError(f'init_{name}[{j}]', f'{value!r} for prismatic joint {j}: its column '
+                                                          f'is its unit axis (eq. 6), set 0.0')
 
     @property
     def n(self) -> int:

@@ -1,9 +1,8 @@
-"""Declarative parameters: one place for description, unit, bounds and validation.
+"""The one parameter mechanism of the package (in the spirit of generate_parameter_library).
 
-In the spirit of generate_parameter_library: each parameter is a :class:`ParamSpec`; a parameter
-set is a frozen dataclass whose fields carry the specs; values are checked on construction, and a
-set loads from and saves to a ROS 2 parameter YAML (``<node>: ros__parameters: {...}``). ROS
-itself refuses an integer for a double parameter, so the loader does too: write ``1.0``, not ``1``.
+A :class:`ParamSpec` describes one parameter; a :class:`ParamSet` is one node's parameters, a
+frozen dataclass whose fields carry their specs. Every node's set derives from it (see README,
+"Parameters"); the rclpy side is :mod:`pjm_control.nodes._ros`.
 """
 
 from __future__ import annotations
@@ -13,7 +12,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, ClassVar, TypeVar
 
 import yaml
 
@@ -21,20 +20,21 @@ from pjm_control.errors import ParameterError
 
 __all__ = [
     'KINDS',
+    'RCLPY_PARAMETERS',
+    'ParamSet',
     'ParamSpec',
-    'from_mapping',
-    'load_ros_yaml',
     'markdown_table',
     'param',
     'parse_ros_yaml',
     'read_ros_yaml',
     'specs_of',
-    'to_mapping',
     'to_ros_yaml',
 ]
 
 KINDS = ('double', 'integer', 'bool', 'string', 'double_array', 'string_array')
-T = TypeVar('T')
+RCLPY_PARAMETERS = frozenset({'use_sim_time', 'start_type_description_service'})
+"""Parameters rclpy declares on every node itself: a parameter file may set them, no set has them."""
+P = TypeVar('P', bound='ParamSet')
 
 
 @dataclass(frozen=True)
@@ -124,36 +124,72 @@ def param(default: Any, spec: ParamSpec) -> Any:
 
 
 def specs_of(cls: type) -> dict[str, ParamSpec]:
-    """Field name -> spec of a parameter dataclass."""
+    """Field name -> spec of a parameter set (a :class:`ParamSet` subclass)."""
     return {f.name: f.metadata['spec'] for f in dataclasses.fields(cls) if 'spec' in f.metadata}
 
 
-def check_fields(obj: object) -> None:
-    """Validate every field of a parameter dataclass instance against its spec (in place)."""
-    for name, spec in specs_of(type(obj)).items():
-        object.__setattr__(obj, name, spec.check(name, getattr(obj, name)))
+@dataclass(frozen=True)
+class ParamSet:
+    """Base of every parameter set: a frozen dataclass whose fields are :func:`param` fields.
 
+    Construction checks each field against its spec (arrays become tuples), then
+    :meth:`validate` checks the rules between fields. Subclasses set :attr:`node_name`.
 
-def from_mapping(cls: type[T], data: Mapping[str, Any], *, base: T | None = None) -> T:
-    """Build ``cls`` from ``data`` over the defaults (or over ``base``).
-
-    Raises:
-        ParameterError: an unknown key (with the known ones), a wrong type or an out-of-range value.
+    Attributes:
+        node_name: The ROS node whose parameters these are (its section in a parameter file).
     """
-    known = specs_of(cls)
-    unknown = sorted(set(data) - set(known))
-    if unknown:
-        raise ParameterError(unknown[0], f'unknown parameter; known parameters are: {", ".join(sorted(known))}')
-    values = {k: (list(v) if isinstance(v, tuple) else v) for k, v in data.items()}
-    if base is None:
-        return cls(**values)
-    return dataclasses.replace(base, **values)
 
+    node_name: ClassVar[str] = ''
 
-def to_mapping(obj: object) -> dict[str, Any]:
-    """Field name -> value, arrays as lists (ROS parameter YAML shape)."""
-    return {name: (list(v) if isinstance(v, tuple) else v)
-            for name, v in ((n, getattr(obj, n)) for n in specs_of(type(obj)))}
+    def __post_init__(self) -> None:
+        for name, spec in specs_of(type(self)).items():
+            object.__setattr__(self, name, spec.check(name, getattr(self, name)))
+        self.validate()
+
+    def validate(self) -> None:
+        """Rules between fields; the base has none.
+
+        Raises:
+            ParameterError: naming the offending key.
+        """
+
+    @classmethod
+    def from_dict(cls: type[P], data: Mapping[str, Any], *, base: P | None = None) -> P:
+        """Validated parameters from a ``ros__parameters`` mapping, over the defaults or ``base``.
+
+        Raises:
+            ParameterError: an unknown key (with the known ones), a wrong type or an out-of-range value.
+        """
+        known = specs_of(cls)
+        unknown = sorted(set(data) - set(known))
+        if unknown:
+            raise ParameterError(unknown[0], f'unknown parameter of {cls.node_name}; known parameters are: '
+                                             f'{", ".join(sorted(known))}')
+        values = {k: (list(v) if isinstance(v, tuple) else v) for k, v in data.items()}
+        if base is None:
+            return cls(**values)
+        return dataclasses.replace(base, **values)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``ros__parameters`` mapping (arrays as lists)."""
+        return {name: (list(v) if isinstance(v, tuple) else v)
+                for name, v in ((n, getattr(self, n)) for n in specs_of(type(self)))}
+
+    def replace(self: P, **changes: Any) -> P:
+        """A validated copy with some values changed."""
+        return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def load(cls: type[P], path: str | Path, *, node: str | None = None) -> P:
+        """The ``node`` section (default :attr:`node_name`) of a ROS 2 parameter file over the
+        defaults; a ``/**`` section is merged first and rclpy's own parameters are ignored."""
+        sections = read_ros_yaml(path)
+        merged: dict[str, Any] = {**sections.get('**', {}), **sections.get(node or cls.node_name, {})}
+        return cls.from_dict({k: v for k, v in merged.items() if k not in RCLPY_PARAMETERS})
+
+    def dump(self, *, node: str | None = None) -> str:
+        """This snapshot as a ROS 2 parameter file (loadable with ``--params-file``)."""
+        return to_ros_yaml({node or self.node_name: self.to_dict()})
 
 
 def to_ros_yaml(sections: Mapping[str, Mapping[str, Any]]) -> str:
@@ -220,16 +256,8 @@ def parse_ros_yaml(text: str, *, source: str = '<text>') -> dict[str, dict[str, 
     return out
 
 
-def load_ros_yaml(path: str | Path, node: str) -> dict[str, Any]:
-    """Parameters of ``node`` in a ROS 2 parameter file (``/**`` wildcard sections merged first)."""
-    sections = read_ros_yaml(path)
-    merged: dict[str, Any] = dict(sections.get('**', {}))
-    merged.update(sections.get(node, {}))
-    return merged
-
-
-def markdown_table(cls: type) -> str:
-    """A Markdown table of a parameter dataclass: name, default, unit, bound, equation, description."""
+def markdown_table(cls: type[ParamSet]) -> str:
+    """A Markdown table of a parameter set: name, default, unit, bound, equation, description."""
     rows = ['| parameter | default | unit | bound | eq. | description |', '|---|---|---|---|---|---|']
     defaults = cls()
     for name, spec in specs_of(cls).items():

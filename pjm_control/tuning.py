@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 from pjm_control.errors import TuningError
 
 if TYPE_CHECKING:
-    from pjm_control.params import ControllerParams
+    from pjm_control.controller_params import ControllerParams
 
 __all__ = ['check', 'eta_bound']
 

@@ -25,9 +25,9 @@ from numpy.typing import NDArray
 from pjm_control.errors import ParameterError
 from pjm_control.estimator import p_deviation
 from pjm_control.law import damped_pinv
-from pjm_control.parameters import parse_ros_yaml
-from pjm_sim.config import META_ENGINE, META_INIT, META_INTERRUPTED, META_PARAMS, META_WALL, RunConfig
+from pjm_control.param_spec import parse_ros_yaml
 from pjm_sim.recording import BagContents, TopicSeries, read_bag
+from pjm_sim.run_config import META_ENGINE, META_INIT, META_INTERRUPTED, META_PARAMS, META_WALL, RunConfig
 
 __all__ = ['AnalysisError', 'RunData', 'analyse', 'load_run', 'metrics']
 

@@ -18,9 +18,9 @@ from typing import Any, TextIO
 
 from pjm_control.errors import ControlError, ParameterError
 from pjm_sim.analysis import AnalysisError
-from pjm_sim.config import SCENARIOS, RunConfig
 from pjm_sim.plant import SimulatorError
 from pjm_sim.recording import RecordingError
+from pjm_sim.run_config import SCENARIOS, RunConfig
 from pjm_sim.runner import (
     ENGINES,
     INIT_CHOICES,

@@ -38,14 +38,11 @@ from rclpy.node import Node
 
 from pjm_control.nodes._ros import RELIABLE_STATE_QOS, overrides_of
 from pjm_control.nodes.controller import ControllerNode
-from pjm_sim.config import RunConfig
 from pjm_sim.nodes.recorder import RecorderNode
-from pjm_sim.nodes.reference import NODE_PARAMS as REFERENCE_PARAMS
 from pjm_sim.nodes.reference import ReferenceNode
-from pjm_sim.nodes.sim import NODE_PARAMS as SIM_PARAMS
 from pjm_sim.nodes.sim import SimNode
 from pjm_sim.recording import BagExistsError
-from pjm_sim.config import META_INTERRUPTED, META_STEPS, META_WALL
+from pjm_sim.run_config import META_INTERRUPTED, META_STEPS, META_WALL, RunConfig
 from pjm_sim.runner import RunError, check_joint_names, check_sample_times
 
 __all__ = ['GraphResult', 'graph_overrides', 'run_graph']
@@ -80,12 +77,11 @@ def graph_overrides(config: RunConfig, bag_path: Path) -> dict[str, list[rclpy.p
     'reference', 'recorder')."""
     ts = config.sim.sample_time
     n = int(round(config.scenario.duration / ts))
-    specs = {**{k: s for k, (_d, s) in SIM_PARAMS.items()}, **{k: s for k, (_d, s) in REFERENCE_PARAMS.items()}}
     return {
-        'sim': overrides_of(config.sim.replace(mode='lockstep'), {'duration': n * ts}, specs),
-        'controller': overrides_of(config.controller, {'use_sim_time': True, 'state_timeout': STATE_TIMEOUT_S}),
-        'reference': overrides_of(config.scenario, {'use_sim_time': True, 'sample_time': ts}, specs),
-        'recorder': overrides_of(config.recorder.replace(bag_path=str(bag_path)), {'use_sim_time': True}),
+        'sim': overrides_of(config.sim.replace(mode='lockstep', duration=n * ts)),
+        'controller': overrides_of(config.controller.replace(state_timeout=STATE_TIMEOUT_S), use_sim_time=True),
+        'reference': overrides_of(config.scenario.replace(sample_time=ts), use_sim_time=True),
+        'recorder': overrides_of(config.recorder.replace(bag_path=str(bag_path)), use_sim_time=True),
     }
 
 

@@ -8,7 +8,7 @@ Model and physics (see ``docs/simulator.md``):
 
 * The robot is loaded from a URDF with a fixed base; the movable joints (prismatic and revolute,
   fixed ones skipped) are read in PyBullet index order. The bundled youBot has 8 of them,
-  :data:`YOUBOT_JOINTS`; any other URDF works too (e.g. the KUKA iiwa of ``pybullet_data``).
+  :data:`~pjm_control.controller_params.YOUBOT_JOINT_NAMES`; any other URDF works too (e.g. the KUKA iiwa of ``pybullet_data``).
 * Each joint has a ``VELOCITY_CONTROL`` motor whose force bound is ``max_force_scale`` times the
   URDF effort. PyBullet does not apply URDF velocity limits to velocity motors, so the
   simulator clips every command to ``+-velocity_limit``; it also keeps joints inside their
@@ -43,6 +43,11 @@ from typing import Any, Iterator, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pjm_control.controller_params import YOUBOT_JOINT_NAMES
+from pjm_control.errors import ParameterError
+from pjm_control.param_spec import specs_of
+from pjm_sim.run_config import SimParams
+
 
 @contextlib.contextmanager
 def _quiet_c_stdout(fds: tuple[int, ...] = (1,)) -> Iterator[None]:
@@ -75,7 +80,6 @@ with _quiet_c_stdout((1, 2)):  # pybullet prints its build time on import
 __all__ = [
     'DEFAULT_EE_LINK',
     'DEFAULT_URDF',
-    'YOUBOT_JOINTS',
     'YOUBOT_Q0',
     'InvalidCommandError',
     'InvalidConfigError',
@@ -94,18 +98,6 @@ DEFAULT_URDF: Path = Path(__file__).resolve().parent / 'models' / 'youbot.urdf'
 
 DEFAULT_EE_LINK = 'ee_link'
 """End-effector link of the bundled youBot: gripper fingertip centre."""
-
-YOUBOT_JOINTS: tuple[str, ...] = (
-    'base_x',
-    'base_y',
-    'base_yaw',
-    'arm_joint_1',
-    'arm_joint_2',
-    'arm_joint_3',
-    'arm_joint_4',
-    'arm_joint_5',
-)
-"""Movable joints of the bundled youBot, in order: SE(2) base, then the 5 arm joints."""
 
 _DEG = math.pi / 180.0
 
@@ -209,7 +201,14 @@ class SimConfig:
     solver_iterations: int = 50
 
     def __post_init__(self) -> None:
-        """Validate every field; errors name the field."""
+        """Validate every field; errors name the field. The fields the ``pjm_sim`` node sets
+        (``sample_time``, ``substeps``, ``gui``) are checked with :class:`SimParams`' specs."""
+        specs = specs_of(SimParams)
+        for name in ('sample_time', 'substeps', 'gui'):
+            try:
+                specs[name].check(name, getattr(self, name))
+            except ParameterError as exc:
+                raise InvalidConfigError(name, exc.reason) from None
         if self.urdf_path is not None:
             if isinstance(self.urdf_path, os.PathLike):
                 object.__setattr__(self, 'urdf_path', os.fspath(self.urdf_path))
@@ -219,11 +218,8 @@ class SimConfig:
                 )
         if not isinstance(self.ee_link, str) or not self.ee_link:
             raise InvalidConfigError('ee_link', f'must be a non-empty link name, got {self.ee_link!r}')
-        _check_positive_real('sample_time', self.sample_time)
-        _check_positive_int('substeps', self.substeps)
-        for name in ('gui', 'exact_solver'):
-            if not isinstance(getattr(self, name), bool):
-                raise InvalidConfigError(name, f'must be a bool, got {getattr(self, name)!r}')
+        if not isinstance(self.exact_solver, bool):
+            raise InvalidConfigError('exact_solver', f'must be a bool, got {self.exact_solver!r}')
         if self.q0 is not None:
             try:
                 q0 = tuple(float(v) for v in self.q0)
@@ -617,7 +613,7 @@ class Simulator:
     def _resolve_default_q0(self) -> FloatArray:
         if self.config.q0 is not None:
             return self._validate_q0(self.config.q0, 'SimConfig.q0')
-        if self._is_default_model and self.joint_names == YOUBOT_JOINTS:
+        if self._is_default_model and self.joint_names == YOUBOT_JOINT_NAMES:
             return self._validate_q0(YOUBOT_Q0, 'YOUBOT_Q0')
         return np.clip(np.zeros(self.n_joints), self.lower_limits, self.upper_limits)
 

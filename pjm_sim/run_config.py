@@ -1,8 +1,8 @@
-"""Parameter sets of the simulated experiment: simulator, reference scenario, recorder.
+"""Parameter sets of the simulated experiment (simulator, reference scenario, recorder) and of a run.
 
-Same machinery as the controller (:mod:`pjm_control.parameters`): one frozen dataclass per
-node, each field with description, unit and bounds, loadable from the node's section of a ROS 2
-parameter YAML. :class:`RunConfig` is the four sections of one run.
+One :class:`~pjm_control.param_spec.ParamSet` per node, like the controller's; :class:`RunConfig`
+is the four node sections of one run. Also the names every engine shares: node names, scenarios
+and the bag's custom-metadata keys.
 
 Scenario choices the paper leaves open (Section 4 gives no goals, circle or durations); goals are
 offsets from the end effector's initial position chi(0), so they carry over to other robots:
@@ -18,23 +18,21 @@ offsets from the end effector's initial position chi(0), so they carry over to o
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
+from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import ParameterError
-from pjm_control.parameters import (
+from pjm_control.param_spec import (
+    RCLPY_PARAMETERS,
+    ParamSet,
     ParamSpec,
-    check_fields,
-    from_mapping,
     param,
     read_ros_yaml,
     specs_of,
-    to_mapping,
     to_ros_yaml,
 )
-from pjm_control.params import CONTROLLER_NODE, CONTROLLER_NODE_PARAMS, ControllerParams
 
 __all__ = [
     'META_ENGINE',
@@ -43,7 +41,6 @@ __all__ = [
     'META_PARAMS',
     'META_STEPS',
     'META_WALL',
-    'NODE_ONLY_KEYS',
     'RECORDER_NODE',
     'REFERENCE_NODE',
     'SCENARIOS',
@@ -69,29 +66,12 @@ META_STEPS = 'pjm/steps'
 META_INTERRUPTED = 'pjm/interrupted'
 
 
-class _Params:
-    """Validation and YAML helpers shared by the parameter dataclasses."""
-
-    def __post_init__(self) -> None:
-        check_fields(self)
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]):  # noqa: ANN206 - returns cls
-        """Validated parameters from a ``ros__parameters`` mapping."""
-        return from_mapping(cls, data)
-
-    def to_dict(self) -> dict[str, Any]:
-        """The ``ros__parameters`` mapping."""
-        return to_mapping(self)
-
-    def replace(self, **changes: Any):  # noqa: ANN201
-        """A validated copy with some values changed."""
-        return dataclasses.replace(self, **changes)
-
-
 @dataclass(frozen=True)
-class SimParams(_Params):
-    """Parameters of the ``pjm_sim`` node (the PyBullet plant)."""
+class SimParams(ParamSet):
+    """Parameters of the ``pjm_sim`` node (the PyBullet plant); its specs are also the plant's
+    bounds (:class:`pjm_sim.plant.SimConfig`)."""
+
+    node_name: ClassVar[str] = SIM_NODE
 
     sample_time: float = param(0.01, ParamSpec(
         'double', 'Sample time Ts: one step() per command', 's', low=0.0, high=1.0, low_open=True))
@@ -109,11 +89,18 @@ class SimParams(_Params):
     ee_link: str = param('', ParamSpec('string', 'End-effector link (empty: the robot default)'))
     gui: bool = param(False, ParamSpec('bool', 'Open the PyBullet GUI (DIRECT when false)'))
     frame_id: str = param('odom', ParamSpec('string', 'Frame of /ee_pose (the world frame)'))
+    duration: float = param(0.0, ParamSpec(
+        'double', 'pjm_sim node: sim time after which the plant stops stepping (0: unlimited)', 's', low=0.0))
+    wait_for_recorder: bool = param(False, ParamSpec(
+        'bool', 'pjm_sim node, lockstep: publish t = 0 only once a recorder (a subscriber of '
+                '/pjm/true_jacobian) and every discovered subscriber of the state topics have matched'))
 
 
 @dataclass(frozen=True)
-class ScenarioParams(_Params):
+class ScenarioParams(ParamSet):
     """Parameters of the ``pjm_reference`` node: chi_d(t) and nu_d(t) on sim time."""
+
+    node_name: ClassVar[str] = REFERENCE_NODE
 
     scenario: str = param('regulation', ParamSpec('string', 'Reference scenario', choices=SCENARIOS))
     duration: float = param(30.0, ParamSpec('double', 'Length of the run', 's', **_POS))
@@ -129,17 +116,22 @@ class ScenarioParams(_Params):
     circle_radius: float = param(0.2, ParamSpec('double', 'Circle radius', 'm', **_POS))
     circle_period: float = param(20.0, ParamSpec('double', 'Time for one lap', 's', **_POS))
     frame_id: str = param('odom', ParamSpec('string', 'Frame of /pjm/reference'))
+    sample_time: float = param(0.0, ParamSpec(
+        'double', 'pjm_reference node: sample time Ts of the states, t = round(stamp / Ts) * Ts '
+                  '(0: t = stamp)', 's', low=0.0, high=1.0))
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
+    def validate(self) -> None:
+        """The goal moves before the run ends."""
         if self.scenario == 'disturbance' and self.disturbance_time >= self.duration:
             raise ParameterError('disturbance_time', f'{self.disturbance_time!r} must be before '
                                                      f'duration = {self.duration!r}')
 
 
 @dataclass(frozen=True)
-class RecorderParams(_Params):
+class RecorderParams(ParamSet):
     """Parameters of the ``pjm_recorder`` node."""
+
+    node_name: ClassVar[str] = RECORDER_NODE
 
     bag_path: str = param('', ParamSpec('string', 'Bag directory to create (must not exist)'))
     storage: str = param('mcap', ParamSpec('string', 'rosbag2 storage plugin', choices=('mcap', 'sqlite3')))
@@ -149,39 +141,9 @@ class RecorderParams(_Params):
         'string', 'QoS of the /joint_states and /ee_pose subscriptions: reliable loses nothing from a '
                   'reliable publisher; best_effort also matches a best-effort driver',
         choices=('reliable', 'best_effort')))
-
-
-# Node-only parameters: the nodes declare them beside the dataclass fields; `pjm run` sets them
-# itself, so RunConfig accepts and ignores them (and use_sim_time) in a parameter file.
-SIM_NODE_PARAMS: dict[str, tuple[Any, ParamSpec]] = {
-    'duration': (0.0, ParamSpec(
-        'double', 'Sim time after which the plant stops stepping (0: unlimited)', 's', low=0.0)),
-    'wait_for_recorder': (False, ParamSpec(
-        'bool', 'lockstep: publish t = 0 only once a recorder (a subscriber of /pjm/true_jacobian) '
-                'and every discovered subscriber of the state topics have matched')),
-}
-"""Node-only parameters (not part of the ROS-free SimParams)."""
-
-REFERENCE_NODE_PARAMS: dict[str, tuple[Any, ParamSpec]] = {
-    'sample_time': (0.0, ParamSpec(
-        'double', 'Sample time Ts of the states: t = round(stamp / Ts) * Ts (0: t = stamp)', 's',
-        low=0.0, high=1.0)),
-}
-"""Node-only parameters (not part of the ROS-free ScenarioParams)."""
-
-RECORDER_NODE_PARAMS: dict[str, tuple[Any, ParamSpec]] = {
-    'metadata_file': ('', ParamSpec(
-        'string', f'File whose text is stored in the bag custom metadata {META_PARAMS} (empty: none)')),
-}
-"""Node-only parameters (not part of the ROS-free RecorderParams)."""
-
-NODE_ONLY_KEYS: dict[str, frozenset[str]] = {
-    SIM_NODE: frozenset(SIM_NODE_PARAMS) | {'use_sim_time'},
-    CONTROLLER_NODE: frozenset(CONTROLLER_NODE_PARAMS) | {'use_sim_time'},
-    REFERENCE_NODE: frozenset(REFERENCE_NODE_PARAMS) | {'use_sim_time'},
-    RECORDER_NODE: frozenset(RECORDER_NODE_PARAMS) | {'use_sim_time'},
-}
-"""Keys a node's parameter file may hold that are not part of its dataclass."""
+    metadata_file: str = param('', ParamSpec(
+        'string', f'pjm_recorder node: file whose text is stored in the bag custom metadata {META_PARAMS} '
+                  f'(empty: none)'))
 
 
 @dataclass(frozen=True)
@@ -199,10 +161,10 @@ class RunConfig:
         ``pjm_reference``, ``pjm_recorder`` (``/**`` applies to all); unknown sections are errors.
         """
         sections = read_ros_yaml(path)
-        known = {SIM_NODE, CONTROLLER_NODE, REFERENCE_NODE, RECORDER_NODE, '**'}
+        nodes = sorted(c.node_name for c in _SETS)
         for name in sections:
-            if name not in known:
-                raise ParameterError(name, f'unknown node section in {path}; use {", ".join(sorted(known - {"**"}))}')
+            if name not in nodes and name != '**':
+                raise ParameterError(name, f'unknown node section in {path}; use {", ".join(nodes)}')
         return cls.from_sections(sections, scenario=scenario)
 
     @classmethod
@@ -210,26 +172,27 @@ class RunConfig:
         """Build from ``{node: params}``; ``scenario`` overrides the reference's scenario (and its
         default duration: 40 s for the circle)."""
         wild = sections.get('**', {})
-        declared = {SIM_NODE: SimParams, CONTROLLER_NODE: ControllerParams, REFERENCE_NODE: ScenarioParams,
-                    RECORDER_NODE: RecorderParams}
         for key in wild:  # as in ROS, a wildcard key goes to the nodes that declare it
-            if not any(key in specs_of(cls) or key in NODE_ONLY_KEYS[n] for n, cls in declared.items()):
+            if key not in RCLPY_PARAMETERS and not any(key in specs_of(c) for c in _SETS):
                 raise ParameterError('/**', f'{key}: no pjm node declares this parameter')
 
-        def part(node: str) -> dict[str, Any]:
-            mine = {k: v for k, v in wild.items() if k in specs_of(declared[node])}
-            merged = {**mine, **sections.get(node, {})}
-            return {k: v for k, v in merged.items() if k not in NODE_ONLY_KEYS[node]}
+        def part(cls: type[ParamSet]) -> dict[str, Any]:
+            merged = {**{k: v for k, v in wild.items() if k in specs_of(cls)}, **sections.get(cls.node_name, {})}
+            return {k: v for k, v in merged.items() if k not in RCLPY_PARAMETERS}
 
-        ref = part(REFERENCE_NODE)
+        ref = part(ScenarioParams)
         if scenario is not None:
             ref['scenario'] = scenario
         if ref.get('scenario') == 'circle' and 'duration' not in ref:
             ref['duration'] = 40.0
-        return cls(SimParams.from_dict(part(SIM_NODE)), ControllerParams.from_dict(part(CONTROLLER_NODE)),
-                   ScenarioParams.from_dict(ref), RecorderParams.from_dict(part(RECORDER_NODE)))
+        return cls(SimParams.from_dict(part(SimParams)), ControllerParams.from_dict(part(ControllerParams)),
+                   ScenarioParams.from_dict(ref), RecorderParams.from_dict(part(RecorderParams)))
 
     def dump(self) -> str:
         """All four sections as one ROS 2 parameter file."""
-        return to_ros_yaml({SIM_NODE: self.sim.to_dict(), CONTROLLER_NODE: self.controller.to_dict(),
-                            REFERENCE_NODE: self.scenario.to_dict(), RECORDER_NODE: self.recorder.to_dict()})
+        return to_ros_yaml({p.node_name: p.to_dict() for p in (self.sim, self.controller, self.scenario,
+                                                                 self.recorder)})
+
+
+_SETS: tuple[type[ParamSet], ...] = (SimParams, ControllerParams, ScenarioParams, RecorderParams)
+"""The parameter set of each node of a run."""

@@ -29,7 +29,9 @@ from pathlib import Path
 import numpy as np
 
 from pjm_control.controller import PJMController
-from pjm_sim.config import (
+from pjm_sim.plant import InvalidConfigError, SimConfig, Simulator
+from pjm_sim.recording import BagWriter, MessageFactory
+from pjm_sim.run_config import (
     META_ENGINE,
     META_INIT,
     META_INTERRUPTED,
@@ -39,8 +41,6 @@ from pjm_sim.config import (
     RunConfig,
     SimParams,
 )
-from pjm_sim.plant import InvalidConfigError, SimConfig, Simulator
-from pjm_sim.recording import BagWriter, MessageFactory
 from pjm_sim.scenarios import make_reference
 
 __all__ = [

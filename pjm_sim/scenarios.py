@@ -1,7 +1,7 @@
 """The paper's three reference scenarios (Section 4) as functions of sim time.
 
 A :class:`Reference` gives chi_d(t) and the feed-forward nu_d of eq. (33). Goals are offsets
-from the initial end-effector position chi(0); see :mod:`pjm_sim.config` for the chosen values
+from the initial end-effector position chi(0); see :mod:`pjm_sim.run_config` for the chosen values
 and why.
 
 Eq. (33) feeds nu_d(k+1), and (A4)-(A6) show what cancels the reference motion in the discrete
@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from pjm_sim.config import ScenarioParams
+from pjm_sim.run_config import ScenarioParams
 
 __all__ = ['Reference', 'make_reference']
 

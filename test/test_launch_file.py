@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from pjm_control.parameters import specs_of
-from pjm_sim.config import RecorderParams, RunConfig, ScenarioParams, SimParams
+from pjm_control.param_spec import specs_of
+from pjm_sim.run_config import RecorderParams, RunConfig, ScenarioParams, SimParams
 
 ROOT = Path(__file__).resolve().parents[1]
 LAUNCH = ROOT / 'launch' / 'pjm.launch.py'
@@ -110,7 +110,7 @@ def test_rcl_parses_the_controller_config(tmp_path: Path) -> None:
     from rclpy.context import Context
 
     from pjm_control.nodes.controller import ControllerNode
-    from pjm_control.params import ControllerParams
+    from pjm_control.controller_params import ControllerParams
 
     context = Context()
     rclpy.init(context=context, args=['--ros-args', '--params-file', str(CONFIG / 'pjm_controller.yaml')])

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pjm_control.parameters import markdown_table
-from pjm_control.params import ControllerParams
-from pjm_sim.config import RecorderParams, ScenarioParams, SimParams
+from pjm_control.controller_params import ControllerParams
+from pjm_control.param_spec import markdown_table
+from pjm_sim.run_config import RecorderParams, ScenarioParams, SimParams
 
 ROOT = Path(__file__).resolve().parents[1]
 

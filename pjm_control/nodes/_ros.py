@@ -1,10 +1,12 @@
 """rclpy helpers shared by every pjm node (the controller's and the simulator's).
 
-* Parameters: each field of a parameter dataclass (:mod:`pjm_control.parameters`) is declared
-  from its :class:`ParamSpec` with a ``ParameterDescriptor`` (description with unit and
-  equation, a range when both bounds exist, the remaining rules as ``additional_constraints``),
-  and read back as ONE validated, immutable snapshot. Any error -- a wrong type in a params
-  file, an out-of-range value, an unknown key -- becomes a :class:`ParameterError` naming the key.
+* Parameters: each field of a node's :class:`~pjm_control.param_spec.ParamSet` is declared from
+  its :class:`ParamSpec` with a ``ParameterDescriptor`` (description with unit and equation, a
+  range when both bounds exist, the remaining rules as ``additional_constraints``), and read back
+  as ONE validated, immutable snapshot. Any error -- a wrong type in a params file, an
+  out-of-range value, an unknown key -- becomes a :class:`ParameterError` naming the key. The
+  node must be created with ``automatically_declare_parameters_from_overrides=True``: what it
+  was given is then what it has declared (public rclpy API only).
 * QoS: reliable publishers; best-effort state subscriptions (they also match a best-effort
   driver); reliable command/reference subscriptions.
 * Messages from numpy, with the ``Float64MultiArray`` layout of
@@ -21,19 +23,14 @@ from __future__ import annotations
 import array
 import signal
 import sys
-from collections.abc import Callable, Iterable, Mapping
-from typing import Any
+from collections.abc import Callable, Iterable
+from typing import Any, TypeVar
 
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import (
-    InvalidParameterTypeException,
-    ParameterException,
-    ParameterUninitializedException,
-)
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -41,7 +38,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
 from pjm_control.errors import ParameterError
-from pjm_control.parameters import ParamSpec, specs_of
+from pjm_control.param_spec import RCLPY_PARAMETERS, ParamSet, ParamSpec, specs_of
 
 __all__ = [
     'COMMAND_QOS',
@@ -94,8 +91,8 @@ _TYPES = {
     'double_array': Parameter.Type.DOUBLE_ARRAY,
     'string_array': Parameter.Type.STRING_ARRAY,
 }
-# Parameters every rclpy node declares itself, and per-topic QoS overrides.
-_BUILTIN = frozenset({'use_sim_time', 'start_type_description_service'})
+_QOS_OVERRIDES = 'qos_overrides.'  # prefix of rclpy's per-topic QoS override parameters
+P = TypeVar('P', bound=ParamSet)
 
 
 def steady_clock() -> Clock:
@@ -134,129 +131,98 @@ def descriptor_of(name: str, spec: ParamSpec, *, read_only: bool = False) -> Par
 
 
 def _python_value(value: Any) -> Any:
-    """An rclpy parameter value as the plain Python value the dataclasses take."""
+    """An rclpy parameter value as the plain Python value the parameter sets take."""
     if isinstance(value, (array.array, list, tuple)):
         return list(value)
     return value
 
 
-def _type_error_text(exc: Exception, spec: ParamSpec) -> str:
-    text = str(exc).rsplit(':', 1)[0]
+def _type_hint(spec: ParamSpec) -> str:
     if spec.kind == 'double':
-        text += ' (write a float, e.g. 1.0, not 1)'
-    elif spec.kind == 'double_array':
-        text += ' (write floats, e.g. [1.0, 0.0], not [1, 0])'
-    return text
+        return ' (write a float, e.g. 1.0, not 1)'
+    if spec.kind == 'double_array':
+        return ' (write floats, e.g. [1.0, 0.0], not [1, 0])'
+    return ''
 
 
-def declare_snapshot(node: Node, cls: type | None, extra: Mapping[str, tuple[Any, ParamSpec]] | None = None,
-                     *, read_only: bool = False) -> tuple[Any, dict[str, Any]]:
-    """Declare every parameter of ``cls`` (and ``extra``) and read one validated snapshot.
+def declare_snapshot(node: Node, cls: type[P], *, read_only: bool = False) -> P:
+    """Declare every parameter of ``cls`` on ``node`` and read it as one validated snapshot.
+
+    ``node`` must have been created with ``automatically_declare_parameters_from_overrides=True``,
+    so that every parameter it was given (params file, ``-p``, ``parameter_overrides``) is declared
+    before this call and a key ``cls`` does not have is seen and refused.
 
     Args:
         node: The node.
-        cls: Parameter dataclass (its defaults are the parameters' defaults), or None.
-        extra: Node-only parameters, name -> (default, spec); validated by their spec.
+        cls: The node's parameter set; its defaults are the parameters' defaults.
         read_only: Declare them read-only (the node never re-reads them).
 
-    Returns:
-        ``(cls instance, {extra name: value})``.
-
     Raises:
-        ParameterError: naming the key (wrong type, out of range, refused by the dataclass,
-            or a parameter given for this node that it does not have).
+        ParameterError: naming the key (unknown to ``cls``, wrong type, out of range, or refused
+            by the set's rules).
     """
-    specs: dict[str, tuple[Any, ParamSpec]] = {}
-    if cls is not None:
-        defaults = cls()
-        specs.update({name: (getattr(defaults, name), spec) for name, spec in specs_of(cls).items()})
-    specs.update(extra or {})
-    values: dict[str, Any] = {}
-    for name, (default, spec) in specs.items():
-        value = _python_value(default)
-        desc = descriptor_of(name, spec)
-        try:
-            if value == [] or value is None:
-                node.declare_parameter(name, _TYPES[spec.kind], desc)
-            else:
-                node.declare_parameter(name, value, desc)
-            try:
-                param = node.get_parameter(name)
-            except ParameterUninitializedException:  # typed, empty default and no override
-                node.set_parameters([Parameter(name, _TYPES[spec.kind], value)])
-                param = None
-            if read_only:
-                node.set_descriptor(name, descriptor_of(name, spec, read_only=True))
-        except InvalidParameterTypeException as exc:
-            raise ParameterError(name, _type_error_text(exc, spec)) from None
-        except ParameterException as exc:
-            raise ParameterError(name, str(exc).rsplit(':', 1)[0]) from None
-        if param is not None and param.type_ != Parameter.Type.NOT_SET:
-            value = _python_value(param.value)
-        values[name] = value
-    overrides = getattr(node, '_parameter_overrides', {})
-    unknown = sorted(k for k in overrides if k not in specs and k not in _BUILTIN
-                     and not k.startswith('qos_overrides.'))
+    specs = specs_of(cls)
+    given = node.list_parameters([], 0).names
+    unknown = sorted(k for k in given if k not in specs and k not in RCLPY_PARAMETERS
+                     and not k.startswith(_QOS_OVERRIDES))
     if unknown:
         raise ParameterError(unknown[0], f'unknown parameter of {node.get_name()}; known parameters are: '
                                          f'{", ".join(sorted(specs))}')
-    snapshot = None
-    if cls is not None:
-        snapshot = cls.from_dict({k: values[k] for k in specs_of(cls)})
-    extras = {}
-    for name, (_default, spec) in (extra or {}).items():
-        extras[name] = spec.check(name, values[name])
-    return snapshot, extras
+    defaults = cls()
+    values = {name: _declare(node, name, spec, getattr(defaults, name), read_only=read_only)
+              for name, spec in specs.items()}
+    return cls.from_dict(values)
 
 
-def overrides_of(obj: Any = None, extra: Mapping[str, Any] | None = None,
-                 specs: Mapping[str, ParamSpec] | None = None) -> list[Parameter]:
-    """``parameter_overrides`` for a node: every field of a parameter dataclass instance, then
-    ``extra`` (name -> value; types from ``specs`` where given, else inferred).
-
-    Empty lists are left out, like in a parameter file: rclpy re-infers an override's type from
-    its value when declaring, and ``[]`` would become a byte array. The nodes declare those
-    parameters with an empty default, so leaving them out gives the same value.
-    """
-    out: list[Parameter] = []
-    if obj is not None:
-        for name, spec in specs_of(type(obj)).items():
-            value = _python_value(getattr(obj, name))
-            if value != []:
-                out.append(Parameter(name, _TYPES[spec.kind], value))
-    for name, value in (extra or {}).items():
-        spec = (specs or {}).get(name)
-        value = _python_value(value)
-        if value == []:
-            continue
-        if spec is not None:
-            out.append(Parameter(name, _TYPES[spec.kind], value))
+def _declare(node: Node, name: str, spec: ParamSpec, default: Any, *, read_only: bool) -> Any:
+    """Declare one parameter with its descriptor (it may be declared already, from an override)."""
+    kind = _TYPES[spec.kind]
+    if node.has_parameter(name):
+        param = node.get_parameter(name)
+        value = _python_value(param.value)
+        if param.type_ != kind:
+            raise ParameterError(name, f'{value!r} is of type {param.type_.name.lower()}, the parameter '
+                                       f'is {spec.kind}{_type_hint(spec)}')
+        spec.check(name, value)  # the descriptor's bounds, with this package's message
+        node.set_descriptor(name, descriptor_of(name, spec))
+    else:
+        value = _python_value(default)
+        if value == []:  # rclpy cannot type an empty list by its value
+            node.declare_parameter(name, kind, descriptor_of(name, spec))
+            node.set_parameters([Parameter(name, kind, value)])
         else:
-            out.append(Parameter(name, value=value))
+            node.declare_parameter(name, value, descriptor_of(name, spec))
+    if read_only:
+        node.set_descriptor(name, descriptor_of(name, spec, read_only=True))
+    return value
+
+
+def overrides_of(params: ParamSet, *, use_sim_time: bool | None = None) -> list[Parameter]:
+    """``parameter_overrides`` for a node: every field of ``params`` (typed by its spec), and
+    rclpy's ``use_sim_time`` when given.
+
+    Empty lists are left out, like in a parameter file: the node declares those parameters with
+    an empty default, so leaving them out gives the same value.
+    """
+    out = [Parameter(name, _TYPES[spec.kind], value)
+           for name, spec in specs_of(type(params)).items()
+           if (value := _python_value(getattr(params, name))) != []]
+    if use_sim_time is not None:
+        out.append(Parameter('use_sim_time', Parameter.Type.BOOL, use_sim_time))
     return out
 
 
-def check_changes(cls: type, current: Any, params: Iterable[Parameter],
-                  extra: Mapping[str, ParamSpec] | None = None) -> tuple[Any, dict[str, Any]]:
-    """The snapshot after a parameter change, validated over ``current``.
+def check_changes(cls: type[P], current: P, params: Iterable[Parameter]) -> P:
+    """The snapshot after a parameter change, validated over ``current`` as a whole.
 
-    Returns:
-        ``(new snapshot, {extra name: value})`` for the changed parameters.
+    Parameters that are not fields of ``cls`` (rclpy's own) are left out.
 
     Raises:
         ParameterError: naming the key.
     """
     fields = specs_of(cls)
-    changes: dict[str, Any] = {}
-    extras: dict[str, Any] = {}
-    for p in params:
-        value = _python_value(p.value)
-        if p.name in fields:
-            changes[p.name] = value
-        elif extra and p.name in extra:
-            extras[p.name] = extra[p.name].check(p.name, value)
-    new = cls.from_dict(changes, base=current) if changes else current
-    return new, extras
+    changes = {p.name: _python_value(p.value) for p in params if p.name in fields}
+    return cls.from_dict(changes, base=current) if changes else current
 
 
 # --------------------------------------------------------------------------- messages

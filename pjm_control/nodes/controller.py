@@ -52,10 +52,9 @@ from pjm_control.nodes._ros import (
     steady_clock,
     vector_msg,
 )
-from pjm_control.params import CONTROLLER_NODE, ControllerParams
-from pjm_control.params import CONTROLLER_NODE_PARAMS as NODE_PARAMS
+from pjm_control.controller_params import CONTROLLER_NODE, ControllerParams
 
-__all__ = ['NODE_PARAMS', 'ControllerNode', 'main']
+__all__ = ['ControllerNode', 'main']
 
 
 _JS, _POSE, _REF, _REFV = range(4)
@@ -74,9 +73,9 @@ class ControllerNode(Node):
 
     def __init__(self, *, state_qos: QoSProfile | None = None, resend_on_repeat: bool = True,
                  **kwargs: Any) -> None:
-        super().__init__(CONTROLLER_NODE, **kwargs)
-        self._params, extra = declare_snapshot(self, ControllerParams, NODE_PARAMS)
-        self._state_timeout: float = extra['state_timeout']
+        super().__init__(CONTROLLER_NODE, automatically_declare_parameters_from_overrides=True, **kwargs)
+        self._params = declare_snapshot(self, ControllerParams)
+        self._state_timeout = self._params.state_timeout
         self._controller = PJMController(self._params)
         self._warn_tuning(self._params)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -149,8 +148,7 @@ class ControllerNode(Node):
 
     def _on_set_parameters(self, params: list[Any]) -> SetParametersResult:
         try:
-            new, extra = check_changes(ControllerParams, self._params, params, {
-                k: spec for k, (_d, spec) in NODE_PARAMS.items()})
+            new = check_changes(ControllerParams, self._params, params)
             if new is not self._params:
                 self._controller.set_params(new)
         except (ControlError, ValueError) as exc:
@@ -159,8 +157,8 @@ class ControllerNode(Node):
             self._warn_tuning(new)
             self._joint_map = None
             self._params = new
-        if extra.get('state_timeout', self._state_timeout) != self._state_timeout:
-            self._state_timeout = extra['state_timeout']
+        if new.state_timeout != self._state_timeout:
+            self._state_timeout = new.state_timeout
             self._watchdog.cancel()
             self.destroy_timer(self._watchdog)
             self._watchdog = self.create_timer(min(0.1, self._state_timeout / 2.0), self._check_stale,

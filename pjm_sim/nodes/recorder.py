@@ -21,11 +21,10 @@ from rclpy.node import Node
 
 from pjm_control.errors import ControlError, ParameterError
 from pjm_control.nodes._ros import RECORD_BEST_EFFORT_QOS, RECORD_QOS, declare_snapshot, run_node
-from pjm_sim.config import META_PARAMS, RECORDER_NODE, RecorderParams
-from pjm_sim.config import RECORDER_NODE_PARAMS as NODE_PARAMS
+from pjm_sim.run_config import META_PARAMS, RECORDER_NODE, RecorderParams
 from pjm_sim.recording import INTERFACE_TOPICS, BagWriter, RecordingError
 
-__all__ = ['META_PARAMS', 'NODE_PARAMS', 'RecorderNode', 'main']
+__all__ = ['META_PARAMS', 'RecorderNode', 'main']
 
 
 
@@ -49,8 +48,8 @@ class RecorderNode(Node):
     """
 
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__(RECORDER_NODE, **kwargs)
-        self._params, extra = declare_snapshot(self, RecorderParams, NODE_PARAMS, read_only=True)
+        super().__init__(RECORDER_NODE, automatically_declare_parameters_from_overrides=True, **kwargs)
+        self._params = declare_snapshot(self, RecorderParams, read_only=True)
         p = self._params
         if not p.bag_path:
             raise ParameterError('bag_path', 'give the bag directory to create')
@@ -62,11 +61,11 @@ class RecorderNode(Node):
                                                f'record any of {", ".join(INTERFACE_TOPICS)}')
             topics[topic] = INTERFACE_TOPICS[topic]
         metadata = {}
-        if extra['metadata_file']:
+        if p.metadata_file:
             try:
-                metadata[META_PARAMS] = Path(extra['metadata_file']).read_text()
+                metadata[META_PARAMS] = Path(p.metadata_file).read_text()
             except OSError as exc:
-                raise ParameterError('metadata_file', f'cannot read {extra["metadata_file"]}: {exc}') from None
+                raise ParameterError('metadata_file', f'cannot read {p.metadata_file}: {exc}') from None
         self._writer = BagWriter(p.bag_path, topics=topics, storage=p.storage, custom_metadata=metadata)
         self._writer.open()
         try:

@@ -23,11 +23,10 @@ from std_msgs.msg import Header
 
 from pjm_control.errors import ControlError
 from pjm_control.nodes._ros import PUBLISH_QOS, STATE_QOS, declare_snapshot, run_node, stamp_ns
-from pjm_sim.config import REFERENCE_NODE, ScenarioParams
-from pjm_sim.config import REFERENCE_NODE_PARAMS as NODE_PARAMS
+from pjm_sim.run_config import REFERENCE_NODE, ScenarioParams
 from pjm_sim.scenarios import Reference, make_reference
 
-__all__ = ['NODE_PARAMS', 'ReferenceNode', 'main', 'time_of']
+__all__ = ['ReferenceNode', 'main', 'time_of']
 
 
 
@@ -47,9 +46,9 @@ class ReferenceNode(Node):
     """
 
     def __init__(self, *, state_qos: QoSProfile | None = None, **kwargs: Any) -> None:
-        super().__init__(REFERENCE_NODE, **kwargs)
-        self._params, extra = declare_snapshot(self, ScenarioParams, NODE_PARAMS, read_only=True)
-        self._ts: float = extra['sample_time']
+        super().__init__(REFERENCE_NODE, automatically_declare_parameters_from_overrides=True, **kwargs)
+        self._params = declare_snapshot(self, ScenarioParams, read_only=True)
+        self._ts = self._params.sample_time
         self._reference: Reference | None = None
         self._last_stamp = -1
         self._ref_pub = self.create_publisher(PointStamped, 'pjm/reference', PUBLISH_QOS)

@@ -48,13 +48,12 @@ from pjm_control.nodes._ros import (
     stamp_msg,
     steady_clock,
 )
-from pjm_sim.config import SIM_NODE, SimParams
-from pjm_sim.config import SIM_NODE_PARAMS as NODE_PARAMS
+from pjm_sim.run_config import SIM_NODE, SimParams
 from pjm_sim.plant import InvalidCommandError, SimState, Simulator, SimulatorError
 from pjm_sim.runner import sim_config
 from pjm_sim.runner import stamp_ns as stamp_of
 
-__all__ = ['NODE_PARAMS', 'REPUBLISH_PERIOD_S', 'SimNode', 'main', 'max_steps', 'stamp_of']
+__all__ = ['REPUBLISH_PERIOD_S', 'SimNode', 'main', 'max_steps', 'stamp_of']
 
 
 REPUBLISH_PERIOD_S = 0.5
@@ -83,12 +82,12 @@ class SimNode(Node):
 
     def __init__(self, *, autostart: bool = True, republish_period: float | None = REPUBLISH_PERIOD_S,
                  **kwargs: Any) -> None:
-        super().__init__(SIM_NODE, **kwargs)
-        self._params, extra = declare_snapshot(self, SimParams, NODE_PARAMS, read_only=True)
+        super().__init__(SIM_NODE, automatically_declare_parameters_from_overrides=True, **kwargs)
+        self._params = declare_snapshot(self, SimParams, read_only=True)
         p = self._params
         self._ts = p.sample_time
-        self._max_steps = max_steps(extra['duration'], self._ts)
-        self._wait_for_recorder: bool = extra['wait_for_recorder']
+        self._max_steps = max_steps(p.duration, self._ts)
+        self._wait_for_recorder = p.wait_for_recorder
         self._lockstep = p.mode == 'lockstep'
         self._autostart = autostart
         self._republish = republish_period
@@ -119,7 +118,7 @@ class SimNode(Node):
         else:
             self._timer = self.create_timer(self._ts / p.real_time_factor, self._tick, clock=steady_clock())
         self.get_logger().info(f'{self._n} joints {self._names}, Ts = {self._ts:g} s, {p.mode}'
-                               + (f', duration {extra["duration"]:g} s' if self._max_steps is not None else ''))
+                               + (f', duration {p.duration:g} s' if self._max_steps is not None else ''))
 
     # ------------------------------------------------------------------ API
 

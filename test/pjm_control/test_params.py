@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from pjm_control.errors import ParameterError
-from pjm_control.params import ControllerParams
+from pjm_control.controller_params import ControllerParams
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'pjm_controller.yaml'
 

@@ -11,7 +11,7 @@ import time
 import pytest
 
 from pjm_sim.cli import main
-from pjm_sim.config import RunConfig
+from pjm_sim.run_config import RunConfig
 
 PJM = [sys.executable, '-m', 'pjm_sim.cli']
 

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from pjm_control.controller import PJMController  # noqa: E402
-from pjm_sim.config import RunConfig  # noqa: E402
 from pjm_sim.graph import run_graph  # noqa: E402
 from pjm_sim.plant import SimConfig, Simulator  # noqa: E402
 from pjm_sim.recording import INTERFACE_TOPICS, BagExistsError, read_bag  # noqa: E402
+from pjm_sim.run_config import RunConfig  # noqa: E402
 from pjm_sim.scenarios import make_reference  # noqa: E402
 
 CONTROLLER_TOPICS = ('/velocity_controller/commands', '/pjm/jacobian', '/pjm/error', '/pjm/gains',

@@ -16,10 +16,10 @@ import numpy as np
 import pybullet_data
 import pytest
 
+from pjm_control.controller_params import YOUBOT_JOINT_NAMES
 from pjm_sim.plant import (
     DEFAULT_EE_LINK,
     DEFAULT_URDF,
-    YOUBOT_JOINTS,
     YOUBOT_Q0,
     InvalidCommandError,
     InvalidConfigError,
@@ -115,7 +115,7 @@ def fd_jacobian(s: Simulator, q: np.ndarray, h: float = 1e-6) -> np.ndarray:
 
 
 def test_youbot_joints_and_limits(sim: Simulator) -> None:
-    assert sim.joint_names == YOUBOT_JOINTS
+    assert sim.joint_names == YOUBOT_JOINT_NAMES
     assert sim.n_joints == N
     assert sim.sample_time == pytest.approx(0.01)
     np.testing.assert_allclose(sim.lower_limits, LOWER, atol=1e-12)
@@ -281,10 +281,10 @@ def test_non_finite_command_is_rejected(sim: Simulator, bad: float, index: int) 
     with pytest.raises(InvalidCommandError) as info:
         sim.step(cmd)
     msg = str(info.value)
-    assert YOUBOT_JOINTS[index] in msg
+    assert YOUBOT_JOINT_NAMES[index] in msg
     assert f'index {index}' in msg
     assert repr(bad) in msg
-    assert info.value.joints[0][:2] == (index, YOUBOT_JOINTS[index])
+    assert info.value.joints[0][:2] == (index, YOUBOT_JOINT_NAMES[index])
     assert sim.state is before  # nothing happened
 
 

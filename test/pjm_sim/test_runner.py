@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pjm_sim.analysis import analyse
-from pjm_sim.config import RunConfig
+from pjm_sim.run_config import RunConfig
 from pjm_sim.runner import RunError, apply_init, metadata_for, run_core
 
 

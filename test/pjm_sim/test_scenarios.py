@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pjm_sim.config import ScenarioParams
+from pjm_sim.run_config import ScenarioParams
 from pjm_sim.scenarios import make_reference
 
 CHI0 = np.array([0.45, 0.0, 0.33])

@@ -23,9 +23,9 @@ from std_srvs.srv import Trigger  # noqa: E402
 from ros_harness import Harness  # noqa: E402
 
 from pjm_control.controller import PJMController  # noqa: E402
+from pjm_control.controller_params import YOUBOT_JOINT_NAMES, ControllerParams  # noqa: E402
 from pjm_control.nodes._ros import RELIABLE_STATE_QOS, matrix_layout, stamp_msg, vector_layout  # noqa: E402
 from pjm_control.nodes.controller import ControllerNode  # noqa: E402
-from pjm_control.params import YOUBOT_JOINT_NAMES, ControllerParams  # noqa: E402
 
 N = len(YOUBOT_JOINT_NAMES)
 Q0 = np.array([0.0, 0.0, 0.0, 2.9, 0.96, -1.3, 3.0, 2.9])
@@ -86,7 +86,7 @@ def _controller(ros: Harness, **params: object) -> ControllerNode:
 
 def test_parameters_are_declared_with_descriptors(ros: Harness) -> None:
     node = _controller(ros)
-    assert node.params == ControllerParams()
+    assert node.params == ControllerParams(state_timeout=30.0)
     xi = node.describe_parameter('xi')
     assert 'eq. 12' in xi.description and xi.floating_point_range[0].to_value == 1.0
     assert '(0, 1)' in xi.additional_constraints
@@ -106,7 +106,7 @@ def test_refused_parameter_change_keeps_the_old_value(ros: Harness) -> None:
     assert not c2.successful and 'c2' in c2.reason
     assert node.get_parameter('xi').value == 0.01 and node.params.xi == 0.01
     assert list(node.get_parameter('eta').value) == [0.5726, 0.5745, 0.1045]
-    assert node.controller.params == ControllerParams()
+    assert node.controller.params == ControllerParams(state_timeout=30.0)
 
 
 def test_accepted_parameter_change_applies_and_keeps_the_estimate(ros: Harness) -> None:

@@ -18,11 +18,12 @@ from std_srvs.srv import Trigger  # noqa: E402
 
 from ros_harness import Harness  # noqa: E402
 
+from pjm_control.controller_params import YOUBOT_JOINT_NAMES  # noqa: E402
 from pjm_control.nodes._ros import stamp_ns  # noqa: E402
 from pjm_sim.nodes.sim import SimNode, max_steps, stamp_of  # noqa: E402
-from pjm_sim.plant import YOUBOT_JOINTS, YOUBOT_Q0  # noqa: E402
+from pjm_sim.plant import YOUBOT_Q0  # noqa: E402
 
-N = len(YOUBOT_JOINTS)
+N = len(YOUBOT_JOINT_NAMES)
 
 
 class Driver:
@@ -66,7 +67,7 @@ def test_lockstep_publishes_t0_then_one_state_per_command(ros: Harness) -> None:
     sim = _sim(ros, duration=0.03)
     assert ros.spin_until(lambda: driver.states and driver.poses)
     first = driver.states[0]
-    assert stamp_ns(first.header.stamp) == 0 and list(first.name) == list(YOUBOT_JOINTS)
+    assert stamp_ns(first.header.stamp) == 0 and list(first.name) == list(YOUBOT_JOINT_NAMES)
     np.testing.assert_allclose(first.position, YOUBOT_Q0, atol=1e-12)
     assert driver.poses[0].header.frame_id == 'odom'
     states = [driver.step([0.1] + [0.0] * (N - 1)) for _ in range(3)]
