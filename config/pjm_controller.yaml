@@ -38,3 +38,4 @@ pjm_controller:
     jacobian_bound: 2.0
     init_seed: 0
     allow_unsafe_tuning: false
+    state_timeout: 0.5

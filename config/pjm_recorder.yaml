@@ -1,4 +1,4 @@
-# pjm_recorder node parameters (RecorderParams defaults + node-only metadata_file).
+# pjm_recorder node parameters (the RecorderParams defaults).
 # bag_path must be given (e.g. by the launch file); an existing bag is never overwritten.
 # topics: [] (the default, omitted here because rcl cannot type an empty list) records every interface topic.
 pjm_recorder:

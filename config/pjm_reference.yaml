@@ -1,4 +1,4 @@
-# pjm_reference node parameters (ScenarioParams defaults + node-only sample_time = pjm_sim Ts).
+# pjm_reference node parameters (the ScenarioParams defaults, but sample_time = pjm_sim Ts).
 # Runs on sim time; a scenario file (regulation.yaml, disturbance.yaml, circle.yaml) overlays it.
 pjm_reference:
   ros__parameters:

@@ -1,4 +1,4 @@
-# pjm_sim node parameters (SimParams defaults + node-only duration). See README for units and bounds.
+# pjm_sim node parameters (the SimParams defaults). See README for units and bounds.
 # The simulator is the clock source: it stamps from its own sim time and keeps use_sim_time false.
 pjm_sim:
   ros__parameters:

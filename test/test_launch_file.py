@@ -14,7 +14,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from pjm_control.param_spec import specs_of
+from pjm_control.controller_params import ControllerParams
+from pjm_control.param_spec import ParamSet, specs_of
 from pjm_sim.run_config import RecorderParams, RunConfig, ScenarioParams, SimParams
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -70,12 +71,13 @@ def _section(path: Path, node: str) -> dict[str, object]:
     return doc[node]['ros__parameters']
 
 
-def _check_against(cls: type, values: dict[str, object], extra: dict[str, object]) -> None:
+def _check_against(cls: type[ParamSet], values: dict[str, object], changed: dict[str, object]) -> None:
+    """Every key of ``cls`` is in ``values`` with its default (but ``changed``), floats as floats."""
     specs = specs_of(cls)
     defaults = cls().to_dict()
     for key, value in values.items():
-        if key in extra:
-            assert value == extra[key], key
+        if key in changed:
+            assert value == changed[key], key
             continue
         assert key in specs, f'unknown key {key}'
         assert value == defaults[key], key
@@ -88,12 +90,16 @@ def _check_against(cls: type, values: dict[str, object], extra: dict[str, object
 
 
 def test_node_config_files_are_the_defaults() -> None:
-    _check_against(SimParams, _section(CONFIG / 'pjm_sim.yaml', 'pjm_sim'),
-                   {'duration': 0.0, 'wait_for_recorder': False})
+    _check_against(SimParams, _section(CONFIG / 'pjm_sim.yaml', 'pjm_sim'), {})
+    _check_against(ControllerParams, _section(CONFIG / 'pjm_controller.yaml', 'pjm_controller'), {})
     _check_against(ScenarioParams, _section(CONFIG / 'pjm_reference.yaml', 'pjm_reference'),
                    {'sample_time': SimParams().sample_time, 'use_sim_time': True})
-    _check_against(RecorderParams, _section(CONFIG / 'pjm_recorder.yaml', 'pjm_recorder'),
-                   {'metadata_file': '', 'use_sim_time': True})
+    _check_against(RecorderParams, _section(CONFIG / 'pjm_recorder.yaml', 'pjm_recorder'), {'use_sim_time': True})
+
+
+@pytest.mark.parametrize('path', sorted(CONFIG.rglob('*.yaml')), ids=lambda p: str(p.relative_to(CONFIG)))
+def test_every_config_file_loads_as_a_run_config(path: Path) -> None:
+    RunConfig.load(path)
 
 
 @pytest.mark.parametrize('scenario', ['regulation', 'disturbance', 'circle'])
@@ -110,7 +116,6 @@ def test_rcl_parses_the_controller_config(tmp_path: Path) -> None:
     from rclpy.context import Context
 
     from pjm_control.nodes.controller import ControllerNode
-    from pjm_control.controller_params import ControllerParams
 
     context = Context()
     rclpy.init(context=context, args=['--ros-args', '--params-file', str(CONFIG / 'pjm_controller.yaml')])

@@ -177,6 +177,7 @@ def declare_snapshot(node: Node, cls: type[P], *, read_only: bool = False) -> P:
 def _declare(node: Node, name: str, spec: ParamSpec, default: Any, *, read_only: bool) -> Any:
     """Declare one parameter with its descriptor (it may be declared already, from an override)."""
     kind = _TYPES[spec.kind]
+    desc = descriptor_of(name, spec, read_only=read_only)
     if node.has_parameter(name):
         param = node.get_parameter(name)
         value = _python_value(param.value)
@@ -184,16 +185,17 @@ def _declare(node: Node, name: str, spec: ParamSpec, default: Any, *, read_only:
             raise ParameterError(name, f'{value!r} is of type {param.type_.name.lower()}, the parameter '
                                        f'is {spec.kind}{_type_hint(spec)}')
         spec.check(name, value)  # the descriptor's bounds, with this package's message
-        node.set_descriptor(name, descriptor_of(name, spec))
-    else:
-        value = _python_value(default)
-        if value == []:  # rclpy cannot type an empty list by its value
-            node.declare_parameter(name, kind, descriptor_of(name, spec))
-            node.set_parameters([Parameter(name, kind, value)])
-        else:
-            node.declare_parameter(name, value, descriptor_of(name, spec))
+        node.set_descriptor(name, desc)
+        return value
+    value = _python_value(default)
+    if value != []:
+        node.declare_parameter(name, value, desc)
+        return value
+    # rclpy cannot type an empty list by its value: declare the type, then set it, then seal it.
+    node.declare_parameter(name, kind, descriptor_of(name, spec))
+    node.set_parameters([Parameter(name, kind, value)])
     if read_only:
-        node.set_descriptor(name, descriptor_of(name, spec, read_only=True))
+        node.set_descriptor(name, desc)
     return value
 
 

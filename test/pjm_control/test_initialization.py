@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
-from pjm_control.errors import RankDeficientError
+from pjm_control.errors import ParameterError, RankDeficientError
 from pjm_control.initialization import (
     PAPER_D0,
     InitSpec,
@@ -91,3 +93,16 @@ def test_generic_robot_all_revolute():
                     (0.0,) + (0.04, -0.03, 0.02, 0.01, -0.02, 0.03))
     J, report = initial_jacobian('paper', spec)
     assert J.shape == (3, 7) and report.all_hold
+
+
+@pytest.mark.parametrize('changes, key', [
+    ({'joint_axes': ('x', 'y', 'z', 'z', 'x', 'any', 'any', 'any')}, 'init_joint_axes[4]'),
+    ({'joint_axes': ('any', 'y', 'z', 'z', 'any', 'any', 'any', 'any')}, 'init_joint_axes[0]'),
+    ({'b0': (0.5,) + (0.0,) * 7}, 'init_b0[0]'),
+    ({'d0': (0.0,) * 7}, 'init_d0'),
+    ({'domain': (0.1, -0.1)}, 'init_domain'),
+])
+def test_description_errors_name_the_controller_parameter(changes, key):
+    with pytest.raises(ParameterError) as info:
+        dataclasses.replace(youbot_init_spec(), **changes)
+    assert info.value.key == key

@@ -308,6 +308,8 @@ def test_errors_are_value_errors() -> None:
         ({'sample_time': math.nan}, 'sample_time'),
         ({'substeps': 0}, 'substeps'),
         ({'substeps': 2.5}, 'substeps'),
+        ({'sample_time': 2.0}, 'sample_time'),  # SimParams' bound (0, 1]
+        ({'substeps': 1001}, 'substeps'),
         ({'max_force_scale': 0.0}, 'max_force_scale'),
         ({'gravity': -1.0}, 'gravity'),
         ({'gui': 'yes'}, 'gui'),

@@ -94,7 +94,7 @@ def test_node_parameter_files_load_as_run_config():
 
     config_dir = Path(__file__).resolve().parents[2] / 'config'
     for name in ('pjm_sim', 'pjm_controller', 'pjm_reference', 'pjm_recorder'):
-        RunConfig.load(config_dir / f'{name}.yaml')  # node-only keys are accepted and ignored
+        RunConfig.load(config_dir / f'{name}.yaml')  # node fields are fields; use_sim_time is ignored
 
 
 def test_wildcard_keys_go_to_the_nodes_that_declare_them(tmp_path):

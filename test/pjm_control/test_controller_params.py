@@ -1,4 +1,4 @@
-"""The parameter set: defaults, YAML round trip, clear errors naming the key."""
+"""The controller's parameter set: defaults, YAML round trip, clear errors naming the key."""
 
 from __future__ import annotations
 

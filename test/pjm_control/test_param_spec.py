@@ -1,0 +1,61 @@
+"""The parameter mechanism: a ParamSet validates on construction and round-trips its YAML."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import pytest
+
+from pjm_control.errors import ParameterError
+from pjm_control.param_spec import ParamSet, ParamSpec, markdown_table, param, parse_ros_yaml, specs_of
+
+
+@dataclass(frozen=True)
+class Demo(ParamSet):
+    """A small set with one cross-field rule."""
+
+    node_name: ClassVar[str] = 'demo'
+
+    gain: float = param(1.0, ParamSpec('double', 'A gain', '1/s', low=0.0, low_open=True))
+    limits: tuple[float, ...] = param((0.0, 1.0), ParamSpec('double_array', 'low, high', 'm', length=2))
+    mode: str = param('a', ParamSpec('string', 'The mode', choices=('a', 'b')))
+
+    def validate(self) -> None:
+        if not self.limits[0] < self.limits[1]:
+            raise ParameterError('limits', 'need low < high')
+
+
+def test_fields_are_checked_and_normalised_on_construction():
+    assert Demo(limits=[0.0, 2.0]).limits == (0.0, 2.0)
+    with pytest.raises(ParameterError, match=r'^gain: expected a float, got 1 \(write 1.0\)'):
+        Demo(gain=1)  # type: ignore[arg-type]
+    with pytest.raises(ParameterError, match='^limits: need low < high'):
+        Demo(limits=(1.0, 0.0))
+    with pytest.raises(ParameterError) as info:
+        Demo().replace(mode='c')
+    assert info.value.key == 'mode' and info.value.reason.endswith('is not one of a, b')
+
+
+def test_from_dict_refuses_unknown_keys_and_layers_over_a_base():
+    base = Demo(gain=2.0)
+    assert Demo.from_dict({'mode': 'b'}, base=base) == Demo(gain=2.0, mode='b')
+    with pytest.raises(ParameterError) as info:
+        Demo.from_dict({'gian': 1.0})
+    assert info.value.key == 'gian' and 'unknown parameter of demo' in str(info.value)
+    assert 'gain, limits, mode' in str(info.value)
+
+
+def test_dump_and_load_round_trip_in_the_node_section(tmp_path):
+    demo = Demo(gain=0.5, limits=(-1.0, 1.0), mode='b')
+    assert list(parse_ros_yaml(demo.dump())) == ['demo']
+    path = tmp_path / 'demo.yaml'
+    path.write_text(demo.dump() + '/**:\n  ros__parameters:\n    use_sim_time: true\n')
+    assert Demo.load(path) == demo  # rclpy's own use_sim_time is ignored
+    assert Demo.load(path, node='other') == Demo()
+
+
+def test_markdown_table_has_a_row_per_spec():
+    table = markdown_table(Demo).splitlines()
+    assert len(table) == 2 + len(specs_of(Demo))
+    assert table[2] == '| `gain` | `1.0` | 1/s | > 0 |  | A gain |'
