@@ -13,7 +13,7 @@ import json
 import tempfile
 from pathlib import Path
 
-from pjm_sim.config import RunConfig
+from pjm_sim.run_config import RunConfig
 from pjm_sim.engines import local_dds_environment, metadata_for
 from pjm_sim.engines.core import run_core
 

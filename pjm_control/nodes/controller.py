@@ -47,8 +47,7 @@ from pjm_control.nodes._ros import (
     vector3,
     vector_msg,
 )
-from pjm_control.params import CONTROLLER_NODE, ControllerParams
-from pjm_control.params import CONTROLLER_NODE_PARAMS as NODE_PARAMS
+from pjm_control.controller_params import CONTROLLER_NODE, ControllerParams
 
 __all__ = ['ControllerNode', 'main']
 
@@ -74,9 +73,8 @@ class ControllerNode(LifecycleNode):
 
     def __init__(self, *, state_qos: QoSProfile | None = None, resend_on_repeat: bool = True,
                  **kwargs: Any) -> None:
-        super().__init__(CONTROLLER_NODE, **kwargs)
-        self._params, extra = declare_snapshot(self, ControllerParams, NODE_PARAMS)
-        self._state_timeout: float = extra['state_timeout']
+        super().__init__(CONTROLLER_NODE, automatically_declare_parameters_from_overrides=True, **kwargs)
+        self._params = declare_snapshot(self, ControllerParams)
         self._controller: PJMController | None = None
         self._active = False
         self._resend = resend_on_repeat
@@ -99,7 +97,7 @@ class ControllerNode(LifecycleNode):
                                  lambda m: self._put(_REFV, m), cq)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self._watchdog = self.create_timer(self._watchdog_period(), self._check_stale, clock=steady_clock())
-        if self.get_parameter('autostart').value:
+        if self._params.autostart:
             self._autostart()
 
     # ------------------------------------------------------------------ properties
@@ -200,18 +198,17 @@ class ControllerNode(LifecycleNode):
 
     def _on_set_parameters(self, params: list[Any]) -> SetParametersResult:
         try:
-            new, extra = check_changes(ControllerParams, self._params, params, {
-                k: spec for k, (_d, spec) in NODE_PARAMS.items()})
+            new = check_changes(ControllerParams, self._params, params)
             if new is not self._params and self._controller is not None:
                 self._controller.set_params(new)
         except (ControlError, ValueError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
-        if new is not self._params:
-            self._warn_tuning(new)
-            self._joint_map = None
-            self._params = new
-        if extra.get('state_timeout', self._state_timeout) != self._state_timeout:
-            self._state_timeout = extra['state_timeout']
+        if new is self._params:
+            return SetParametersResult(successful=True)
+        old, self._params = self._params, new
+        self._warn_tuning(new)
+        self._joint_map = None
+        if new.state_timeout != old.state_timeout:
             self.destroy_timer(self._watchdog)
             self._watchdog = self.create_timer(self._watchdog_period(), self._check_stale, clock=steady_clock())
         return SetParametersResult(successful=True)
@@ -229,18 +226,18 @@ class ControllerNode(LifecycleNode):
 
     def _check_stale(self) -> None:
         if not self._active or self._stale or self._last_step_wall is None \
-                or time.monotonic() - self._last_step_wall <= self._state_timeout:
+                or time.monotonic() - self._last_step_wall <= self._params.state_timeout:
             return
         # Once per stale spell: a velocity controller holds it, and a lockstep plant is not
         # driven on by a stream of zeros.
         self._stale = True
         self._cmd_pub.publish(self._zero_command())
-        self.get_logger().warn(f'no control step for {self._state_timeout:g} s: commanding zero velocity')
+        self.get_logger().warn(f'no control step for {self._params.state_timeout:g} s: commanding zero velocity')
 
     # ------------------------------------------------------------------ step
 
     def _watchdog_period(self) -> float:
-        return min(0.1, self._state_timeout / 2.0)
+        return min(0.1, self._params.state_timeout / 2.0)
 
     def _zero_command(self) -> Float64MultiArray:
         return vector_msg(np.zeros(self._params.n_joints))

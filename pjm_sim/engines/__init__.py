@@ -12,7 +12,7 @@ import threading
 from collections.abc import Callable
 from pathlib import Path
 
-from pjm_sim.config import RunConfig
+from pjm_sim.run_config import RunConfig
 from pjm_sim.engines.common import (
     ENGINES,
     INIT_CHOICES,

@@ -37,12 +37,12 @@ from rclpy.node import Node
 from pjm_control.interface import QOS_STATE
 from pjm_control.nodes._ros import overrides_of, qos_profile
 from pjm_control.nodes.controller import ControllerNode
-from pjm_sim.config import META_INTERRUPTED, META_STEPS, META_WALL, REFERENCE_NODE_PARAMS, SIM_NODE_PARAMS, RunConfig
 from pjm_sim.engines.common import RunError, RunResult, check_joint_names, check_sample_times, step_count
 from pjm_sim.nodes.recorder import RecorderNode
 from pjm_sim.nodes.reference import ReferenceNode
 from pjm_sim.nodes.sim import SimNode
 from pjm_sim.recording import BagExistsError
+from pjm_sim.run_config import META_INTERRUPTED, META_STEPS, META_WALL, RunConfig
 
 __all__ = ['graph_overrides', 'run_ros']
 
@@ -57,12 +57,12 @@ def graph_overrides(config: RunConfig, bag_path: Path) -> dict[str, list[rclpy.p
     'reference', 'recorder')."""
     ts = config.sim.sample_time
     n = step_count(config)
-    specs = {k: s for k, (_d, s) in {**SIM_NODE_PARAMS, **REFERENCE_NODE_PARAMS}.items()}
     return {
-        'sim': overrides_of(config.sim.replace(mode='lockstep'), {'duration': n * ts}, specs),
-        'controller': overrides_of(config.controller, {'use_sim_time': True, 'state_timeout': STATE_TIMEOUT_S}),
-        'reference': overrides_of(config.scenario, {'use_sim_time': True, 'sample_time': ts}, specs),
-        'recorder': overrides_of(config.recorder.replace(bag_path=str(bag_path)), {'use_sim_time': True}),
+        'sim': overrides_of(config.sim.replace(mode='lockstep', duration=n * ts)),
+        'controller': overrides_of(config.controller.replace(state_timeout=STATE_TIMEOUT_S, autostart=False),
+                                   use_sim_time=True),
+        'reference': overrides_of(config.scenario.replace(sample_time=ts), use_sim_time=True),
+        'recorder': overrides_of(config.recorder.replace(bag_path=str(bag_path)), use_sim_time=True),
     }
 
 
