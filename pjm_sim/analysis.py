@@ -69,22 +69,14 @@ class RunData:
     notes: list[str] = field(default_factory=list)
 
 
-def _keyed(series: TopicSeries, field_path: str) -> dict[int, np.ndarray]:
-    values = series.array(field_path)
-    return {int(s): values[i] for i, s in enumerate(series.header_stamps_ns)}
+def _keyed(series: TopicSeries, name: str) -> dict[int, np.ndarray]:
+    return dict(zip(series.stamps_ns.tolist(), series[name]))
 
 
-def _paired(stamped: TopicSeries, plain: TopicSeries, field_path: str) -> dict[int, np.ndarray] | None:
+def _paired(stamped: TopicSeries, plain: TopicSeries, name: str) -> dict[int, np.ndarray] | None:
     if len(plain) != len(stamped) or len(plain) == 0:
         return None
-    values = plain.array(field_path)
-    return {int(s): values[i] for i, s in enumerate(stamped.header_stamps_ns)}
-
-
-def _head(series: TopicSeries, n: int) -> TopicSeries:
-    """The first n messages of a series."""
-    return TopicSeries(series.topic, series.msgtype, series.stamps_ns[:n], series.header_stamps_ns[:n],
-                       series.messages[:n])
+    return dict(zip(stamped.stamps_ns.tolist(), plain[name]))
 
 
 def _drop_trailing_watchdog_zeros(notes: list[str], cmd: TopicSeries, steps: int) -> TopicSeries:
@@ -92,11 +84,11 @@ def _drop_trailing_watchdog_zeros(notes: list[str], cmd: TopicSeries, steps: int
     after the plant stopped at the end of a run: such trailing zeros pair with no step."""
     if len(cmd) <= steps:
         return cmd
-    extra = cmd.messages[steps:]
-    if not all(not np.any(np.asarray(m.data)) for m in extra):
+    extra = cmd['data'][steps:]
+    if np.any(extra):
         return cmd
     notes.append(f'{len(extra)} zero command(s) after the last step (stale-input watchdog) not paired')
-    return _head(cmd, steps)
+    return cmd.head(steps)
 
 
 def _common_prefix(notes: list[str], *series: TopicSeries | None) -> list[TopicSeries | None]:
@@ -106,7 +98,7 @@ def _common_prefix(notes: list[str], *series: TopicSeries | None) -> list[TopicS
     for x in series:
         if x is not None and len(x) > n:
             notes.append(f'{x.topic}: {len(x) - n} message(s) after the interruption dropped to pair it')
-            x = _head(x, n)
+            x = x.head(n)
         out.append(x)
     return out
 
@@ -145,8 +137,8 @@ def load_run(bag: BagContents | str | Path) -> RunData:
         err_s, cmd_s, jac_s = _common_prefix(notes, err_s, cmd_s, jac_s)
         js, tj_s = _common_prefix(notes, js, tj_s)[:2]
     cmd_s = _drop_trailing_watchdog_zeros(notes, cmd_s, len(err_s))
-    stamps = sorted(set(int(s) for s in err_s.header_stamps_ns))
-    error = _keyed(err_s, 'vector')
+    stamps = sorted(set(err_s.stamps_ns.tolist()))
+    error = _keyed(err_s, 'xyz')
     omega = _paired(err_s, cmd_s, 'data')
     if omega is None:
         raise AnalysisError(
@@ -161,12 +153,12 @@ def load_run(bag: BagContents | str | Path) -> RunData:
         notes.append('no /pjm/true_jacobian paired with /joint_states: ||epsilon|| and ||I - P_k|| are '
                      'missing (Fig. 1)')
     q, dq = _keyed(js, 'position'), _keyed(js, 'velocity')
-    ee = _keyed(contents['/ee_pose'], 'pose.position')
-    ref = _keyed(contents['/pjm/reference'], 'point')
-    ref_v = (_keyed(contents['/pjm/reference_velocity'], 'vector')
+    ee = _keyed(contents['/ee_pose'], 'xyz')
+    ref = _keyed(contents['/pjm/reference'], 'xyz')
+    ref_v = (_keyed(contents['/pjm/reference_velocity'], 'xyz')
              if '/pjm/reference_velocity' in contents else {})
-    gains = _keyed(contents['/pjm/gains'], 'vector') if '/pjm/gains' in contents else {}
-    fren = _keyed(contents['/pjm/fren_input'], 'vector') if '/pjm/fren_input' in contents else {}
+    gains = _keyed(contents['/pjm/gains'], 'xyz') if '/pjm/gains' in contents else {}
+    fren = _keyed(contents['/pjm/fren_input'], 'xyz') if '/pjm/fren_input' in contents else {}
     stamps = [s for s in stamps if s in q and s in ee and s in ref]
     nan3 = np.full(3, np.nan)
 
@@ -175,7 +167,6 @@ def load_run(bag: BagContents | str | Path) -> RunData:
             return None
         return np.array([d.get(s, default) for s in stamps], dtype=np.float64)
 
-    names = tuple(js.messages[0].name)
     return RunData(
         t=np.array(stamps, dtype=np.float64) / 1e9,
         error=stack(error), reference=stack(ref), reference_velocity=stack(ref_v, np.zeros(3)),
@@ -183,7 +174,7 @@ def load_run(bag: BagContents | str | Path) -> RunData:
         q=stack(q), dq=stack(dq), omega=stack(omega),
         J_hat=stack(J_hat) if J_hat is not None else None,
         J_true=stack(J_true) if J_true is not None and all(s in J_true for s in stamps) else None,
-        joint_names=names, config=config, metadata=dict(contents.custom_metadata),
+        joint_names=contents.joint_names, config=config, metadata=dict(contents.custom_metadata),
         has_params=has_params, notes=notes)
 
 

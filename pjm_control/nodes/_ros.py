@@ -8,7 +8,7 @@
 * QoS: reliable publishers; best-effort state subscriptions (they also match a best-effort
   driver); reliable command/reference subscriptions.
 * Messages from numpy, with the ``Float64MultiArray`` layout of
-  :func:`pjm_sim.recording.array_layout` (vector: ``('joints', n, n)``; matrix:
+  :mod:`pjm_control.interface` (vector: ``('joints', n, n)``; matrix:
   ``('rows', r, r*c), ('cols', c, c)``, row-major), so that the rclpy nodes and the ROS-free
   engine record the same messages.
 * :func:`run_node`: the Jazzy ``main()`` of every node.

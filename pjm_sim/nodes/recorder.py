@@ -1,7 +1,7 @@
 """``pjm_recorder``: the interface topics into one rosbag2 (MCAP or sqlite3), bytes untouched.
 
 Subscribes with ``raw=True`` (reliable, depth 1000) to the listed topics (default: every
-interface topic, :data:`pjm_sim.recording.INTERFACE_TOPICS`) and hands the CDR bytes as they
+interface topic, :data:`pjm_control.interface.TOPICS`) and hands the CDR bytes as they
 came to :meth:`BagWriter.write_raw`, timestamped with the node's clock (sim time when
 ``use_sim_time`` is true). Analyse by header stamp: the bag timestamp is the receive time.
 
@@ -19,11 +19,12 @@ from typing import Any
 
 from rclpy.node import Node
 
+from pjm_control import interface
 from pjm_control.errors import ControlError, ParameterError
 from pjm_control.nodes._ros import RECORD_BEST_EFFORT_QOS, RECORD_QOS, declare_snapshot, run_node
 from pjm_sim.config import META_PARAMS, RECORDER_NODE, RecorderParams
 from pjm_sim.config import RECORDER_NODE_PARAMS as NODE_PARAMS
-from pjm_sim.recording import INTERFACE_TOPICS, BagWriter, RecordingError
+from pjm_sim.recording import BagWriter, RecordingError
 
 __all__ = ['META_PARAMS', 'NODE_PARAMS', 'RecorderNode', 'main']
 
@@ -55,12 +56,13 @@ class RecorderNode(Node):
         if not p.bag_path:
             raise ParameterError('bag_path', 'give the bag directory to create')
         topics = {}
-        for name in p.topics or tuple(INTERFACE_TOPICS):
-            topic = '/' + name.lstrip('/')
-            if topic not in INTERFACE_TOPICS:
+        for name in p.topics or tuple(t.name for t in interface.TOPICS):
+            try:
+                spec = interface.topic('/' + name.lstrip('/'))
+            except KeyError:
                 raise ParameterError('topics', f'{name!r} is not an interface topic; '
-                                               f'record any of {", ".join(INTERFACE_TOPICS)}')
-            topics[topic] = INTERFACE_TOPICS[topic]
+                                               f'record any of {", ".join(t.name for t in interface.TOPICS)}') from None
+            topics[spec.name] = spec.msgtype
         metadata = {}
         if extra['metadata_file']:
             try:
@@ -68,7 +70,6 @@ class RecorderNode(Node):
             except OSError as exc:
                 raise ParameterError('metadata_file', f'cannot read {extra["metadata_file"]}: {exc}') from None
         self._writer = BagWriter(p.bag_path, topics=topics, storage=p.storage, custom_metadata=metadata)
-        self._writer.open()
         try:
             for topic, msgtype in topics.items():
                 qos = RECORD_BEST_EFFORT_QOS if topic in _STATE_TOPICS and p.state_reliability == 'best_effort' \

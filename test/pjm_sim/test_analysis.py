@@ -1,28 +1,43 @@
-"""Analysis details: pairing header-less commands with controller steps."""
+"""Analysis details: pairing header-less commands with controller steps; bags from before issue 8."""
 
 from __future__ import annotations
 
-from types import SimpleNamespace
+import json
+from pathlib import Path
 
 import numpy as np
+import yaml
 
-from pjm_sim.analysis import _drop_trailing_watchdog_zeros
-from pjm_sim.recording import TopicSeries
+from pjm_sim.analysis import _drop_trailing_watchdog_zeros, analyse
+from pjm_sim.recording import TopicSeries, read_bag
+
+BEFORE = Path(__file__).parent / 'data' / 'regulation_ros_before_issue8'
+"""`pjm run regulation --engine ros --duration 0.1` recorded by the recorder node and writer of before
+issue 8 (rclpy bytes), with the report.json that code computed from it."""
 
 
-def _commands(*rows):
-    msgs = [SimpleNamespace(data=np.array(r, dtype=float)) for r in rows]
-    stamps = np.arange(len(msgs), dtype=np.int64)
-    return TopicSeries('/velocity_controller/commands', 'std_msgs/msg/Float64MultiArray', stamps, stamps, msgs)
+def _commands(*rows: list[float]) -> TopicSeries:
+    stamps = np.arange(len(rows), dtype=np.int64)
+    return TopicSeries('/velocity_controller/commands', stamps, {'data': np.array(rows, dtype=float)})
 
 
-def test_trailing_watchdog_zero_is_not_paired():
-    notes = []
+def test_trailing_watchdog_zero_is_not_paired() -> None:
+    notes: list[str] = []
     out = _drop_trailing_watchdog_zeros(notes, _commands([0.2, 0.2], [0.1, -0.1], [0.0, 0.0]), 2)
     assert len(out) == 2 and 'stale-input watchdog' in notes[0]
 
 
-def test_a_non_zero_extra_command_is_left_for_the_count_check():
-    notes = []
+def test_a_non_zero_extra_command_is_left_for_the_count_check() -> None:
+    notes: list[str] = []
     cmd = _commands([0.2, 0.2], [0.1, -0.1], [0.3, 0.0])
     assert _drop_trailing_watchdog_zeros(notes, cmd, 2) is cmd and not notes
+
+
+def test_a_bag_recorded_before_issue_8_gives_the_same_report() -> None:
+    _, report = analyse(BEFORE / 'bag')
+    assert json.loads(json.dumps(report)) == json.loads((BEFORE / 'report.json').read_text())
+    meta = yaml.safe_load((BEFORE / 'bag' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    counts = {t['topic_metadata']['name']: t['message_count'] for t in meta['topics_with_message_count']}
+    contents = read_bag(BEFORE / 'bag')
+    assert contents.message_count == counts and contents.custom_metadata == meta['custom_data']
+    np.testing.assert_array_equal(contents['/pjm/error'].stamps_ns, np.arange(11) * 10_000_000)

@@ -12,7 +12,8 @@ from pjm_control.controller import PJMController  # noqa: E402
 from pjm_sim.config import RunConfig  # noqa: E402
 from pjm_sim.graph import run_graph  # noqa: E402
 from pjm_sim.plant import SimConfig, Simulator  # noqa: E402
-from pjm_sim.recording import INTERFACE_TOPICS, BagExistsError, read_bag  # noqa: E402
+from pjm_control.interface import TOPICS  # noqa: E402
+from pjm_sim.recording import BagExistsError, read_bag  # noqa: E402
 from pjm_sim.scenarios import make_reference  # noqa: E402
 
 CONTROLLER_TOPICS = ('/velocity_controller/commands', '/pjm/jacobian', '/pjm/error', '/pjm/gains',
@@ -35,14 +36,14 @@ def test_regulation_converges_over_topics(tmp_path: Path) -> None:
     assert result.steps == n and result.sim_time_s == pytest.approx(15.0)
     assert fractions[-1] == 1.0 and fractions == sorted(fractions)
     bag = read_bag(tmp_path / 'bag')
-    assert set(bag.topics) == set(INTERFACE_TOPICS)
+    assert set(bag.topics) == {t.name for t in TOPICS}
     counts = {t: len(s) for t, s in bag.topics.items()}
-    assert counts == dict.fromkeys(INTERFACE_TOPICS, n + 1)  # nothing lost, nothing repeated
+    assert counts == {t.name: n + 1 for t in TOPICS}  # nothing lost, nothing repeated
     for topic in CONTROLLER_TOPICS:
         assert len(bag[topic]) == n + 1
-    stamps = bag['/pjm/error'].header_stamps_ns
+    stamps = bag['/pjm/error'].stamps_ns
     np.testing.assert_array_equal(stamps, np.round(np.arange(n + 1) * 0.01 * 1e9).astype(np.int64))
-    error = np.linalg.norm(bag['/pjm/error'].array('vector'), axis=1)
+    error = np.linalg.norm(bag['/pjm/error']['xyz'], axis=1)
     assert error[0] == pytest.approx(np.linalg.norm([0.4, 0.3, 0.1]))
     assert error[-1] < 0.05 * error[0]
     assert error[-100:].max() < 0.1 * error[0]
@@ -79,12 +80,12 @@ def test_same_trajectory_as_the_core_loop(tmp_path: Path, scenario: str) -> None
     bag = read_bag(tmp_path / 'bag')
     core = _core_loop(config)
     got = {
-        'q': bag['/joint_states'].array('position'),
-        'chi': bag['/ee_pose'].array('pose.position'),
-        'chi_d': bag['/pjm/reference'].array('point'),
-        'omega': bag['/velocity_controller/commands'].array('data'),
-        'J_hat': bag['/pjm/jacobian'].array('data'),
-        'error': bag['/pjm/error'].array('vector'),
+        'q': bag['/joint_states']['position'],
+        'chi': bag['/ee_pose']['xyz'],
+        'chi_d': bag['/pjm/reference']['xyz'],
+        'omega': bag['/velocity_controller/commands']['data'],
+        'J_hat': bag['/pjm/jacobian']['data'],
+        'error': bag['/pjm/error']['xyz'],
     }
     for key, expected in core.items():
         assert got[key].shape == expected.shape, key

@@ -25,7 +25,8 @@ from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 
 from pjm_control.nodes._ros import stamp_ns  # noqa: E402
-from pjm_sim.recording import INTERFACE_TOPICS, read_bag  # noqa: E402
+from pjm_control.interface import TOPICS  # noqa: E402
+from pjm_sim.recording import read_bag  # noqa: E402
 
 BIN = Path(sys.executable).parent
 DURATION = 2.0
@@ -120,14 +121,14 @@ def test_four_processes_record_a_complete_bag(tmp_path: Path, observer) -> None:
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     counted = {t['topic_metadata']['name']: t['message_count'] for t in meta['topics_with_message_count']}
     contents = read_bag(bag)
-    assert set(counted) == set(INTERFACE_TOPICS) == set(contents.topics)
+    assert set(counted) == {t.name for t in TOPICS} == set(contents.topics)
     assert counted == {t: len(s) for t, s in contents.topics.items()}
-    assert meta['message_count'] == contents.message_count
-    assert all(counted[t] > 0 for t in INTERFACE_TOPICS), f'{counted}\n{report()}'
+    assert meta['message_count'] == sum(contents.message_count.values())
+    assert all(counted[t.name] > 0 for t in TOPICS), f'{counted}\n{report()}'
     steps = int(round(DURATION / 0.01))
     expected = {int(round(k * 0.01 * 1e9)) for k in range(steps + 1)}
     for topic in ('/pjm/error', '/joint_states', '/pjm/reference'):
-        assert set(contents[topic].header_stamps_ns.tolist()) == expected, topic  # no step missing
+        assert set(contents[topic].stamps_ns.tolist()) == expected, topic  # no step missing
     assert set(errors) == expected  # and the observer saw the same
     from pjm_sim.analysis import analyse
     _, report = analyse(bag)  # a bag from separate processes is analysed like a pjm run's

@@ -151,10 +151,11 @@ def test_one_step_per_complete_stamp_in_any_order_and_joint_order(ros: Harness) 
 
 
 def test_layout_matches_the_recording_convention() -> None:
-    from pjm_sim.recording import array_layout
+    from pjm_control import interface
 
-    for layout, shape in ((vector_layout(8), 8), (matrix_layout(3, 8), (3, 8))):
-        assert tuple((d.label, d.size, d.stride) for d in layout.dim) == array_layout(shape)
+    for layout, dims in ((vector_layout(8), interface.vector_layout(8)),
+                         (matrix_layout(3, 8), interface.matrix_layout(3, 8))):
+        assert tuple(interface.ArrayDim(d.label, d.size, d.stride) for d in layout.dim) == dims
         assert layout.data_offset == 0
 
 

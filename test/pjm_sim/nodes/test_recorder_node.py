@@ -22,7 +22,8 @@ from ros_harness import Harness  # noqa: E402
 
 from pjm_control.nodes._ros import PUBLISH_QOS, matrix_msg, stamp_msg, vector_msg  # noqa: E402
 from pjm_sim.nodes.recorder import META_PARAMS, RecorderNode  # noqa: E402
-from pjm_sim.recording import INTERFACE_TOPICS, BagExistsError, read_bag  # noqa: E402
+from pjm_control.interface import TOPICS  # noqa: E402
+from pjm_sim.recording import BagExistsError, read_bag  # noqa: E402
 
 COUNT = 5
 
@@ -74,17 +75,17 @@ def test_every_interface_topic_reads_back(ros: Harness, tmp_path: Path) -> None:
     recorder.close()
     recorder.close()  # idempotent
     contents = read_bag(bag)
-    assert set(contents.topics) == set(INTERFACE_TOPICS)
-    assert {t: len(s) for t, s in contents.topics.items()} == dict.fromkeys(INTERFACE_TOPICS, COUNT)
+    assert set(contents.topics) == {t.name for t in TOPICS}
+    assert {t: len(s) for t, s in contents.topics.items()} == {t.name: COUNT for t in TOPICS}
     assert contents.custom_metadata[META_PARAMS] == params.read_text()
     assert contents.custom_metadata['pjm/engine'] == 'test'
-    np.testing.assert_array_equal(contents['/pjm/reference'].array('point')[:, 2], np.arange(COUNT))
-    np.testing.assert_array_equal(contents['/joint_states'].array('position')[:, 0], np.arange(COUNT))
-    np.testing.assert_array_equal(contents['/pjm/error'].header_stamps_ns, np.arange(COUNT) * 10_000_000)
+    np.testing.assert_array_equal(contents['/pjm/reference']['xyz'][:, 2], np.arange(COUNT))
+    np.testing.assert_array_equal(contents['/joint_states']['position'][:, 0], np.arange(COUNT))
+    np.testing.assert_array_equal(contents['/pjm/error'].stamps_ns, np.arange(COUNT) * 10_000_000)
     for k in range(COUNT):
-        np.testing.assert_array_equal(contents['/pjm/jacobian'].array('data')[k],
+        np.testing.assert_array_equal(contents['/pjm/jacobian']['data'][k],
                                       np.array(sent[k]['/pjm/jacobian'].data).reshape(3, 8))
-        np.testing.assert_array_equal(contents['/velocity_controller/commands'].array('data')[k],
+        np.testing.assert_array_equal(contents['/velocity_controller/commands']['data'][k],
                                       np.array(sent[k]['/velocity_controller/commands'].data))
 
 
@@ -93,7 +94,8 @@ def test_a_topic_subset(ros: Harness, tmp_path: Path) -> None:
     assert set(recorder.message_count) == {'/pjm/error', '/clock'}
     recorder.close()
     contents = read_bag(tmp_path / 'bag')
-    assert contents.storage == 'sqlite3' and set(contents.topics) == {'/pjm/error', '/clock'}
+    assert set(contents.topics) == {'/pjm/error', '/clock'}
+    assert [p.suffix for p in (tmp_path / 'bag').glob('*.db3')] == ['.db3']
 
 
 def test_refuses_an_existing_bag(ros: Harness, tmp_path: Path) -> None:
