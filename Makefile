@@ -22,6 +22,7 @@ $(STAMP): setup.py setup.cfg package.xml
 	@touch $(STAMP)
 
 test: venv
+	$(VENV)/bin/ruff check .
 	$(PY) -m pytest -q
 
 demo: venv

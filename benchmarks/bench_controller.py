@@ -21,7 +21,7 @@ from pjm_control.controller import PJMController
 from pjm_control.controller_params import ControllerParams
 
 
-def _time(fn, n: int, repeats: int) -> float:  # noqa: ANN001
+def _time(fn, n: int, repeats: int) -> float:
     samples = []
     for _ in range(repeats):
         t0 = time.perf_counter()

@@ -13,9 +13,9 @@ import json
 import tempfile
 from pathlib import Path
 
-from pjm_sim.run_config import RunConfig
 from pjm_sim.engines import local_dds_environment, metadata_for
 from pjm_sim.engines.core import run_core
+from pjm_sim.run_config import RunConfig
 
 
 def main() -> None:

@@ -32,7 +32,7 @@ import pybullet as pb
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from pjm_sim.plant import SimConfig, Simulator  # noqa: E402
+from pjm_sim.plant import SimConfig, Simulator
 
 __all__ = ['main', 'run']
 

@@ -14,11 +14,12 @@ import os
 import time
 
 from ament_index_python.packages import get_package_share_directory
-from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
+
+from launch import LaunchDescription
 
 PACKAGE = 'pjm_youbot'
 SCENARIOS = ('regulation', 'disturbance', 'circle')

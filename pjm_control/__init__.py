@@ -6,6 +6,7 @@ The rclpy node lives in :mod:`pjm_control.nodes` and depends on this core, never
 from __future__ import annotations
 
 from pjm_control.controller import ControlOutput, PJMController
+from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import (
     ControlError,
     InvalidInputError,
@@ -13,7 +14,6 @@ from pjm_control.errors import (
     RankDeficientError,
     TuningError,
 )
-from pjm_control.controller_params import ControllerParams
 
 __all__ = [
     'ControlError',

@@ -26,11 +26,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import InvalidInputError, ParameterError
 from pjm_control.estimator import pjm_update
 from pjm_control.initialization import InitReport, initial_jacobian, validate_initial_jacobian
 from pjm_control.law import damped_pinv, saturate
-from pjm_control.controller_params import ControllerParams
 
 __all__ = ['ControlOutput', 'PJMController']
 

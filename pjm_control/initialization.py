@@ -234,8 +234,8 @@ def validate_initial_jacobian(J: FloatArray, spec: InitSpec) -> InitReport:
     outside = [(i, rev[c], float(free[i, c])) for i, c in zip(*np.nonzero((free < lo) | (free > hi)))]
     dom_c = Criterion('iii', not outside,
                       f'revolute entries inside D_i = [{lo:g}, {hi:g}]' if not outside else
-                      'entries outside D_i = [%g, %g]: %s' % (
-                          lo, hi, ', '.join(f'J[{i},{j}]={v:g}' for i, j, v in outside)))
+                      f'entries outside D_i = [{lo:g}, {hi:g}]: '
+                      + ', '.join(f'J[{i},{j}]={v:g}' for i, j, v in outside))
     bound = spec.jacobian_bound
     inside = max(abs(lo), abs(hi)) <= bound and float(np.max(np.abs(J), initial=0.0)) <= bound
     sub_c = Criterion('iv', inside, f'D_i and J_hat(0) inside D = {{|J_ij| <= {bound:g}}}' if inside

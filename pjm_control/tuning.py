@@ -40,7 +40,8 @@ def check(p: ControllerParams) -> list[TuningError]:
     bound = eta_bound(p.mu, p.omega_sat, p.n_joints)
     for i, eta in enumerate(p.eta):
         if not 0.0 < eta <= bound:
-            out.append(TuningError(f'eta[{i}]', eta, f'0 < eta <= 2(mu + ||omega_sat||^2)/||omega_sat||^2 = {bound:.4g}',
+            out.append(TuningError(f'eta[{i}]', eta,
+                                   f'0 < eta <= 2(mu + ||omega_sat||^2)/||omega_sat||^2 = {bound:.4g}',
                                    '24', 'the PJM Lyapunov function could grow'))
     if not p.c1 > p.c2 > 0.0:
         out.append(TuningError('c2', p.c2, f'0 < C2 < C1 = {p.c1:g}', 'A12', 'e(k+1) = -(C2/C1) e(k) must contract'))

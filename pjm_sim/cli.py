@@ -20,9 +20,9 @@ from typing import Any, TextIO
 
 from pjm_control.errors import ControlError, ParameterError
 from pjm_sim.analysis import AnalysisError
+from pjm_sim.engines import ENGINES, INIT_CHOICES, RunError, apply_init, metadata_for, preflight, run
 from pjm_sim.plant import SimulatorError
 from pjm_sim.recording import RecordingError
-from pjm_sim.engines import ENGINES, INIT_CHOICES, RunError, apply_init, metadata_for, preflight, run
 from pjm_sim.run_config import SCENARIOS, RunConfig
 
 __all__ = ['main']

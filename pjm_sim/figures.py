@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
 
 matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from pjm_sim.analysis import RunData, estimation_series  # noqa: E402
+from pjm_sim.analysis import RunData, estimation_series
 
 __all__ = ['FIGURES', 'write_figures']
 
@@ -35,7 +36,8 @@ def _save(fig: plt.Figure, path: Path) -> None:
     plt.close(fig)
 
 
-def _per_axis(t, series, labels, title, ylabel, path, ref=None, ref_label='reference'):  # noqa: ANN001
+def _per_axis(t: np.ndarray, series: np.ndarray, labels: str, title: str, ylabel: str, path: Path,
+              ref: np.ndarray | None = None, ref_label: str = 'reference') -> None:
     fig, axs = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
     for i, ax in enumerate(axs):
         ax.plot(t, series[:, i], label=f'{labels} {AXES[i]}')
@@ -49,7 +51,8 @@ def _per_axis(t, series, labels, title, ylabel, path, ref=None, ref_label='refer
     _save(fig, path)
 
 
-def _velocities(t, omega, names, idx, title, unit, path):  # noqa: ANN001
+def _velocities(t: np.ndarray, omega: np.ndarray, names: Sequence[str], idx: Sequence[int], title: str,
+                unit: str, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(8, 4))
     for j in idx:
         ax.plot(t, omega[:, j], label=f'omega_{j + 1} ({names[j]})')

@@ -8,7 +8,8 @@ Model and physics (see ``docs/simulator.md``):
 
 * The robot is loaded from a URDF with a fixed base; the movable joints (prismatic and revolute,
   fixed ones skipped) are read in PyBullet index order. The bundled youBot has 8 of them,
-  :data:`~pjm_control.controller_params.YOUBOT_JOINT_NAMES`; any other URDF works too (e.g. the KUKA iiwa of ``pybullet_data``).
+  :data:`~pjm_control.controller_params.YOUBOT_JOINT_NAMES`; any other URDF works too (e.g. the KUKA
+  iiwa of ``pybullet_data``).
 * Each joint has a ``VELOCITY_CONTROL`` motor whose force bound is ``max_force_scale`` times the
   URDF effort. PyBullet does not apply URDF velocity limits to velocity motors, so the
   simulator clips every command to ``+-velocity_limit``; it also keeps joints inside their
@@ -35,10 +36,11 @@ import ctypes
 import math
 import os
 import sys
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
-from typing import Any, Iterator, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray

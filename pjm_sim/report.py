@@ -58,18 +58,22 @@ def markdown(report: dict[str, Any], data: RunData, figures: dict[str, str]) -> 
         '| quantity | this run | paper |', '|---|---|---|',
         f"| settling time to {report['settling_tolerance_m']} m (x, y, z) | "
         f"{_fmt(s['x'], ' s')}, {_fmt(s['y'], ' s')}, {_fmt(s['z'], ' s')} | {PAPER['settling']} |",
-        '| final abs error (x, y, z) | ' + ', '.join(_fmt(report['final_abs_error_m'][a], ' m') for a in 'xyz') + ' | converged |',
-        '| RMS error, second half (x, y, z) | ' + ', '.join(_fmt(report['rms_error_m'][a], ' m') for a in 'xyz') + ' | - |',
+        '| final abs error (x, y, z) | ' + ', '.join(_fmt(report['final_abs_error_m'][a], ' m') for a in 'xyz')
+        + ' | converged |',
+        '| RMS error, second half (x, y, z) | ' + ', '.join(_fmt(report['rms_error_m'][a], ' m') for a in 'xyz')
+        + ' | - |',
         f"| max abs joint velocity | {_fmt(max(report['max_abs_joint_velocity'].values()))} | {PAPER['omega']} |",
         f"| share of steps with a saturated joint | {_fmt(report['saturated_fraction'])} | - |",
-        f"| ‖epsilon‖_F final / max | {_fmt(report['estimation_error_final'])} / {_fmt(report['estimation_error_max'])} | {PAPER['epsilon']} |",
+        f"| ‖epsilon‖_F final / max | {_fmt(report['estimation_error_final'])} / "
+        f"{_fmt(report['estimation_error_max'])} | {PAPER['epsilon']} |",
         f"| max ‖I - P_k‖_2 | {_fmt(report['p_deviation_max'])} | {PAPER['p_dev']} |",
     ]
     if report['scenario'] == 'disturbance':
         lines.append(f"| re-convergence after the goal moved at {report['reference_step_time_s']} s (x, y, z) | "
                      + ', '.join(_fmt(after[a], ' s') for a in 'xyz') + f" | {PAPER['disturbance']} |")
     lines += [
-        f"| wall time, real-time factor | {_fmt(report['wall_time_s'], ' s')}, {_fmt(report['real_time_factor'])} | - |",
+        f"| wall time, real-time factor | {_fmt(report['wall_time_s'], ' s')}, "
+        f"{_fmt(report['real_time_factor'])} | - |",
         '',
         'Exact equality is not expected: the paper gives neither the sample time, nor the goals, the',
         'circle or the membership breakpoints, and its plant is not this PyBullet model. The choices',

@@ -11,14 +11,14 @@ import pytest
 class Harness:
     """A context, an executor and the nodes under test; spins with deadlines."""
 
-    def __init__(self, context) -> None:  # noqa: ANN001 - rclpy Context
+    def __init__(self, context) -> None:
         from rclpy.executors import SingleThreadedExecutor
 
         self.context = context
         self.executor = SingleThreadedExecutor(context=context)
         self.nodes: list = []
 
-    def add(self, node):  # noqa: ANN001, ANN201 - rclpy Node in, same out
+    def add(self, node):
         """Add a node to the executor; it is destroyed at teardown."""
         self.nodes.append(node)
         self.executor.add_node(node)

@@ -29,7 +29,6 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayou
 
 from pjm_control.errors import ParameterError
 from pjm_control.interface import ArrayDim, QosSpec, matrix_layout, ns_to_time, time_to_ns, vector_layout
-
 from pjm_control.param_spec import RCLPY_PARAMETERS, ParamSet, ParamSpec, specs_of
 
 __all__ = [

@@ -35,6 +35,7 @@ from std_srvs.srv import Trigger
 
 from pjm_control import interface as itf
 from pjm_control.controller import ControlOutput, PJMController
+from pjm_control.controller_params import CONTROLLER_NODE, ControllerParams
 from pjm_control.errors import ControlError, InvalidInputError
 from pjm_control.nodes._ros import (
     check_changes,
@@ -47,7 +48,6 @@ from pjm_control.nodes._ros import (
     vector3,
     vector_msg,
 )
-from pjm_control.controller_params import CONTROLLER_NODE, ControllerParams
 
 __all__ = ['ControllerNode', 'main']
 

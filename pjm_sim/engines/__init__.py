@@ -12,7 +12,6 @@ import threading
 from collections.abc import Callable
 from pathlib import Path
 
-from pjm_sim.run_config import RunConfig
 from pjm_sim.engines.common import (
     ENGINES,
     INIT_CHOICES,
@@ -23,6 +22,7 @@ from pjm_sim.engines.common import (
     metadata_for,
     preflight,
 )
+from pjm_sim.run_config import RunConfig
 
 __all__ = [
     'ENGINES',

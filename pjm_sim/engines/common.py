@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from pjm_control.controller import PJMController
-from pjm_sim.run_config import META_ENGINE, META_INIT, META_PARAMS, RunConfig, SimParams
 from pjm_sim.plant import InvalidConfigError, SimConfig, Simulator
+from pjm_sim.run_config import META_ENGINE, META_INIT, META_PARAMS, RunConfig, SimParams
 
 __all__ = [
     'ENGINES',

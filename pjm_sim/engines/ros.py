@@ -11,9 +11,9 @@ controller's step count if /pjm/error is not recorded), then lets the other topi
 Set for the graph, whatever the config says: the simulator in lockstep with ``duration`` = N Ts
 and no re-publication, ``use_sim_time`` true for the other three nodes, the controller's
 ``state_timeout`` 30 s (CPU load never inserts zero commands) and its lifecycle configured and
-activated, reliable state subscriptions, and the reference's ``sample_time`` = the simulator's. The simulator publishes t = 0 only when
-every publisher and subscription of the graph has matched, so nothing is lost and each topic
-carries exactly N + 1 messages.
+activated, reliable state subscriptions, and the reference's ``sample_time`` = the simulator's.
+The simulator publishes t = 0 only when every publisher and subscription of the graph has
+matched, so nothing is lost and each topic carries exactly N + 1 messages.
 
 Same trajectory as :func:`pjm_sim.engines.core.run_core`, bit for bit: the stamp rule of
 :mod:`pjm_control.interface`, float64 all the way, one controller step per stamp.
@@ -86,7 +86,6 @@ def run_ros(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | Non
     """
     bag_path = Path(bag_path)
     check_sample_times(config)
-    ts = config.sim.sample_time
     if bag_path.exists():
         raise BagExistsError(f'bag path {str(bag_path)!r} exists already; bags are never overwritten')
     n = step_count(config)

@@ -19,11 +19,11 @@ from typing import Any
 
 from rclpy.node import Node
 
-from pjm_control.errors import ControlError, ParameterError
 from pjm_control import interface as itf
+from pjm_control.errors import ControlError, ParameterError
 from pjm_control.nodes._ros import declare_snapshot, qos_profile, spin_node
-from pjm_sim.run_config import META_PARAMS, RECORDER_NODE, RecorderParams
 from pjm_sim.recording import BagWriter, RecordingError
+from pjm_sim.run_config import META_PARAMS, RECORDER_NODE, RecorderParams
 
 __all__ = ['META_PARAMS', 'RecorderNode', 'main']
 

@@ -37,8 +37,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header
 from std_srvs.srv import Trigger
 
-from pjm_control.errors import ControlError
 from pjm_control import interface as itf
+from pjm_control.errors import ControlError
 from pjm_control.nodes._ros import (
     declare_snapshot,
     float_array,
@@ -48,9 +48,9 @@ from pjm_control.nodes._ros import (
     stamp_msg,
     steady_clock,
 )
-from pjm_sim.run_config import SIM_NODE, SimParams
-from pjm_sim.plant import SimState, Simulator, SimulatorError
 from pjm_sim.engines.common import sim_config
+from pjm_sim.plant import SimState, Simulator, SimulatorError
+from pjm_sim.run_config import SIM_NODE, SimParams
 
 __all__ = ['REPUBLISH_PERIOD_S', 'SimNode', 'main', 'max_steps']
 

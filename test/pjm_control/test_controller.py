@@ -7,11 +7,11 @@ import pytest
 
 from kinematic_model import Q0, forward, jacobian
 from pjm_control.controller import PJMController
+from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import InvalidInputError
 from pjm_control.estimator import estimation_error, pjm_update
 from pjm_control.fren import fren_gains
 from pjm_control.law import control_law, damped_pinv, saturate
-from pjm_control.controller_params import ControllerParams
 
 GOAL_OFFSET = np.array([0.3, -0.25, -0.1])
 

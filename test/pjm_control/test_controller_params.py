@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from pjm_control.errors import ParameterError
 from pjm_control.controller_params import ControllerParams
+from pjm_control.errors import ParameterError
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'pjm_controller.yaml'
 

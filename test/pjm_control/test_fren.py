@@ -6,8 +6,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from pjm_control.fren import Fren, MembershipFunctions
 from pjm_control.controller_params import ControllerParams
+from pjm_control.fren import Fren, MembershipFunctions
 
 s_values = st.floats(-10.0, 10.0, allow_nan=False)
 

@@ -5,8 +5,7 @@ from __future__ import annotations
 import time
 
 import pytest
-
-import rclpy  # noqa: E402 - required: `make test` installs .[ros]; on ROS 2, source it
+import rclpy
 
 
 def test_real_node_publishes_and_receives():

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from pjm_control.errors import TuningError
 from pjm_control.controller_params import ControllerParams
+from pjm_control.errors import TuningError
 from pjm_control.tuning import eta_bound
 
 

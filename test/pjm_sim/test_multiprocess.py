@@ -16,17 +16,15 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
+import rclpy
 import yaml
+from geometry_msgs.msg import Vector3Stamped
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
 
-import rclpy  # noqa: E402 - required: `make test` installs .[ros]; on ROS 2, source it
-
-from geometry_msgs.msg import Vector3Stamped  # noqa: E402
-from rclpy.context import Context  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-
-from pjm_control.nodes._ros import stamp_ns  # noqa: E402
-from pjm_control.interface import TOPICS  # noqa: E402
-from pjm_sim.recording import read_bag  # noqa: E402
+from pjm_control.interface import TOPICS
+from pjm_control.nodes._ros import stamp_ns
+from pjm_sim.recording import read_bag
 
 BIN = Path(sys.executable).parent
 DURATION = 2.0
@@ -68,7 +66,7 @@ def observer() -> Iterator[tuple[rclpy.node.Node, Callable[[Callable[[], bool], 
         context.try_shutdown()
 
 
-def test_four_processes_record_a_complete_bag(tmp_path: Path, observer) -> None:  # noqa: ANN001
+def test_four_processes_record_a_complete_bag(tmp_path: Path, observer) -> None:
     node, spin_until = observer
     bag = tmp_path / 'bag'
     params = tmp_path / 'params.yaml'

@@ -13,21 +13,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy  # noqa: E402 - required: `make test` installs .[ros]; on ROS 2, source it
+import rclpy
+from geometry_msgs.msg import Point, PointStamped, PoseStamped, Vector3, Vector3Stamped
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, Header
+from std_srvs.srv import Trigger
 
-from geometry_msgs.msg import Point, PointStamped, PoseStamped, Vector3, Vector3Stamped  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64MultiArray, Header  # noqa: E402
-from std_srvs.srv import Trigger  # noqa: E402
-
-from ros_harness import Harness  # noqa: E402
-
-from pjm_control.controller import PJMController  # noqa: E402
-from pjm_control.interface import QOS_PUBLISH, matrix_layout, vector_layout  # noqa: E402
-from pjm_control.nodes._ros import layout_msg, qos_profile, stamp_msg  # noqa: E402
-from pjm_control.controller_params import YOUBOT_JOINT_NAMES, ControllerParams  # noqa: E402
-from pjm_control.nodes.controller import ControllerNode  # noqa: E402
+from pjm_control.controller import PJMController
+from pjm_control.controller_params import YOUBOT_JOINT_NAMES, ControllerParams
+from pjm_control.interface import QOS_PUBLISH, matrix_layout, vector_layout
+from pjm_control.nodes._ros import layout_msg, qos_profile, stamp_msg
+from pjm_control.nodes.controller import ControllerNode
+from ros_harness import Harness
 
 N = len(YOUBOT_JOINT_NAMES)
 Q0 = np.array([0.0, 0.0, 0.0, 2.9, 0.96, -1.3, 3.0, 2.9])

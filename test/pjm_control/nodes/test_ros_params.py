@@ -8,19 +8,18 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-import rclpy  # noqa: E402 - required: `make test` installs .[ros]; on ROS 2, source it
-from rclpy.context import Context  # noqa: E402
-from rclpy.exceptions import ParameterImmutableException  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
+import rclpy
+from rclpy.context import Context
+from rclpy.exceptions import ParameterImmutableException
+from rclpy.parameter import Parameter
 
-from ros_harness import Harness  # noqa: E402
-
-from pjm_control.controller_params import ControllerParams  # noqa: E402
-from pjm_control.errors import ParameterError  # noqa: E402
-from pjm_control.nodes._ros import check_changes, overrides_of  # noqa: E402
-from pjm_control.nodes.controller import ControllerNode  # noqa: E402
-from pjm_sim.nodes.reference import ReferenceNode  # noqa: E402
-from pjm_sim.run_config import ScenarioParams  # noqa: E402
+from pjm_control.controller_params import ControllerParams
+from pjm_control.errors import ParameterError
+from pjm_control.nodes._ros import check_changes, overrides_of
+from pjm_control.nodes.controller import ControllerNode
+from pjm_sim.nodes.reference import ReferenceNode
+from pjm_sim.run_config import ScenarioParams
+from ros_harness import Harness
 
 
 def _controller(ros: Harness, *overrides: Parameter) -> ControllerNode:

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from pjm_sim.analysis import analyse
-from pjm_sim.run_config import RunConfig
 from pjm_sim.engines import RunError, apply_init, metadata_for
 from pjm_sim.engines.core import run_core
+from pjm_sim.run_config import RunConfig
 
 
 def run(tmp_path, scenario, init='paper', **changes):

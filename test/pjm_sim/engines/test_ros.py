@@ -8,14 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pjm_control.controller import PJMController  # noqa: E402
-from pjm_sim.run_config import RunConfig  # noqa: E402
-from pjm_sim.engines.ros import run_ros  # noqa: E402
-from pjm_sim.plant import SimConfig, Simulator  # noqa: E402
-from pjm_control.interface import TOPICS  # noqa: E402
-from pjm_sim.recording import BagExistsError, read_bag  # noqa: E402
-from pjm_sim.run_config import RunConfig  # noqa: E402
-from pjm_sim.scenarios import make_reference  # noqa: E402
+from pjm_control.controller import PJMController
+from pjm_control.interface import TOPICS
+from pjm_sim.engines.ros import run_ros
+from pjm_sim.plant import SimConfig, Simulator
+from pjm_sim.recording import BagExistsError, read_bag
+from pjm_sim.run_config import RunConfig
+from pjm_sim.scenarios import make_reference
 
 CONTROLLER_TOPICS = ('/velocity_controller/commands', '/pjm/jacobian', '/pjm/error', '/pjm/gains',
                      '/pjm/fren_input')

@@ -9,22 +9,21 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import rclpy
+from geometry_msgs.msg import Point, PointStamped, PoseStamped, Vector3, Vector3Stamped
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
 
-import rclpy  # noqa: E402 - required: `make test` installs .[ros]; on ROS 2, source it
-
-from geometry_msgs.msg import Point, PointStamped, PoseStamped, Vector3, Vector3Stamped  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-from rosgraph_msgs.msg import Clock  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Header  # noqa: E402
-
-from ros_harness import Harness  # noqa: E402
-
-from pjm_control.interface import QOS_PUBLISH  # noqa: E402
-from pjm_control.nodes._ros import matrix_msg, qos_profile, stamp_msg, vector_msg  # noqa: E402
-from pjm_sim.nodes.recorder import META_PARAMS, RecorderNode  # noqa: E402
-from pjm_control.interface import TOPICS  # noqa: E402
-from pjm_sim.recording import BagExistsError, read_bag  # noqa: E402
+from pjm_control.interface import (
+    QOS_PUBLISH,
+    TOPICS,
+)
+from pjm_control.nodes._ros import matrix_msg, qos_profile, stamp_msg, vector_msg
+from pjm_sim.nodes.recorder import META_PARAMS, RecorderNode
+from pjm_sim.recording import BagExistsError, read_bag
+from ros_harness import Harness
 
 COUNT = 5
 

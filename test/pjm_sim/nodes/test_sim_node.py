@@ -6,23 +6,20 @@ import time
 
 import numpy as np
 import pytest
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
 
-import rclpy  # noqa: E402 - required: `make test` installs .[ros]; on ROS 2, source it
-
-from geometry_msgs.msg import PoseStamped  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-from rosgraph_msgs.msg import Clock  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
-from std_srvs.srv import Trigger  # noqa: E402
-
-from ros_harness import Harness  # noqa: E402
-
-from pjm_control.controller_params import YOUBOT_JOINT_NAMES  # noqa: E402
-from pjm_control.nodes._ros import stamp_ns  # noqa: E402
-from pjm_control.interface import step_stamp_ns as stamp_of  # noqa: E402
-from pjm_sim.nodes.sim import SimNode, max_steps  # noqa: E402
-from pjm_sim.plant import YOUBOT_Q0  # noqa: E402
+from pjm_control.controller_params import YOUBOT_JOINT_NAMES
+from pjm_control.interface import step_stamp_ns as stamp_of
+from pjm_control.nodes._ros import stamp_ns
+from pjm_sim.nodes.sim import SimNode, max_steps
+from pjm_sim.plant import YOUBOT_Q0
+from ros_harness import Harness
 
 N = len(YOUBOT_JOINT_NAMES)
 
