@@ -29,8 +29,8 @@ from numpy.typing import NDArray
 from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import InvalidInputError, ParameterError
 from pjm_control.estimator import pjm_update
-from pjm_control.initialization import InitReport, initial_jacobian, validate_initial_jacobian
-from pjm_control.law import damped_pinv, saturate
+from pjm_control.initialization import initial_jacobian, validate_initial_jacobian
+from pjm_control.law import saturate
 
 __all__ = ['ControlOutput', 'PJMController']
 
@@ -174,15 +174,6 @@ class PJMController:
         self._q_prev, self._chi_prev, self._e_prev, self._omega_prev = q, chi, error, omega
         self._k += 1
         return ControlOutput(self._k - 1, omega, J, error, gains, s)
-
-    def pseudo_inverse(self) -> FloatArray:
-        """Damped pseudo-inverse of the current estimate, eq. (12)."""
-        return damped_pinv(self._J, self.params.xi)
-
-    @property
-    def report(self) -> InitReport:
-        """Corollary 1 validation of J_hat(0)."""
-        return self.init_report
 
 
 _ZERO3 = np.zeros(3)

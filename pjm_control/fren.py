@@ -32,9 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['LINGUISTIC_SETS', 'SHAPES', 'Fren', 'MembershipFunctions', 'centres_problem', 'fren_gains']
+__all__ = ['SHAPES', 'Fren', 'MembershipFunctions', 'centres_problem', 'fren_gains']
 
-LINGUISTIC_SETS = ('NL', 'NS', 'ZE', 'PS', 'PL')
 SHAPES = ('triangular', 'gaussian')
 
 

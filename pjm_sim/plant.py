@@ -91,6 +91,8 @@ __all__ = [
     'Simulator',
     'SimulatorClosedError',
     'SimulatorError',
+    'resolve_urdf',
+    'sim_config',
 ]
 
 FloatArray = NDArray[np.float64]
@@ -297,8 +299,6 @@ class Simulator:
         velocity_limits: Velocity limits, shape (n,) (``+inf`` where the URDF gives none).
         max_forces: Force bound of each velocity motor, shape (n,) [N or N m].
         ee_link: End-effector link name.
-        seed: The seed passed to the last :meth:`reset` (recorded only; the plant is
-            deterministic and draws no random numbers).
     """
 
     def __init__(self, config: SimConfig | None = None) -> None:
@@ -319,7 +319,6 @@ class Simulator:
         self.sample_time: float = float(self.config.sample_time)
         self._dt = self.config.physics_time_step
         self.ee_link: str = self.config.ee_link
-        self.seed: int | None = None
         self._cid = -1
         self._closed = False
         mode = pb.GUI if self.config.gui else pb.DIRECT
@@ -385,17 +384,16 @@ class Simulator:
         """PyBullet body id of the robot (changes on every reset)."""
         return self._body
 
-    def reset(self, *, q0: ArrayLike | None = None, seed: int | None = None) -> SimState:
+    def reset(self, *, q0: ArrayLike | None = None) -> SimState:
         """Rebuild the world and place the robot at rest at ``q0``.
 
         The world is recreated from scratch (``resetSimulation`` and reload), so everything
-        after a reset depends only on ``q0`` and the commands that follow.
+        after a reset depends only on ``q0`` and the commands that follow. The plant draws no
+        random numbers, so it takes no seed.
 
         Args:
             q0: Joint positions, shape (n,); ``None`` uses :attr:`default_q0`. Must be finite
                 and inside the position limits.
-            seed: Accepted for Gymnasium parity and stored in :attr:`seed`; the plant is
-                deterministic, so it has no effect.
 
         Returns:
             The state at time 0 (``dq`` = 0).
@@ -406,7 +404,6 @@ class Simulator:
         """
         self._check_open()
         q = self._default_q0 if q0 is None else self._validate_q0(q0, 'q0')
-        self.seed = seed
         self._body = self._load_world()
         self._configure_body()
         self._steps = 0
@@ -753,3 +750,33 @@ def _check_positive_int(name: str, value: Any) -> None:
         raise InvalidConfigError(name, f'must be an int, got {value!r}')
     if value < 1:
         raise InvalidConfigError(name, f'must be >= 1, got {value!r}')
+
+
+def sim_config(params: SimParams) -> SimConfig:
+    """The plant configuration of the ``pjm_sim`` parameters."""
+    kwargs: dict[str, object] = {'sample_time': params.sample_time, 'substeps': params.substeps,
+                                 'gui': params.gui}
+    if params.urdf_path:
+        kwargs['urdf_path'] = str(resolve_urdf(params.urdf_path))
+    if params.ee_link:
+        kwargs['ee_link'] = params.ee_link
+    if params.q0:
+        kwargs['q0'] = tuple(params.q0)
+    return SimConfig(**kwargs)  # type: ignore[arg-type]
+
+
+def resolve_urdf(path: str) -> Path:
+    """A URDF path as given, or relative to ``pybullet_data`` (e.g. ``kuka_iiwa/model.urdf``).
+
+    Raises:
+        InvalidConfigError: neither exists (names the field ``urdf_path``).
+    """
+    given = Path(path).expanduser()
+    if given.exists():
+        return given
+    import pybullet_data
+
+    bundled = Path(pybullet_data.getDataPath()) / path
+    if bundled.exists():
+        return bundled
+    raise InvalidConfigError('urdf_path', f'{path!r}: no such file here or in pybullet_data')

@@ -8,13 +8,12 @@ from __future__ import annotations
 import os
 from collections.abc import MutableMapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from pjm_control.controller import PJMController
-from pjm_sim.plant import InvalidConfigError, SimConfig, Simulator
-from pjm_sim.run_config import META_ENGINE, META_INIT, META_PARAMS, RunConfig, SimParams
+from pjm_sim.plant import Simulator, sim_config
+from pjm_sim.run_config import META_ENGINE, META_INIT, META_PARAMS, RunConfig
 
 __all__ = [
     'ENGINES',
@@ -27,8 +26,6 @@ __all__ = [
     'local_dds_environment',
     'metadata_for',
     'preflight',
-    'resolve_urdf',
-    'sim_config',
     'step_count',
 ]
 
@@ -62,36 +59,6 @@ class RunResult:
 def step_count(config: RunConfig) -> int:
     """N = round(duration / Ts): a run has states k = 0..N and N plant steps."""
     return int(round(config.scenario.duration / config.sim.sample_time))
-
-
-def sim_config(params: SimParams) -> SimConfig:
-    """The plant configuration of the ``pjm_sim`` parameters."""
-    kwargs: dict[str, object] = {'sample_time': params.sample_time, 'substeps': params.substeps,
-                                 'gui': params.gui}
-    if params.urdf_path:
-        kwargs['urdf_path'] = str(resolve_urdf(params.urdf_path))
-    if params.ee_link:
-        kwargs['ee_link'] = params.ee_link
-    if params.q0:
-        kwargs['q0'] = tuple(params.q0)
-    return SimConfig(**kwargs)  # type: ignore[arg-type]
-
-
-def resolve_urdf(path: str) -> Path:
-    """A URDF path as given, or relative to ``pybullet_data`` (e.g. ``kuka_iiwa/model.urdf``).
-
-    Raises:
-        InvalidConfigError: neither exists (names the field ``urdf_path``).
-    """
-    given = Path(path).expanduser()
-    if given.exists():
-        return given
-    import pybullet_data
-
-    bundled = Path(pybullet_data.getDataPath()) / path
-    if bundled.exists():
-        return bundled
-    raise InvalidConfigError('urdf_path', f'{path!r}: no such file here or in pybullet_data')
 
 
 def apply_init(config: RunConfig, init: str, *, seed: int | None = None) -> RunConfig:

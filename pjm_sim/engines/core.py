@@ -18,8 +18,8 @@ from pathlib import Path
 
 from pjm_control import interface as itf
 from pjm_control.controller import ControlOutput, PJMController
-from pjm_sim.engines.common import RunResult, check_joint_names, check_sample_times, sim_config, step_count
-from pjm_sim.plant import SimState, Simulator
+from pjm_sim.engines.common import RunResult, check_joint_names, check_sample_times, step_count
+from pjm_sim.plant import SimState, Simulator, sim_config
 from pjm_sim.recording import BagWriter, MessageFactory
 from pjm_sim.run_config import META_INTERRUPTED, META_STEPS, META_WALL, RunConfig
 from pjm_sim.scenarios import make_reference

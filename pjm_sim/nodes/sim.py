@@ -48,8 +48,7 @@ from pjm_control.nodes._ros import (
     stamp_msg,
     steady_clock,
 )
-from pjm_sim.engines.common import sim_config
-from pjm_sim.plant import SimState, Simulator, SimulatorError
+from pjm_sim.plant import SimState, Simulator, SimulatorError, sim_config
 from pjm_sim.run_config import SIM_NODE, SimParams
 
 __all__ = ['REPUBLISH_PERIOD_S', 'SimNode', 'main', 'max_steps']

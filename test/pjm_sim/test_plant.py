@@ -358,10 +358,9 @@ def test_state_arrays_are_read_only(sim: Simulator) -> None:
     assert np.linalg.norm(st.ee_orientation) == pytest.approx(1.0)
 
 
-def test_reset_records_seed_and_restarts_time(sim: Simulator) -> None:
+def test_reset_restarts_time(sim: Simulator) -> None:
     sim.step(np.zeros(N))
-    st = sim.reset(seed=42)
-    assert sim.seed == 42
+    st = sim.reset()
     assert st.time == 0.0
     assert np.array_equal(st.dq, np.zeros(N))
     assert sim.step(np.zeros(N)).time == pytest.approx(sim.sample_time)
