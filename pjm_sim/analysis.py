@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from pjm_control import interface as itf
 from pjm_control.errors import ParameterError
 from pjm_control.estimator import p_deviation
 from pjm_control.law import damped_pinv
@@ -32,7 +33,7 @@ from pjm_sim.run_config import META_ENGINE, META_INIT, META_INTERRUPTED, META_PA
 __all__ = ['AnalysisError', 'RunData', 'analyse', 'load_run', 'metrics']
 
 FloatArray = NDArray[np.float64]
-REQUIRED = ('/pjm/error', '/velocity_controller/commands', '/joint_states', '/ee_pose', '/pjm/reference')
+REQUIRED = (itf.ERROR, itf.COMMANDS, itf.JOINT_STATES, itf.EE_POSE, itf.REFERENCE)
 
 
 class AnalysisError(Exception):
@@ -129,10 +130,10 @@ def load_run(bag: BagContents | str | Path) -> RunData:
     notes: list[str] = []
     config, has_params = _config_from(dict(contents.custom_metadata), notes)
     interrupted = contents.custom_metadata.get(META_INTERRUPTED) == 'true'
-    err_s, js = contents['/pjm/error'], contents['/joint_states']
-    cmd_s = contents['/velocity_controller/commands']
-    jac_s = contents['/pjm/jacobian'] if '/pjm/jacobian' in contents else None
-    tj_s = contents['/pjm/true_jacobian'] if '/pjm/true_jacobian' in contents else None
+    err_s, js = contents[itf.ERROR], contents[itf.JOINT_STATES]
+    cmd_s = contents[itf.COMMANDS]
+    jac_s = contents[itf.JACOBIAN] if itf.JACOBIAN in contents else None
+    tj_s = contents[itf.TRUE_JACOBIAN] if itf.TRUE_JACOBIAN in contents else None
     if interrupted:  # a stopped run may end between a publisher's messages: keep the common prefix
         err_s, cmd_s, jac_s = _common_prefix(notes, err_s, cmd_s, jac_s)
         js, tj_s = _common_prefix(notes, js, tj_s)[:2]
@@ -153,12 +154,12 @@ def load_run(bag: BagContents | str | Path) -> RunData:
         notes.append('no /pjm/true_jacobian paired with /joint_states: ||epsilon|| and ||I - P_k|| are '
                      'missing (Fig. 1)')
     q, dq = _keyed(js, 'position'), _keyed(js, 'velocity')
-    ee = _keyed(contents['/ee_pose'], 'xyz')
-    ref = _keyed(contents['/pjm/reference'], 'xyz')
-    ref_v = (_keyed(contents['/pjm/reference_velocity'], 'xyz')
-             if '/pjm/reference_velocity' in contents else {})
-    gains = _keyed(contents['/pjm/gains'], 'xyz') if '/pjm/gains' in contents else {}
-    fren = _keyed(contents['/pjm/fren_input'], 'xyz') if '/pjm/fren_input' in contents else {}
+    ee = _keyed(contents[itf.EE_POSE], 'xyz')
+    ref = _keyed(contents[itf.REFERENCE], 'xyz')
+    ref_v = (_keyed(contents[itf.REFERENCE_VELOCITY], 'xyz')
+             if itf.REFERENCE_VELOCITY in contents else {})
+    gains = _keyed(contents[itf.GAINS], 'xyz') if itf.GAINS in contents else {}
+    fren = _keyed(contents[itf.FREN_INPUT], 'xyz') if itf.FREN_INPUT in contents else {}
     stamps = [s for s in stamps if s in q and s in ee and s in ref]
     nan3 = np.full(3, np.nan)
 

@@ -39,6 +39,7 @@ from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__MultiArrayDimension
 from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__MultiArrayLayout as MultiArrayLayout
 
 from pjm_control.interface import (
+    JOINT_STATES,
     QOS_PUBLISH,
     TOPICS,
     ArrayDim,
@@ -415,6 +416,6 @@ def read_bag(path: str | Path) -> BagContents:
             custom = dict(reader.storage.metadata.custom or {})
     except (ReaderError, OSError) as exc:
         raise RecordingError(f'cannot read bag {str(bag_path)!r}: {exc}') from None
-    joint_states = messages.get('/joint_states') or []
+    joint_states = messages.get(JOINT_STATES) or []
     topics = {c.topic: _series(c.msgtype, stamps[c.topic], messages[c.topic], c.topic) for c in connections}
     return BagContents(bag_path, custom, topics, tuple(joint_states[0].name) if joint_states else ())

@@ -34,7 +34,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.node import Node
 
-from pjm_control.interface import QOS_STATE
+from pjm_control.interface import ERROR, QOS_STATE
 from pjm_control.nodes._ros import overrides_of, qos_profile
 from pjm_control.nodes.controller import ControllerNode
 from pjm_sim.engines.common import RunError, RunResult, check_joint_names, check_sample_times, step_count
@@ -117,9 +117,9 @@ def run_ros(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | Non
         if controller.trigger_configure() != TransitionCallbackReturn.SUCCESS:
             raise RunError('pjm_controller did not configure (see its log); pjm run checks J_hat(0) first')
         controller.trigger_activate()
-        if '/pjm/error' in recorder.message_count:
+        if ERROR in recorder.message_count:
             def steps_done() -> int:
-                return recorder.message_count['/pjm/error']
+                return recorder.message_count[ERROR]
         else:  # not recorded: count the controller's steps
             def steps_done() -> int:
                 return controller.controller.k if controller.controller is not None else 0

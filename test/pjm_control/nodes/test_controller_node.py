@@ -20,6 +20,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header
 from std_srvs.srv import Trigger
 
+from pjm_control import interface
 from pjm_control.controller import PJMController
 from pjm_control.controller_params import YOUBOT_JOINT_NAMES, ControllerParams
 from pjm_control.interface import QOS_PUBLISH, matrix_layout, vector_layout
@@ -233,10 +234,10 @@ def test_time_going_back_restarts_the_controller(ros: Harness) -> None:
 def test_never_subscribes_the_true_jacobian(ros: Harness) -> None:
     node = _controller(ros)
     topics = {s.topic_name for s in node.subscriptions}
-    assert '/pjm/true_jacobian' not in topics
-    assert {'/joint_states', '/ee_pose', '/pjm/reference', '/pjm/reference_velocity'} <= topics
+    assert interface.TRUE_JACOBIAN not in topics
+    assert {interface.JOINT_STATES, interface.EE_POSE, interface.REFERENCE, interface.REFERENCE_VELOCITY} <= topics
     assert {p.topic_name for p in node.publishers} >= {
-        '/velocity_controller/commands', '/pjm/jacobian', '/pjm/error', '/pjm/gains', '/pjm/fren_input'}
+        t.name for t in interface.TOPICS if t.publisher == 'pjm_controller'}
 
 
 def test_bad_parameter_file_exits_with_one_line(tmp_path: Path) -> None:

@@ -16,8 +16,7 @@ from pjm_sim.recording import BagExistsError, read_bag
 from pjm_sim.run_config import RunConfig
 from pjm_sim.scenarios import make_reference
 
-CONTROLLER_TOPICS = ('/velocity_controller/commands', '/pjm/jacobian', '/pjm/error', '/pjm/gains',
-                     '/pjm/fren_input')
+CONTROLLER_TOPICS = tuple(t.name for t in TOPICS if t.publisher == 'pjm_controller')
 
 
 def _config(scenario: str = 'regulation', duration: float = 2.0) -> RunConfig:
