@@ -19,7 +19,6 @@ Each figure is the median over ``--repeats`` runs of ``--steps`` calls, timed wi
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import statistics
 import sys
@@ -32,9 +31,11 @@ import pybullet as pb
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from _rows import Row, emit
+
 from pjm_sim.plant import SimConfig, Simulator
 
-__all__ = ['main', 'run']
+__all__ = ['main', 'rows', 'run']
 
 
 def _median_time(fn: Any, calls: int, repeats: int) -> float:
@@ -75,10 +76,15 @@ def run(
         def do_step() -> None:
             sim.step(commands[next(counter) % steps])
 
+        def do_step_with_jacobian() -> None:
+            sim.step(commands[next(counter) % steps]).jacobian  # noqa: B018 - consumed on purpose
+
         sim.reset()
         for _ in range(50):  # warm-up
             do_step()
         t_step = _median_time(do_step, steps, repeats)
+        sim.reset()
+        t_step_jac = _median_time(do_step_with_jacobian, steps, repeats)
 
         # Bare physics on the same world and motors: every joint moving at 0.05 (rad or m)/s,
         # the sign flipped between runs so that no joint reaches a limit while the wrapper's
@@ -119,57 +125,28 @@ def run(
         'real_time_factor': sample_time / t_step,
         'bare_substeps_us': t_bare * 1e6,
         'step_over_bare': t_step / t_bare,
+        'step_with_jacobian_us': t_step_jac * 1e6,
         'reset_us': t_reset * 1e6,
         'python': platform.python_version(),
         'machine': platform.machine(),
     }
 
 
+def rows() -> list[Row]:
+    """The plant rows of ``make bench``."""
+    r = run()
+    jac = r['step_with_jacobian_us'] - r['step_us']
+    return [Row('simulator step() (Jacobian not read)', r['step_us'], 'us',
+                f"{r['substeps']} x bare stepSimulation", r['bare_substeps_us'], 1.25,
+                note=f"reading SimState.jacobian adds {jac:.0f} us per step ({r['step_with_jacobian_us']:.0f} us)")]
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Command-line entry point.
-
-    Args:
-        argv: Arguments (default ``sys.argv[1:]``).
-
-    Returns:
-        Process exit status.
-    """
+    """Print the rows (``--json``: as JSON)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--steps', type=int, default=500, help='calls per timed run (default 500)')
-    parser.add_argument(
-        '--repeats', type=int, default=7, help='timed runs, median reported (default 7)'
-    )
-    parser.add_argument('--sample-time', type=float, default=0.01, help='Ts [s] (default 0.01)')
-    parser.add_argument('--substeps', type=int, default=4, help='physics steps per Ts (default 4)')
-    parser.add_argument('--json', action='store_true', help='print one JSON dict instead of a table')
+    parser.add_argument('--json', action='store_true', help='print the rows as JSON')
     args = parser.parse_args(argv)
-    if args.steps < 1 or args.repeats < 1:
-        parser.error('--steps and --repeats must be >= 1')
-    r = run(
-        steps=args.steps, repeats=args.repeats, sample_time=args.sample_time, substeps=args.substeps
-    )
-    if args.json:
-        print(json.dumps(r, sort_keys=True))
-        return 0
-    rows = [
-        ('step()', f"{r['step_us']:.1f} us", f"{r['steps_per_s']:.0f} steps/s"),
-        ('real-time factor', f"{r['real_time_factor']:.1f} x", f"Ts = {r['sample_time_s']} s"),
-        (
-            f"{r['substeps']} x stepSimulation",
-            f"{r['bare_substeps_us']:.1f} us",
-            'bare physics, same model',
-        ),
-        ('step() / bare', f"{r['step_over_bare']:.2f}", 'wrapper overhead factor'),
-        ('reset()', f"{r['reset_us']:.0f} us", 'world rebuild'),
-    ]
-    print(
-        f"pjm_sim plant, {r['model']}, n = {r['n_joints']}, substeps = {r['substeps']}, "
-        f"median of {r['repeats']} x {r['steps_per_run']} calls"
-    )
-    w0 = max(len(a) for a, _, _ in rows)
-    w1 = max(len(b) for _, b, _ in rows)
-    for a, b, c in rows:
-        print(f'  {a:<{w0}}  {b:>{w1}}  {c}')
+    emit(rows(), as_json=args.json)
     return 0
 
 

@@ -36,7 +36,7 @@ import ctypes
 import math
 import os
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
@@ -258,8 +258,6 @@ class SimState:
         dq: Joint velocities measured by PyBullet (``getJointState``), shape (n,).
         ee_position: End-effector point in the world ("odom") frame, shape (3,) [m].
         ee_orientation: End-effector link orientation, quaternion (x, y, z, w), shape (4,).
-        jacobian: True position Jacobian d(ee_position)/dq at the end-effector point, world
-            frame, shape (3, n). For diagnostics only; the controller must not use it.
     """
 
     time: float
@@ -267,7 +265,20 @@ class SimState:
     dq: FloatArray
     ee_position: FloatArray
     ee_orientation: FloatArray
-    jacobian: FloatArray = field(repr=False)
+    _jacobian_of: Callable[[FloatArray], FloatArray] = field(repr=False, compare=False)
+    _cache: list[FloatArray] = field(default_factory=list, repr=False, compare=False)
+
+    @property
+    def jacobian(self) -> FloatArray:
+        """True position Jacobian d(ee_position)/dq at ``q``, world frame, shape (3, n).
+
+        For diagnostics only (the controller must not use it). Computed on first access (it is
+        a function of ``q`` alone, so when does not matter while the simulator is open): a
+        step whose Jacobian nobody reads does not pay for it.
+        """
+        if not self._cache:
+            self._cache.append(self._jacobian_of(self.q))
+        return self._cache[0]
 
 
 @dataclass(frozen=True)
@@ -433,6 +444,11 @@ class Simulator:
         self._applied = cmd
         cid, body, idx, dt = self._cid, self._body, self._indices, self._dt
         lower, upper = self.lower_limits, self.upper_limits
+        if self._far_from_limits(self._state.q, cmd):
+            self._step_free(cmd)
+            self._steps += 1
+            self._state = self._read_state()
+            return self._state
         states = pb.getJointStates(body, idx, physicsClientId=cid)
         for _ in range(self.config.substeps):
             q = np.array([s[0] for s in states])
@@ -456,6 +472,24 @@ class Simulator:
         self._steps += 1
         self._state = self._read_state(states)
         return self._state
+
+    def _far_from_limits(self, q: FloatArray, cmd: FloatArray) -> bool:
+        """Whether no joint can reach a position limit within this sample time.
+
+        With a margin of twice the commanded travel, the per-sub-step limit logic of
+        :meth:`step` would leave every target at ``cmd`` and clamp nothing, so the motors are set
+        once and the sub-steps run bare: the same physics inputs, bit for bit, at the cost of
+        the physics alone.
+        """
+        travel = 2.0 * np.abs(cmd) * self.sample_time
+        return bool(np.all(q + travel < self.upper_limits) and np.all(q - travel > self.lower_limits))
+
+    def _step_free(self, cmd: FloatArray) -> None:
+        cid, body = self._cid, self._body
+        pb.setJointMotorControlArray(body, self._indices, pb.VELOCITY_CONTROL, targetVelocities=cmd.tolist(),
+                                     forces=self._forces, physicsClientId=cid)
+        for _ in range(self.config.substeps):
+            pb.stepSimulation(physicsClientId=cid)
 
     def close(self) -> None:
         """Disconnect the physics client. Safe to call more than once."""
@@ -687,17 +721,21 @@ class Simulator:
         dq = [s[1] for s in states]
         link = pb.getLinkState(body, self._ee_index, computeForwardKinematics=True, physicsClientId=cid)
         com_pos, com_orn = link[0], link[1]
-        jac_t, _ = pb.calculateJacobian(
-            body, self._ee_index, _ORIGIN, q, self._zeros, self._zeros, physicsClientId=cid
-        )
         return SimState(
             time=self._steps * self.sample_time,
             q=_readonly(np.array(q)),
             dq=_readonly(np.array(dq)),
             ee_position=_readonly(np.array(com_pos) + _quat_rotate(com_orn, self._ee_local)),
             ee_orientation=_readonly(_quat_mul(com_orn, self._ee_local_orn)),
-            jacobian=_readonly(np.array(jac_t)),
+            _jacobian_of=self._jacobian_at,
         )
+
+    def _jacobian_at(self, q: FloatArray) -> FloatArray:
+        """The true position Jacobian at ``q`` (the model is the same after a reset)."""
+        self._check_open()
+        jac_t, _ = pb.calculateJacobian(self._body, self._ee_index, _ORIGIN, q.tolist(), self._zeros,
+                                        self._zeros, physicsClientId=self._cid)
+        return _readonly(np.array(jac_t))
 
 
 def _quat_conj(q: Sequence[float]) -> FloatArray:
