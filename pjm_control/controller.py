@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -56,6 +57,15 @@ class ControlOutput:
     error: FloatArray
     gains: FloatArray
     fren_input: FloatArray
+
+
+class _Sample(NamedTuple):
+    """What step k-1 leaves for step k: q(k-1), chi(k-1), e(k-1) and omega(k-1)."""
+
+    q: FloatArray
+    chi: FloatArray
+    error: FloatArray
+    omega: FloatArray
 
 
 class PJMController:
@@ -120,10 +130,7 @@ class PJMController:
         self._J = self._J0.copy()
         self._J.flags.writeable = False
         self._k = 0
-        self._q_prev: FloatArray | None = None
-        self._chi_prev: FloatArray | None = None
-        self._e_prev: FloatArray | None = None
-        self._omega_prev: FloatArray | None = None
+        self._prev: _Sample | None = None
 
     def step(self, q: FloatArray, chi: FloatArray, chi_d: FloatArray,
              nu_d: FloatArray | None = None) -> ControlOutput:
@@ -143,14 +150,15 @@ class PJMController:
         chi = _as_vector('chi', chi, 3)
         chi_d = _as_vector('chi_d', chi_d, 3, copy=False)  # only read
         nu_d = _ZERO3 if nu_d is None else _as_vector('nu_d', nu_d, 3, copy=False)
-        first = self._q_prev is None
+        prev = self._prev
+        first = prev is None
         J = self._J
-        if not first:
+        if prev is not None:
             inv_ts = self._inv_ts
-            omega_m = (q - self._q_prev) * inv_ts if self._measured else self._omega_prev
-            J = pjm_update(J, omega_m, (chi - self._chi_prev) * inv_ts, eta=self._eta, mu=p.mu)
+            omega_m = (q - prev.q) * inv_ts if self._measured else prev.omega
+            J = pjm_update(J, omega_m, (chi - prev.chi) * inv_ts, eta=self._eta, mu=p.mu)
         error = chi - chi_d
-        s = p.c1 * error + p.c2 * (error if first else self._e_prev)
+        s = p.c1 * error + p.c2 * (error if prev is None else prev.error)
         sx, sy, sz = s.tolist()
         f = self._frens
         kx, ky, kz = f[0].gain(sx), f[1].gain(sy), f[2].gain(sz)
@@ -171,7 +179,7 @@ class PJMController:
             omega = saturate(np.array((y0, y1, y2)) @ J, p.omega_sat)
         J.flags.writeable = False
         self._J = J
-        self._q_prev, self._chi_prev, self._e_prev, self._omega_prev = q, chi, error, omega
+        self._prev = _Sample(q, chi, error, omega)
         self._k += 1
         return ControlOutput(self._k - 1, omega, J, error, gains, s)
 

@@ -32,7 +32,6 @@ CONTROLLER_NODE = 'pjm_controller'
 YOUBOT_JOINT_NAMES = ('base_x', 'base_y', 'base_yaw',
                       'arm_joint_1', 'arm_joint_2', 'arm_joint_3', 'arm_joint_4', 'arm_joint_5')
 """Movable joints of the youBot (the bundled model's too), in order: SE(2) base, then the 5 arm joints."""
-_POS = {'low': 0.0, 'low_open': True}
 
 
 @dataclass(frozen=True)
@@ -56,40 +55,40 @@ class ControllerParams(ParamSet):
         'string_array', 'Controlled joints, in the order of J_hat columns and of the command'))
     eta: tuple[float, ...] = param((0.5726, 0.5745, 0.1045), ParamSpec(
         'double_array', 'PJM step parameter per task axis (eta_x, eta_y, eta_z)', '',
-        length=3, **_POS, equation='4, 24; Table 2'))
+        length=3, low=0.0, low_open=True, equation='4, 24; Table 2'))
     mu: float = param(1.0, ParamSpec(
-        'double', 'PJM weight parameter mu > 0', '(rad/s)^2', **_POS, equation='4, 24; Table 2'))
+        'double', 'PJM weight parameter mu > 0', '(rad/s)^2', low=0.0, low_open=True, equation='4, 24; Table 2'))
     xi: float = param(0.01, ParamSpec(
         'double', 'Damping factor of the pseudo-inverse (Table 2: 0.01; text after eq. 34: 0.1)',
         '', low=0.0, high=1.0, low_open=True, high_open=True, equation='12, 34; Table 2'))
     c1: float = param(0.7, ParamSpec(
-        'double', 'FREN input weight C1 of e(k+1) (realised as e(k))', '', **_POS,
+        'double', 'FREN input weight C1 of e(k+1) (realised as e(k))', '', low=0.0, low_open=True,
         equation='27, A12; Table 2'))
     c2: float = param(0.5, ParamSpec(
-        'double', 'FREN input weight C2 of e(k) (realised as e(k-1))', '', **_POS,
+        'double', 'FREN input weight C2 of e(k) (realised as e(k-1))', '', low=0.0, low_open=True,
         equation='27, A12; Table 2'))
     beta_x: tuple[float, ...] = param((1.0, 0.75, 0.5, 0.75, 1.0), ParamSpec(
-        'double_array', 'FREN weights of axis x for NL, NS, ZE, PS, PL', '1/s', length=5, **_POS,
+        'double_array', 'FREN weights of axis x for NL, NS, ZE, PS, PL', '1/s', length=5, low=0.0, low_open=True,
         equation='29, A10; Table 1'))
     beta_y: tuple[float, ...] = param((1.0, 0.75, 0.5, 0.75, 1.0), ParamSpec(
-        'double_array', 'FREN weights of axis y for NL, NS, ZE, PS, PL', '1/s', length=5, **_POS,
+        'double_array', 'FREN weights of axis y for NL, NS, ZE, PS, PL', '1/s', length=5, low=0.0, low_open=True,
         equation='29, A10; Table 1'))
     beta_z: tuple[float, ...] = param((1.0, 2.5, 5.0, 7.5, 8.16), ParamSpec(
-        'double_array', 'FREN weights of axis z for NL, NS, ZE, PS, PL', '1/s', length=5, **_POS,
+        'double_array', 'FREN weights of axis z for NL, NS, ZE, PS, PL', '1/s', length=5, low=0.0, low_open=True,
         equation='29, A10; Table 1'))
     beta_bound: tuple[float, ...] = param((1.06, 1.0, 8.16), ParamSpec(
-        'double_array', 'Upper bounds on beta per axis, read off Fig. A1', '1/s', length=3, **_POS,
+        'double_array', 'Upper bounds on beta per axis, read off Fig. A1', '1/s', length=3, low=0.0, low_open=True,
         equation='A10'))
     fren_shape: str = param('triangular', ParamSpec(
         'string', 'Membership function shape', choices=SHAPES, equation='28; Fig. 3'))
     fren_small: tuple[float, ...] = param((0.1, 0.1, 0.04), ParamSpec(
         'double_array', 'Centre of PS (= -centre of NS) per axis, in units of s', 'm', length=3,
-        **_POS, equation='28; Fig. 3'))
+        low=0.0, low_open=True, equation='28; Fig. 3'))
     fren_large: tuple[float, ...] = param((0.4, 0.4, 0.16), ParamSpec(
         'double_array', 'Centre of PL (= -centre of NL) per axis, > fren_small', 'm', length=3,
-        **_POS, equation='28; Fig. 3'))
+        low=0.0, low_open=True, equation='28; Fig. 3'))
     omega_sat: float = param(0.6, ParamSpec(
-        'double', 'Per-joint velocity saturation', 'm/s or rad/s', **_POS, equation='24; Sec. 2.2'))
+        'double', 'Per-joint velocity saturation', 'm/s or rad/s', low=0.0, low_open=True, equation='24; Sec. 2.2'))
     omega_0: float = param(0.2, ParamSpec(
         'double', 'First command omega(0), every joint', 'm/s or rad/s', equation='Sec. 4'))
     omega_source: str = param('measured', ParamSpec(
@@ -114,7 +113,7 @@ class ControllerParams(ParamSet):
         'double_array', 'Box D_i = [low, high] for the free entries of J_hat(0)', 'm/rad', length=2,
         equation='Cor. 1 (iii)'))
     jacobian_bound: float = param(2.0, ParamSpec(
-        'double', 'D = {|J_ij| <= bound}, the domain of J_hat(k)', 'm/rad', **_POS,
+        'double', 'D = {|J_ij| <= bound}, the domain of J_hat(k)', 'm/rad', low=0.0, low_open=True,
         equation='Cor. 1 (iv)'))
     init_seed: int = param(0, ParamSpec(
         'integer', 'Seed of the random baseline J_hat(0)', low=0))
@@ -161,8 +160,12 @@ class ControllerParams(ParamSet):
 
     def frens(self) -> tuple[Fren, Fren, Fren]:
         """The three per-axis FRENs, eqs. (28)-(29)."""
-        return tuple(Fren(b, MembershipFunctions(self.fren_small[i], self.fren_large[i], self.fren_shape))
-                     for i, b in enumerate(self.betas()))  # type: ignore[return-value]
+        return (self._fren(0), self._fren(1), self._fren(2))
+
+    def _fren(self, axis: int) -> Fren:
+        b0, b1, b2, b3, b4 = self.betas()[axis]  # five values: the beta specs have length 5
+        mf = MembershipFunctions(self.fren_small[axis], self.fren_large[axis], self.fren_shape)
+        return Fren((b0, b1, b2, b3, b4), mf)
 
     def init_spec(self) -> InitSpec:
         """The joint description of J_hat(0)."""

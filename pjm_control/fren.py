@@ -106,7 +106,8 @@ def _gaussian(s: float, c: tuple[float, ...]) -> tuple[float, float, float, floa
         sigma = 0.5 * abs(neighbour - cj)
         raw.append(math.exp(-0.5 * ((s - cj) / sigma) ** 2))
     total = sum(raw)
-    return tuple(v / total for v in raw)  # type: ignore[return-value]
+    nl, ns, ze, ps, pl = (v / total for v in raw)
+    return (nl, ns, ze, ps, pl)
 
 
 @dataclass(frozen=True)

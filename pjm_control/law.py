@@ -33,7 +33,7 @@ def damped_pinv(J_hat: FloatArray, xi: float) -> FloatArray:
     """
     A = J_hat @ J_hat.T
     A[np.diag_indices_from(A)] += xi
-    return np.linalg.solve(A, J_hat).T
+    return np.asarray(np.linalg.solve(A, J_hat).T, dtype=np.float64)  # no copy; numpy's stubs lose the dtype
 
 
 def control_law(J_hat_dagger: FloatArray, gains: FloatArray, error: FloatArray,

@@ -91,16 +91,19 @@ def _drop_trailing_watchdog_zeros(notes: list[str], cmd: TopicSeries, steps: int
     return cmd.head(steps)
 
 
-def _common_prefix(notes: list[str], *series: TopicSeries | None) -> list[TopicSeries | None]:
-    present = [x for x in series if x is not None]
-    n = min(len(x) for x in present)
-    out: list[TopicSeries | None] = []
-    for x in series:
-        if x is not None and len(x) > n:
-            notes.append(f'{x.topic}: {len(x) - n} message(s) after the interruption dropped to pair it')
-            x = x.head(n)
-        out.append(x)
-    return out
+def _common_prefix(notes: list[str], required: tuple[TopicSeries, ...],
+                   optional: TopicSeries | None) -> tuple[list[TopicSeries], TopicSeries | None]:
+    """The series cut to their common length (``optional`` may be absent), with a note per cut."""
+    n = min(len(x) for x in (*required, optional) if x is not None)
+    cut = [_head(notes, x, n) for x in required]
+    return cut, (_head(notes, optional, n) if optional is not None else None)
+
+
+def _head(notes: list[str], series: TopicSeries, n: int) -> TopicSeries:
+    if len(series) <= n:
+        return series
+    notes.append(f'{series.topic}: {len(series) - n} message(s) after the interruption dropped to pair it')
+    return series.head(n)
 
 
 def _config_from(meta: dict[str, str], notes: list[str]) -> tuple[RunConfig, bool]:
@@ -134,8 +137,8 @@ def load_run(bag: BagContents | str | Path) -> RunData:
     jac_s = contents['/pjm/jacobian'] if '/pjm/jacobian' in contents else None
     tj_s = contents['/pjm/true_jacobian'] if '/pjm/true_jacobian' in contents else None
     if interrupted:  # a stopped run may end between a publisher's messages: keep the common prefix
-        err_s, cmd_s, jac_s = _common_prefix(notes, err_s, cmd_s, jac_s)
-        js, tj_s = _common_prefix(notes, js, tj_s)[:2]
+        (err_s, cmd_s), jac_s = _common_prefix(notes, (err_s, cmd_s), jac_s)
+        (js,), tj_s = _common_prefix(notes, (js,), tj_s)
     cmd_s = _drop_trailing_watchdog_zeros(notes, cmd_s, len(err_s))
     stamps = sorted(set(err_s.stamps_ns.tolist()))
     error = _keyed(err_s, 'xyz')
@@ -162,9 +165,7 @@ def load_run(bag: BagContents | str | Path) -> RunData:
     stamps = [s for s in stamps if s in q and s in ee and s in ref]
     nan3 = np.full(3, np.nan)
 
-    def stack(d: dict[int, np.ndarray] | None, default: np.ndarray | None = None) -> np.ndarray | None:
-        if d is None:
-            return None
+    def stack(d: dict[int, np.ndarray], default: np.ndarray | None = None) -> FloatArray:
         return np.array([d.get(s, default) for s in stamps], dtype=np.float64)
 
     return RunData(

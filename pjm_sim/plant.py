@@ -96,6 +96,7 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+_Vector = Sequence[float] | FloatArray  # what PyBullet returns (tuples) or numpy
 
 DEFAULT_URDF: Path = Path(__file__).resolve().parent / 'models' / 'youbot.urdf'
 """The bundled youBot model (primitive shapes, 8 movable joints)."""
@@ -700,11 +701,11 @@ class Simulator:
         )
 
 
-def _quat_conj(q: Sequence[float]) -> FloatArray:
+def _quat_conj(q: _Vector) -> FloatArray:
     return np.array([-q[0], -q[1], -q[2], q[3]], dtype=float)
 
 
-def _quat_mul(a: Sequence[float], b: Sequence[float]) -> FloatArray:
+def _quat_mul(a: _Vector, b: _Vector) -> FloatArray:
     """Hamilton product ``a * b`` of (x, y, z, w) quaternions (plain floats: no np.cross cost)."""
     ax, ay, az, aw = (float(v) for v in a)
     bx, by, bz, bw = (float(v) for v in b)
@@ -718,7 +719,7 @@ def _quat_mul(a: Sequence[float], b: Sequence[float]) -> FloatArray:
     )
 
 
-def _quat_rotate(q: Sequence[float], v: Sequence[float]) -> FloatArray:
+def _quat_rotate(q: _Vector, v: _Vector) -> FloatArray:
     """Rotate ``v`` by the unit (x, y, z, w) quaternion ``q``: ``v + w t + u x t``, ``t = 2 u x v``."""
     x, y, z, w = (float(c) for c in q)
     vx, vy, vz = (float(c) for c in v)

@@ -55,7 +55,6 @@ SIM_NODE = 'pjm_sim'
 REFERENCE_NODE = 'pjm_reference'
 RECORDER_NODE = 'pjm_recorder'
 SCENARIOS = ('regulation', 'disturbance', 'circle')
-_POS = {'low': 0.0, 'low_open': True}
 # Custom-metadata keys of a recorded run: what the analysis needs beyond the topics.
 META_PARAMS = 'pjm/params.yaml'
 """The effective parameters (all four node sections)."""
@@ -80,9 +79,9 @@ class SimParams(ParamSet):
         'string', 'lockstep: one step per received command; realtime: steps on a wall timer',
         choices=('lockstep', 'realtime')))
     real_time_factor: float = param(1.0, ParamSpec(
-        'double', 'Sim seconds per wall second in realtime mode', '', **_POS))
+        'double', 'Sim seconds per wall second in realtime mode', '', low=0.0, low_open=True))
     command_timeout: float = param(0.5, ParamSpec(
-        'double', 'realtime mode: hold the last command this long, then apply zero', 's', **_POS))
+        'double', 'realtime mode: hold the last command this long, then apply zero', 's', low=0.0, low_open=True))
     q0: tuple[float, ...] = param((), ParamSpec(
         'double_array', 'Initial joint positions (empty: the robot default)', 'm or rad'))
     urdf_path: str = param('', ParamSpec('string', 'URDF of the robot (empty: the bundled youBot)'))
@@ -103,7 +102,7 @@ class ScenarioParams(ParamSet):
     node_name: ClassVar[str] = REFERENCE_NODE
 
     scenario: str = param('regulation', ParamSpec('string', 'Reference scenario', choices=SCENARIOS))
-    duration: float = param(30.0, ParamSpec('double', 'Length of the run', 's', **_POS))
+    duration: float = param(30.0, ParamSpec('double', 'Length of the run', 's', low=0.0, low_open=True))
     goal_offset: tuple[float, ...] = param((0.4, 0.3, -0.1), ParamSpec(
         'double_array', 'Regulation goal minus chi(0)', 'm', length=3))
     disturbance_time: float = param(15.0, ParamSpec(
@@ -113,8 +112,8 @@ class ScenarioParams(ParamSet):
     circle_center_offset: tuple[float, ...] = param((0.1, 0.1, 0.0), ParamSpec(
         'double_array', 'Circle centre minus chi(0); the circle lies at z = chi(0)_z + offset_z',
         'm', length=3))
-    circle_radius: float = param(0.2, ParamSpec('double', 'Circle radius', 'm', **_POS))
-    circle_period: float = param(20.0, ParamSpec('double', 'Time for one lap', 's', **_POS))
+    circle_radius: float = param(0.2, ParamSpec('double', 'Circle radius', 'm', low=0.0, low_open=True))
+    circle_period: float = param(20.0, ParamSpec('double', 'Time for one lap', 's', low=0.0, low_open=True))
     frame_id: str = param('odom', ParamSpec('string', 'Frame of /pjm/reference'))
     sample_time: float = param(0.0, ParamSpec(
         'double', 'pjm_reference node: sample time Ts of the states, t = round(stamp / Ts) * Ts '
