@@ -23,6 +23,7 @@ $(STAMP): setup.py setup.cfg package.xml
 
 test: venv
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/mypy
 	$(PY) -m pytest -q
 
 demo: venv

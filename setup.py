@@ -38,7 +38,7 @@ setup(
             'ros-jazzy-common-interfaces',
             'ros-jazzy-rosgraph-msgs',
         ],
-        'test': ['pytest>=7', 'hypothesis>=6', 'ruff>=0.6'],
+        'test': ['pytest>=7', 'hypothesis>=6', 'ruff>=0.6', 'mypy>=1.8'],
     },
     zip_safe=True,
     maintainer='pjm_youbot maintainers',
