@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from pjm_sim.analysis import _drop_trailing_watchdog_zeros, analyse
+from pjm_sim.analysis import _common_prefix, _drop_trailing_watchdog_zeros, analyse
 from pjm_sim.recording import TopicSeries, read_bag
 
 BEFORE = Path(__file__).parent / 'data' / 'regulation_ros_before_issue8'
@@ -31,6 +31,21 @@ def test_a_non_zero_extra_command_is_left_for_the_count_check() -> None:
     notes: list[str] = []
     cmd = _commands([0.2, 0.2], [0.1, -0.1], [0.3, 0.0])
     assert _drop_trailing_watchdog_zeros(notes, cmd, 2) is cmd and not notes
+
+
+def _series(topic: str, n: int) -> TopicSeries:
+    return TopicSeries(topic, np.arange(n, dtype=np.int64), {'xyz': np.zeros((n, 3))})
+
+
+def test_an_interrupted_run_is_cut_to_the_common_prefix() -> None:
+    notes: list[str] = []
+    err, cmd, jac = _series('/pjm/error', 5), _series('/velocity_controller/commands', 4), _series('/pjm/jacobian', 5)
+    (err_c, cmd_c), jac_c = _common_prefix(notes, (err, cmd), jac)
+    assert (len(err_c), len(cmd_c)) == (4, 4) and cmd_c is cmd and jac_c is not None and len(jac_c) == 4
+    assert notes == ['/pjm/error: 1 message(s) after the interruption dropped to pair it',
+                     '/pjm/jacobian: 1 message(s) after the interruption dropped to pair it']
+    (js_c,), tj_c = _common_prefix(notes, (_series('/joint_states', 3),), None)
+    assert len(js_c) == 3 and tj_c is None and len(notes) == 2
 
 
 def test_a_bag_recorded_before_issue_8_gives_the_same_report() -> None:
