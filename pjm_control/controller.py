@@ -10,12 +10,8 @@ so ``J_hat(k)`` is the estimate after the update at step k, computed from the la
 then commands omega(k) = sat(-J_hat_dagger(k) (K_s e(k) - nu_d(k))). At k = 0 nothing has
 been measured yet: J_hat(0) stands and omega(0) = omega_0 on every joint (Section 4: 0.2).
 
-Why the measured omega is the default: the PJM identifies the map from joint motion to
-end-effector motion. When a joint saturates in the drive or meets a position limit, the command
-overstates that joint's motion; feeding the command would teach J_hat that the joint moves the
-end effector less than it does (ultimately zero at a limit), corrupting its column. The measured
-displacement is what actually produced nu. ``omega_source = 'commanded'`` is offered for
-robots without joint encoders.
+The omega fed to the update is the measured one unless ``omega_source`` is ``'commanded'`` (why:
+README, "Choices the paper leaves open").
 """
 
 from __future__ import annotations

@@ -1,16 +1,6 @@
 """The controller's parameter set, with the paper's Table 1 and Table 2 values as defaults.
 
-Choices the paper leaves open, and why (see also README, "Choices the paper leaves open"):
-
-* ``sample_time`` (Ts) is not given: 0.01 s (100 Hz), a usual rate for a kinematic velocity loop
-  on the youBot, fast against the seconds-long settling the paper reports and well inside the
-  discrete gain bound Ts * max(beta) < 2 of (A14).
-* ``xi``: Table 2 says 0.01, the text after eq. (34) says 0.1. Table 2 is the consolidated
-  parameter table the simulations used "according to Theorems 1-3", so 0.01 is the default.
-* FREN membership breakpoints are read off no figure: PS/PL centres are designed from each axis'
-  error range (the base moves the end effector by decimetres in x and y, the arm by centimetres
-  in z): ``large`` = (C1 + C2) * the largest error the axis is expected to see, ``small`` =
-  large / 4.
+Why the defaults the paper does not give are what they are: README, "Choices the paper leaves open".
 """
 
 from __future__ import annotations

@@ -1,32 +1,7 @@
-"""PyBullet plant: a velocity-commanded robot with a Gymnasium-like ``reset``/``step`` API.
+"""PyBullet plant: a velocity-commanded robot with a Gymnasium-like ``reset``/``step`` API, ROS-free.
 
-The plant is what the data-driven controller acts on (joint velocity commands held for one
-sample time ``Ts``) and also the source of truth for diagnostics (the true position Jacobian at
-the end-effector point). No ROS imports: the ROS node wraps this module.
-
-Model and physics (see ``docs/simulator.md``):
-
-* The robot is loaded from a URDF with a fixed base; the movable joints (prismatic and revolute,
-  fixed ones skipped) are read in PyBullet index order. The bundled youBot has 8 of them,
-  :data:`~pjm_control.controller_params.YOUBOT_JOINT_NAMES`; any other URDF works too (e.g. the KUKA
-  iiwa of ``pybullet_data``).
-* Each joint has a ``VELOCITY_CONTROL`` motor whose force bound is ``max_force_scale`` times the
-  URDF effort. PyBullet does not apply URDF velocity limits to velocity motors, so the
-  simulator clips every command to ``+-velocity_limit``; it also keeps joints inside their
-  position limits: per physics sub-step a command is reduced so the joint reaches the limit and
-  stops there, and a joint that overshoots is clamped back with ``resetJointState``.
-* Bullet's direct MLCP (Dantzig) constraint solver is used instead of the iterative default,
-  and joint damping and the link linear/angular damping PyBullet applies by default are set to
-  zero: a joint then moves at exactly its commanded velocity (to round-off) against gravity,
-  which acts on every link. PyBullet's own URDF limit constraints are moved 0.1 beyond the
-  limits (a backstop the simulator's clamping never lets a joint reach), because engaging them
-  together with the motor makes the exact solve fall back to the iterative one.
-* There are no contacts: no floor, no self-collision. Sleeping is disabled.
-* Deterministic: :meth:`Simulator.reset` rebuilds the world (``resetSimulation`` + reload), so
-  equal ``q0`` and equal command sequences give bit-identical states, on one instance or on two.
-
-Units are SI (m, rad, s, N, N m). Positions and the Jacobian are in the world ("odom") frame,
-which is the frame of the URDF root link.
+The ``pjm_sim`` node wraps it; the model, its frames and every physics setting (and why) are in
+``docs/simulator.md``.
 """
 
 from __future__ import annotations
@@ -116,15 +91,8 @@ YOUBOT_Q0: tuple[float, ...] = (
     172.5 * _DEG,  # arm_joint_4: wrist bent 70 deg further, gripper 40 deg below horizontal
     167.5 * _DEG,  # arm_joint_5: cancels the 167.5 deg joint origin yaw -> fingers in the arm plane
 )
-"""Default initial configuration of the bundled youBot.
-
-Base at the origin; arm raised and bent forward in the base's x-z plane. The end effector is
-at (0.449, 0, 0.327) m: 0.45 m in front of the platform centre and 0.33 m above the floor.
-Every arm joint is at least 0.56 rad (32.5 deg, arm_joint_4) inside its limits, and the elbow
-and wrist are bent, so the 3x5 arm Jacobian has full rank (singular values 0.41, 0.28, 0.17):
-the arm can move the end effector +-0.1-0.3 m in z while the base moves it freely in x and y.
-
-"""
+"""Default initial configuration of the bundled youBot: arm raised and bent forward, end effector at
+(0.449, 0, 0.327) m; why these values: ``docs/simulator.md``, "Default initial configuration"."""
 
 _ORIGIN = [0.0, 0.0, 0.0]
 _BACKSTOP = 0.1  # m or rad beyond a URDF limit where PyBullet's own limit constraint sits
@@ -180,16 +148,10 @@ class SimConfig:
         q0: Default initial configuration; ``None`` uses :data:`YOUBOT_Q0` for the bundled
             youBot and zeros clipped into the joint limits for any other URDF.
         max_force_scale: Force bound of each velocity motor as a multiple of the URDF joint
-            effort. The youBot's real efforts (e.g. 2 N m at arm_joint_4, 9.5 N m at
-            arm_joint_2) are close to the static gravity load, which would leave the servo
-            several sample times to reach a velocity step; with 10x every joint reaches any
-            in-limit command within the first sample time and holds it against gravity, so
-            the plant behaves like the paper's kinematic model.
+            effort (why 10: ``docs/simulator.md``, "Physics settings").
         gravity: Magnitude of gravity along world -z [m/s^2].
-        exact_solver: Use Bullet's direct MLCP (Dantzig) constraint solver. It solves the motor
-            and limit constraints exactly, so a joint holds its commanded velocity against
-            gravity to round-off (the default iterative PGS solver leaves errors of ~6e-3 rad/s
-            on the gravity-loaded youBot joints) and it is faster here. ``False`` selects PGS.
+        exact_solver: Use Bullet's direct MLCP (Dantzig) constraint solver (why: the same
+            section); ``False`` selects the iterative PGS solver.
         solver_iterations: Iterations of the PGS solver (PyBullet's default 50); with the exact
             solver only used if the MLCP solve fails and Bullet falls back to PGS.
     """

@@ -1,11 +1,9 @@
-"""Recording and read-back of the interface topics: a thin layer over rosbags, ROS-free.
+"""Recording and read-back of the interface topics, ROS-free: a thin layer over rosbags.
 
-:class:`BagWriter` is a :class:`rosbags.rosbag2.Writer` (version 9, MCAP or sqlite3) with every
-interface topic registered up front from the Jazzy typestore. The recorder node writes the bytes
-of its raw subscriptions (:meth:`~BagWriter.write_raw`), the core engine messages built by
-:class:`MessageFactory` (:meth:`~BagWriter.write`); for the same content both give the same value
-bytes. :func:`read_bag` returns the arrays the analysis needs. Topics, layouts, QoS and the stamp
-rule are :mod:`pjm_control.interface`'s; what a run's bag holds is in the README (`pjm run`).
+:class:`BagWriter` (a rosbag2 version 9 ``Writer``, MCAP or sqlite3) writes the recorder node's raw
+CDR bytes or the core engine's :class:`MessageFactory` messages, with equal value bytes for equal
+content; :func:`read_bag` returns the arrays the analysis needs. What a run's bag holds: README,
+"Running scenarios: `pjm`"; topics, layouts and stamps: :mod:`pjm_control.interface`.
 """
 
 from __future__ import annotations

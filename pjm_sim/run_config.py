@@ -2,18 +2,8 @@
 
 One :class:`~pjm_control.param_spec.ParamSet` per node, like the controller's; :class:`RunConfig`
 is the four node sections of one run. Also the names every engine shares: node names, scenarios
-and the bag's custom-metadata keys.
-
-Scenario choices the paper leaves open (Section 4 gives no goals, circle or durations); goals are
-offsets from the end effector's initial position chi(0), so they carry over to other robots:
-
-* regulation: goal = chi(0) + (0.40, 0.30, -0.10) m -- the base must travel half a metre in the
-  plane while the arm lowers the tool by 10 cm; 30 s.
-* disturbance: the same goal, moved by (-0.20, 0.20, 0.05) m at 15 s (the paper moves it at 15 s
-  and reports re-convergence by 20 s); 30 s.
-* circle: radius 0.20 m in the x-y plane at z = chi(0)_z, centre chi(0) + (0.10, 0.10, 0) m,
-  period 20 s (0.063 m/s along the path), two laps in 40 s; the reference starts at angle 0, so
-  there is an initial error of about 0.32 m to take up first.
+and the bag's custom-metadata keys. The scenario defaults are explained in the README, "Choices the
+paper leaves open" (goals, circle, durations).
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """The paper's three reference scenarios (Section 4) as functions of sim time.
 
 A :class:`Reference` gives chi_d(t) and the feed-forward nu_d of eq. (33). Goals are offsets
-from the initial end-effector position chi(0); see :mod:`pjm_sim.run_config` for the chosen values
-and why.
+from the initial end-effector position chi(0); the values are :class:`~pjm_sim.run_config.ScenarioParams`'
+defaults (why: README, "Choices the paper leaves open").
 
 Eq. (33) feeds nu_d(k+1), and (A4)-(A6) show what cancels the reference motion in the discrete
 loop: Delta chi_d(k+1) = chi_d(k+1) - chi_d(k). With a sample time, nu_d at step k is therefore the
