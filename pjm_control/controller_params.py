@@ -24,7 +24,7 @@ from pjm_control import tuning
 from pjm_control.errors import ParameterError, TuningError
 from pjm_control.fren import SHAPES, Fren, MembershipFunctions, centres_problem
 from pjm_control.initialization import INIT_METHODS, PAPER_D0, InitSpec
-from pjm_control.param_spec import ParamSet, ParamSpec, param
+from pjm_control.param_spec import MIN_SAMPLE_TIME_S, ParamSet, ParamSpec, param
 
 __all__ = ['CONTROLLER_NODE', 'YOUBOT_JOINT_NAMES', 'ControllerParams']
 
@@ -51,7 +51,7 @@ class ControllerParams(ParamSet):
 
     sample_time: float = param(0.01, ParamSpec(
         'double', 'Sample time Ts of the control loop (not given in the paper)', 's',
-        low=0.0, high=1.0, low_open=True, equation='1'))
+        low=MIN_SAMPLE_TIME_S, high=1.0, equation='1'))
     joint_names: tuple[str, ...] = param(YOUBOT_JOINT_NAMES, ParamSpec(
         'string_array', 'Controlled joints, in the order of J_hat columns and of the command'))
     eta: tuple[float, ...] = param((0.5726, 0.5745, 0.1045), ParamSpec(

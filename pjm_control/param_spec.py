@@ -8,7 +8,10 @@ frozen dataclass whose fields carry their specs. Every node's set derives from i
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
+import os
+import stat
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,13 +22,25 @@ import yaml
 from pjm_control.errors import ParameterError
 
 __all__ = [
+    'INT64_MAX',
+    'INT64_MIN',
     'KINDS',
+    'MAX_DEPTH',
+    'MAX_FILE_BYTES',
+    'MAX_DURATION_S',
+    'MAX_ITEMS',
+    'MAX_PATH',
+    'MAX_QUOTE',
+    'MAX_STRING',
+    'MIN_SAMPLE_TIME_S',
     'RCLPY_PARAMETERS',
     'ParamSet',
     'ParamSpec',
     'markdown_table',
+    'limits_text',
     'param',
     'parse_ros_yaml',
+    'quote',
     'read_ros_yaml',
     'specs_of',
     'to_ros_yaml',
@@ -35,6 +50,48 @@ KINDS = ('double', 'integer', 'bool', 'string', 'double_array', 'string_array')
 RCLPY_PARAMETERS = frozenset({'use_sim_time', 'start_type_description_service'})
 """Parameters rclpy declares on every node itself: a parameter file may set them, no set has them."""
 P = TypeVar('P', bound='ParamSet')
+
+# Limits on every parameter file and value (README, "Parameters"; :func:`limits_text`).
+MAX_FILE_BYTES = 256 * 1024
+"""Largest parameter file read; this package's own files are a few kB."""
+MAX_DEPTH = 16
+"""Deepest nesting of mappings and sequences in a parameter file."""
+MAX_STRING = 256
+"""Longest string value, and longest key, in characters (paths: :data:`MAX_PATH`)."""
+MAX_PATH = 4096
+"""Longest path-valued string (PATH_MAX on Linux)."""
+MAX_ITEMS = 1000
+"""Most entries of an array parameter."""
+INT64_MIN, INT64_MAX = -2 ** 63, 2 ** 63 - 1
+"""Range of a ROS integer parameter (int64)."""
+MAX_QUOTE = 100
+"""Most characters of an offending value quoted in an error message."""
+MIN_SAMPLE_TIME_S = 1e-4
+"""Smallest sample time of the plant and the controller (10 kHz)."""
+MAX_DURATION_S = 3600.0
+"""Longest run, in sim time."""
+
+
+def quote(value: Any) -> str:
+    """``repr(value)`` clipped to :data:`MAX_QUOTE` characters, safe for huge integers."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 64:
+        return f'an integer of {value.bit_length()} bits'
+    text = repr(value)
+    return text if len(text) <= MAX_QUOTE else f'{text[:MAX_QUOTE]}... ({len(text)} characters)'
+
+
+def _shown(name: str) -> str:
+    """A key as it is when short, else quoted and clipped (:func:`quote`)."""
+    return name if len(name) <= MAX_QUOTE else quote(name)
+
+
+def limits_text() -> str:
+    """The limits every parameter file and value obey, as one README paragraph."""
+    return (f'Every parameter file is a regular UTF-8 file of at most {MAX_FILE_BYTES // 1024} KiB, '
+            f'nested at most {MAX_DEPTH} deep, without anchors or aliases (`&`, `*`), duplicate keys '
+            f'or non-string keys; every string is at most {MAX_STRING} characters (paths '
+            f'{MAX_PATH}) without NUL, every array at most {MAX_ITEMS} entries, every integer within '
+            f'int64 and every float finite. Errors quote at most {MAX_QUOTE} characters of a value.')
 
 
 @dataclass(frozen=True)
@@ -50,6 +107,7 @@ class ParamSpec:
         choices: Allowed strings for ``string`` parameters.
         length: Required array length, or ``None``.
         equation: Paper equation or table the parameter comes from.
+        max_length: Longest string (each element for arrays), in characters.
     """
 
     kind: str
@@ -62,6 +120,7 @@ class ParamSpec:
     choices: tuple[str, ...] | None = None
     length: int | None = None
     equation: str = ''
+    max_length: int = MAX_STRING
 
     def bound_text(self) -> str:
         """The bound as text, e.g. ``'(0, 1)'`` or ``'> 0'``."""
@@ -79,36 +138,49 @@ class ParamSpec:
         """Validate ``value`` and return it normalised (tuples for arrays).
 
         Raises:
-            ParameterError: naming ``key``, the value and the rule.
+            ParameterError: naming ``key``, the value (:func:`quote`) and the rule.
         """
         if self.kind.endswith('_array'):
-            if not isinstance(value, (list, tuple)):
-                raise ParameterError(key, f'expected a list of {self.kind[:-6]} values, got {value!r}')
-            if self.length is not None and len(value) != self.length:
-                raise ParameterError(key, f'expected {self.length} values, got {len(value)}')
-            scalar = ParamSpec(self.kind[:-6], self.description, self.unit, self.low, self.high,
-                               self.low_open, self.high_open, self.choices)
-            return tuple(scalar.check(f'{key}[{i}]', v) for i, v in enumerate(value))
+            return self._check_array(key, value)
         if self.kind == 'double':
             if isinstance(value, bool) or not isinstance(value, float):
-                hint = f' (write {float(value)!r})' if isinstance(value, int) and not isinstance(value, bool) else ''
-                raise ParameterError(key, f'expected a float, got {value!r}{hint}')
+                raise ParameterError(key, f'expected a float, got {quote(value)}{_float_hint(value)}')
             if not math.isfinite(value):
                 raise ParameterError(key, f'expected a finite float, got {value!r}')
             self._check_bounds(key, value)
         elif self.kind == 'integer':
             if isinstance(value, bool) or not isinstance(value, int):
-                raise ParameterError(key, f'expected an integer, got {value!r}')
+                raise ParameterError(key, f'expected an integer, got {quote(value)}')
+            if not INT64_MIN <= value <= INT64_MAX:
+                raise ParameterError(key, f'{quote(value)} is outside the int64 range of a ROS integer')
             self._check_bounds(key, value)
         elif self.kind == 'bool':
             if not isinstance(value, bool):
-                raise ParameterError(key, f'expected true or false, got {value!r}')
+                raise ParameterError(key, f'expected true or false, got {quote(value)}')
         elif self.kind == 'string':
-            if not isinstance(value, str):
-                raise ParameterError(key, f'expected a string, got {value!r}')
-            if self.choices and value not in self.choices:
-                raise ParameterError(key, f'{value!r} is not one of {", ".join(self.choices)}')
+            self._check_string(key, value)
         return value
+
+    def _check_array(self, key: str, value: Any) -> tuple[Any, ...]:
+        if not isinstance(value, (list, tuple)):
+            raise ParameterError(key, f'expected a list of {self.kind[:-6]} values, got {quote(value)}')
+        if len(value) > MAX_ITEMS:
+            raise ParameterError(key, f'expected at most {MAX_ITEMS} values, got {len(value)}')
+        if self.length is not None and len(value) != self.length:
+            raise ParameterError(key, f'expected {self.length} values, got {len(value)}')
+        scalar = dataclasses.replace(self, kind=self.kind[:-6], length=None)
+        return tuple(scalar.check(f'{key}[{i}]', v) for i, v in enumerate(value))
+
+    def _check_string(self, key: str, value: Any) -> None:
+        if not isinstance(value, str):
+            raise ParameterError(key, f'expected a string, got {quote(value)}')
+        if len(value) > self.max_length:
+            raise ParameterError(key, f'expected at most {self.max_length} characters, got {len(value)}: '
+                                      f'{quote(value)}')
+        if '\0' in value:
+            raise ParameterError(key, f'{quote(value)} contains a NUL character')
+        if self.choices and value not in self.choices:
+            raise ParameterError(key, f'{quote(value)} is not one of {", ".join(self.choices)}')
 
     def _check_bounds(self, key: str, value: float) -> None:
         low_bad = self.low is not None and (value <= self.low if self.low_open else value < self.low)
@@ -116,6 +188,24 @@ class ParamSpec:
         if low_bad or high_bad:
             eq = f' (eq. {self.equation})' if self.equation else ''
             raise ParameterError(key, f'value {value!r} is outside {self.bound_text()}{eq}')
+
+
+def _float_hint(value: Any) -> str:
+    """`` (write 1.0)`` for an integer that was meant as a float, when it is one."""
+    if isinstance(value, bool) or not isinstance(value, int) or not INT64_MIN <= value <= INT64_MAX:
+        return ''
+    return f' (write {float(value)!r})'
+
+
+def _unknown_key(key: str, node: str, known: list[str]) -> ParameterError:
+    """The error for a key no spec of ``node`` has: the known keys, or the closest ones."""
+    listed = ', '.join(sorted(known))
+    if len(listed) > MAX_QUOTE:
+        close = difflib.get_close_matches(key, known, n=3)
+        listed = (f'did you mean {" or ".join(close)}? ' if close else '') + 'see README "Parameters"'
+    else:
+        listed = f'known parameters are: {listed}'
+    return ParameterError(_shown(key), f'unknown parameter of {node}; {listed}')
 
 
 def param(default: Any, spec: ParamSpec) -> Any:
@@ -161,10 +251,9 @@ class ParamSet:
             ParameterError: an unknown key (with the known ones), a wrong type or an out-of-range value.
         """
         known = specs_of(cls)
-        unknown = sorted(set(data) - set(known))
+        unknown = sorted((k for k in data if k not in known), key=str)
         if unknown:
-            raise ParameterError(unknown[0], f'unknown parameter of {cls.node_name}; known parameters are: '
-                                             f'{", ".join(sorted(known))}')
+            raise _unknown_key(str(unknown[0]), cls.node_name, list(known))
         values = {k: (list(v) if isinstance(v, tuple) else v) for k, v in data.items()}
         if base is None:
             return cls(**values)
@@ -223,26 +312,109 @@ _RosDumper.add_representer(str, _represent_str)
 def read_ros_yaml(path: str | Path) -> dict[str, dict[str, Any]]:
     """Every node section of a ROS 2 parameter file: node name -> parameters.
 
+    The file must obey :func:`limits_text`: a regular file (no FIFO, device or directory: it is
+    opened without blocking and checked before reading), at most :data:`MAX_FILE_BYTES`, UTF-8.
+
     Raises:
-        ParameterError: unreadable file or not the ``<node>: ros__parameters:`` shape.
+        ParameterError: one line naming the file (and line) and the rule.
     """
+    return parse_ros_yaml(_read_text(Path(path)), source=str(path))
+
+
+def _read_text(path: Path) -> str:
     try:
-        text = Path(path).read_text()
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
     except OSError as exc:
-        raise ParameterError(None, f'cannot read parameter file {path}: {exc}') from exc
-    return parse_ros_yaml(text, source=str(path))
+        raise ParameterError(None, f'cannot read parameter file {path}: {exc.strerror}') from None
+    with os.fdopen(fd, 'rb') as file:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise ParameterError(None, f'{path}: not a regular file (a directory, FIFO or device); '
+                                       f'give a YAML parameter file')
+        try:
+            data = file.read(MAX_FILE_BYTES + 1)
+        except OSError as exc:
+            raise ParameterError(None, f'cannot read parameter file {path}: {exc.strerror}') from None
+    if len(data) > MAX_FILE_BYTES:
+        raise ParameterError(None, f'{path}: larger than {MAX_FILE_BYTES // 1024} KiB, the limit of a '
+                                   f'parameter file')
+    if data.startswith((b'\xff\xfe', b'\xfe\xff')):
+        raise ParameterError(None, f'{path}: UTF-16 or UTF-32 text (byte-order mark); save it as UTF-8')
+    if b'\0' in data:
+        line = data[:data.index(b'\0')].count(b'\n') + 1
+        raise ParameterError(None, f'{path}:{line}: a NUL byte: a binary file, not YAML text')
+    try:
+        return data.decode('utf-8-sig')
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b'\n') + 1
+        raise ParameterError(None, f'{path}:{line}: not UTF-8 text (byte 0x{data[exc.start]:02x}); '
+                                   f'save it as UTF-8') from None
+
+
+class _LimitedLoader(yaml.SafeLoader):
+    """SafeLoader that refuses what :func:`limits_text` rules out, at the offending line: anchors
+    and aliases (never expanded), nesting deeper than :data:`MAX_DEPTH`, duplicate, non-string or
+    over-long keys, and integers outside int64 (before converting their digits)."""
+
+    def __init__(self, stream: str) -> None:
+        super().__init__(stream)
+        self.depth = 0
+
+    def compose_node(self, parent: yaml.Node | None, index: object) -> yaml.Node | None:
+        event = self.peek_event()
+        if isinstance(event, yaml.AliasEvent) or getattr(event, 'anchor', None) is not None:
+            raise _refusal(event.start_mark, 'anchors and aliases (&, *) are not allowed in parameter files')
+        if self.depth >= MAX_DEPTH:
+            raise _refusal(event.start_mark, f'nested deeper than {MAX_DEPTH} levels')
+        self.depth += 1
+        try:
+            return super().compose_node(parent, index)
+        finally:
+            self.depth -= 1
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        first: dict[str, int] = {}
+        for key_node, _ in node.value:
+            mark = key_node.start_mark
+            if not isinstance(key_node, yaml.ScalarNode) or key_node.tag != 'tag:yaml.org,2002:str':
+                shown = key_node.value if isinstance(key_node, yaml.ScalarNode) else key_node.id
+                raise _refusal(mark, f'key {quote(shown)} is not a string; keys are names (quote it if '
+                                     f'it is one)')
+            key = key_node.value
+            if len(key) > MAX_STRING:
+                raise _refusal(mark, f'key of {len(key)} characters, more than {MAX_STRING}: {quote(key)}')
+            if key in first:
+                raise _refusal(mark, f'duplicate key {quote(key)} (first on line {first[key]}); give each '
+                                     f'key once')
+            first[key] = mark.line + 1
+        return super().construct_mapping(node, deep=deep)
+
+    def construct_yaml_int(self, node: yaml.ScalarNode) -> int:
+        digits = len(node.value.lstrip('+-0').replace('_', ''))
+        value = super().construct_yaml_int(node) if digits <= 40 else None
+        if value is None or not INT64_MIN <= value <= INT64_MAX:
+            raise _refusal(node.start_mark, f'integer {quote(node.value)} is outside int64, the range of a '
+                                            f'ROS integer (write a float, e.g. 1.0e30, if one is meant)')
+        return value
+
+
+_LimitedLoader.add_constructor('tag:yaml.org,2002:int', _LimitedLoader.construct_yaml_int)
+
+
+def _refusal(mark: yaml.Mark, problem: str) -> yaml.MarkedYAMLError:
+    return yaml.MarkedYAMLError(problem=problem, problem_mark=mark)
 
 
 def parse_ros_yaml(text: str, *, source: str = '<text>') -> dict[str, dict[str, Any]]:
-    """Every node section of ROS 2 parameter YAML text (see :func:`read_ros_yaml`)."""
+    """Every node section of ROS 2 parameter YAML text (see :func:`read_ros_yaml`), read with the
+    limits of :func:`limits_text` (the caller bounds the text's size)."""
     path = source
     try:
-        doc = yaml.safe_load(text)
+        doc = yaml.load(text, Loader=_LimitedLoader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, 'problem_mark', None)
         where = f'{path}:{mark.line + 1}:{mark.column + 1}' if mark is not None else path
         problem = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
-        raise ParameterError(None, f'{where}: not valid YAML: {problem}') from exc
+        raise ParameterError(None, f'{where}: not valid YAML: {problem[:2 * MAX_QUOTE]}') from None
     if doc is None:
         return {}
     if not isinstance(doc, dict):
@@ -251,8 +423,8 @@ def parse_ros_yaml(text: str, *, source: str = '<text>') -> dict[str, dict[str, 
     for node, section in doc.items():
         if not isinstance(section, dict) or set(section) != {'ros__parameters'} \
                 or not isinstance(section['ros__parameters'], dict):
-            raise ParameterError(str(node), f'{path}: expected "{node}: ros__parameters: {{...}}"')
-        out[str(node).lstrip('/')] = section['ros__parameters']
+            raise ParameterError(_shown(node), f'{path}: expected "<node>: ros__parameters: {{...}}"')
+        out[node.lstrip('/')] = section['ros__parameters']
     return out
 
 
