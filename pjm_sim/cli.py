@@ -20,7 +20,7 @@ from typing import Any, TextIO
 
 from pjm_control.errors import ControlError, ParameterError
 from pjm_sim.analysis import AnalysisError
-from pjm_sim.engines import ENGINES, INIT_CHOICES, RunError, apply_init, metadata_for, preflight, run
+from pjm_sim.engines import ENGINES, INIT_CHOICES, RunError, apply_init, init_label, metadata_for, preflight, run
 from pjm_sim.plant import SimulatorError
 from pjm_sim.recording import RecordingError
 from pjm_sim.run_config import SCENARIOS, RunConfig
@@ -78,18 +78,20 @@ def _parser() -> argparse.ArgumentParser:
     run = sub.add_parser('run', help='run a scenario on the simulated robot, record and report it',
                          description='Run a scenario end to end: simulate, control, record a bag, '
                                      'then write report.json, report.md and figures/.')
-    run.add_argument('scenario', choices=SCENARIOS, help='reference scenario (Section 4)')
+    run.add_argument('scenario', choices=SCENARIOS,
+                     help='reference scenario (Section 4); must agree with the --params file\'s, if it has one')
     run.add_argument('--params', type=Path, metavar='FILE',
                      help='ROS 2 parameter YAML with pjm_sim / pjm_controller / pjm_reference / '
-                          'pjm_recorder sections (defaults: the paper)')
+                          'pjm_recorder sections over the paper defaults (e.g. a run\'s params.yaml, '
+                          'to reproduce it); the flags below override it only when given')
     run.add_argument('--out', type=Path, metavar='DIR',
                      help='output folder, must be new or empty (default: runs/<scenario>-<time>)')
     run.add_argument('--engine', choices=ENGINES, default='ros',
                      help='ros: the real node graph in one process; core: same objects, no ROS')
-    run.add_argument('--init', choices=INIT_CHOICES, default='paper',
+    run.add_argument('--init', choices=INIT_CHOICES,
                      help='J_hat(0): the paper methodology, eq. (6) as printed, or a baseline '
-                          '(true = the plant Jacobian at q0)')
-    run.add_argument('--seed', type=int, metavar='N', help='seed of the random J_hat(0)')
+                          '(true = the plant Jacobian at q0); default: init_method of --params, else paper')
+    run.add_argument('--seed', type=int, metavar='N', help='seed of the random J_hat(0) (init_seed)')
     run.add_argument('--duration', type=float, metavar='S', help='run length in seconds of sim time')
     run.add_argument('--gui', action='store_true', help='watch in the PyBullet GUI')
     run.add_argument('--tolerance', type=float, default=0.01, metavar='M',
@@ -104,6 +106,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _config(args: argparse.Namespace) -> RunConfig:
+    """Defaults < the ``--params`` file < the flags the user gave (argparse defaults are None)."""
     config = RunConfig.load(args.params, scenario=args.scenario) if args.params else \
         RunConfig.from_sections({}, scenario=args.scenario)
     if args.duration is not None:
@@ -111,7 +114,8 @@ def _config(args: argparse.Namespace) -> RunConfig:
                            config.recorder)
     if args.gui:
         config = RunConfig(config.sim.replace(gui=True), config.controller, config.scenario, config.recorder)
-    config = apply_init(config, args.init, seed=args.seed)
+    if args.init is not None or args.seed is not None:
+        config = apply_init(config, args.init, seed=args.seed)
     for violation in config.controller.tuning_violations():  # only with allow_unsafe_tuning
         print(f'pjm: warning: allow_unsafe_tuning: {violation}', file=sys.stderr)
     return config
@@ -157,7 +161,7 @@ def _run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     (out / 'params.yaml').write_text(config.dump())
     bag = out / 'bag'
-    metadata = metadata_for(config, engine=args.engine, init=args.init)
+    metadata = metadata_for(config, engine=args.engine, init=args.init or init_label(config))
     progress = Progress(sys.stderr, f'{args.scenario} ({args.engine})')
     with sigint_sets(threading.Event()) as stop:
         result = run(args.engine, config, bag, metadata=metadata, progress=progress, stop=stop)

@@ -22,13 +22,18 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
+from pjm_control import interface as itf
 from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import ParameterError
 from pjm_control.param_spec import (
+    MAX_DURATION_S,
+    MAX_PATH,
+    MIN_SAMPLE_TIME_S,
     RCLPY_PARAMETERS,
     ParamSet,
     ParamSpec,
     param,
+    quote,
     read_ros_yaml,
     specs_of,
     to_ros_yaml,
@@ -74,7 +79,7 @@ class SimParams(ParamSet):
     node_name: ClassVar[str] = SIM_NODE
 
     sample_time: float = param(0.01, ParamSpec(
-        'double', 'Sample time Ts: one step() per command', 's', low=0.0, high=1.0, low_open=True))
+        'double', 'Sample time Ts: one step() per command', 's', low=MIN_SAMPLE_TIME_S, high=1.0))
     substeps: int = param(4, ParamSpec('integer', 'Physics steps per sample time', low=1, high=1000))
     mode: str = param('lockstep', ParamSpec(
         'string', 'lockstep: one step per received command; realtime: steps on a wall timer',
@@ -85,12 +90,14 @@ class SimParams(ParamSet):
         'double', 'realtime mode: hold the last command this long, then apply zero', 's', **_POS))
     q0: tuple[float, ...] = param((), ParamSpec(
         'double_array', 'Initial joint positions (empty: the robot default)', 'm or rad'))
-    urdf_path: str = param('', ParamSpec('string', 'URDF of the robot (empty: the bundled youBot)'))
+    urdf_path: str = param('', ParamSpec(
+        'string', 'URDF of the robot (empty: the bundled youBot)', max_length=MAX_PATH))
     ee_link: str = param('', ParamSpec('string', 'End-effector link (empty: the robot default)'))
     gui: bool = param(False, ParamSpec('bool', 'Open the PyBullet GUI (DIRECT when false)'))
     frame_id: str = param('odom', ParamSpec('string', 'Frame of /ee_pose (the world frame)'))
     duration: float = param(0.0, ParamSpec(
-        'double', 'pjm_sim node: sim time after which the plant stops stepping (0: unlimited)', 's', low=0.0))
+        'double', 'pjm_sim node: sim time after which the plant stops stepping (0: unlimited)', 's',
+        low=0.0, high=MAX_DURATION_S))
     wait_for_recorder: bool = param(False, ParamSpec(
         'bool', 'pjm_sim node, lockstep: publish t = 0 only once a recorder (a subscriber of '
                 '/pjm/true_jacobian) and every discovered subscriber of the state topics have matched'))
@@ -103,7 +110,8 @@ class ScenarioParams(ParamSet):
     node_name: ClassVar[str] = REFERENCE_NODE
 
     scenario: str = param('regulation', ParamSpec('string', 'Reference scenario', choices=SCENARIOS))
-    duration: float = param(30.0, ParamSpec('double', 'Length of the run', 's', **_POS))
+    duration: float = param(30.0, ParamSpec(
+        'double', 'Length of the run', 's', high=MAX_DURATION_S, **_POS))
     goal_offset: tuple[float, ...] = param((0.4, 0.3, -0.1), ParamSpec(
         'double_array', 'Regulation goal minus chi(0)', 'm', length=3))
     disturbance_time: float = param(15.0, ParamSpec(
@@ -133,17 +141,40 @@ class RecorderParams(ParamSet):
 
     node_name: ClassVar[str] = RECORDER_NODE
 
-    bag_path: str = param('', ParamSpec('string', 'Bag directory to create (must not exist)'))
+    bag_path: str = param('', ParamSpec(
+        'string', 'Bag directory to create (must not exist)', max_length=MAX_PATH))
     storage: str = param('mcap', ParamSpec('string', 'rosbag2 storage plugin', choices=('mcap', 'sqlite3')))
     topics: tuple[str, ...] = param((), ParamSpec(
-        'string_array', 'Topics to record (empty: every interface topic)'))
+        'string_array', 'Interface topics to record, each once (empty: every interface topic)'))
     state_reliability: str = param('reliable', ParamSpec(
         'string', 'QoS of the /joint_states and /ee_pose subscriptions: reliable loses nothing from a '
                   'reliable publisher; best_effort also matches a best-effort driver',
         choices=('reliable', 'best_effort')))
     metadata_file: str = param('', ParamSpec(
         'string', f'pjm_recorder node: file whose text is stored in the bag custom metadata {META_PARAMS} '
-                  f'(empty: none)'))
+                  f'(empty: none)', max_length=MAX_PATH))
+
+    def validate(self) -> None:
+        """Each topic is an interface topic, given once."""
+        self.topic_names()
+
+    def topic_names(self) -> tuple[str, ...]:
+        """The interface topics to record, with their leading slash (every one when ``topics`` is empty).
+
+        Raises:
+            ParameterError: a topic that is not an interface topic, or one given twice.
+        """
+        known = tuple(t.name for t in itf.TOPICS)
+        if not self.topics:
+            return known
+        names = tuple('/' + name.lstrip('/') for name in self.topics)
+        for i, name in enumerate(names):
+            if name not in known:
+                raise ParameterError(f'topics[{i}]', f'{quote(self.topics[i])} is not an interface topic; '
+                                                     f'record any of {", ".join(known)}')
+            if name in names[:i]:
+                raise ParameterError(f'topics[{i}]', f'{name} is given twice')
+        return names
 
 
 @dataclass(frozen=True)
@@ -159,6 +190,7 @@ class RunConfig:
     def load(cls, path: str | Path, *, scenario: str | None = None) -> RunConfig:
         """Read a parameter file with any of the sections ``pjm_sim``, ``pjm_controller``,
         ``pjm_reference``, ``pjm_recorder`` (``/**`` applies to all); unknown sections are errors.
+        ``scenario`` as in :meth:`from_sections`.
         """
         sections = read_ros_yaml(path)
         nodes = sorted(c.node_name for c in _SETS)
@@ -169,8 +201,17 @@ class RunConfig:
 
     @classmethod
     def from_sections(cls, sections: dict[str, dict[str, Any]], *, scenario: str | None = None) -> RunConfig:
-        """Build from ``{node: params}``; ``scenario`` overrides the reference's scenario (and its
-        default duration: 40 s for the circle)."""
+        """Build from ``{node: params}`` over the defaults.
+
+        Args:
+            sections: Node name (or ``'**'``) -> parameters.
+            scenario: The scenario asked for besides the sections (``pjm run``'s positional
+                argument); the sections' own ``scenario``, if any, must be the same. Without one
+                in the sections it is set, with its default duration (40 s for the circle).
+
+        Raises:
+            ParameterError: a key no node declares, a bad value, or the two scenarios differ.
+        """
         wild = sections.get('**', {})
         for key in wild:  # as in ROS, a wildcard key goes to the nodes that declare it
             if key not in RCLPY_PARAMETERS and not any(key in specs_of(c) for c in _SETS):
@@ -182,7 +223,10 @@ class RunConfig:
 
         ref = part(ScenarioParams)
         if scenario is not None:
-            ref['scenario'] = scenario
+            given = specs_of(ScenarioParams)['scenario'].check('scenario', ref.setdefault('scenario', scenario))
+            if given != scenario:
+                raise ParameterError(f'{REFERENCE_NODE}.scenario', f'the file says {given!r} but the command '
+                                                                   f'asks for {scenario!r}: make them agree')
         if ref.get('scenario') == 'circle' and 'duration' not in ref:
             ref['duration'] = 40.0
         return cls(SimParams.from_dict(part(SimParams)), ControllerParams.from_dict(part(ControllerParams)),

@@ -23,10 +23,13 @@ __all__ = [
     'apply_init',
     'check_joint_names',
     'check_sample_times',
+    'check_topics',
+    'init_label',
     'local_dds_environment',
     'metadata_for',
     'preflight',
     'step_count',
+    'true_jacobian',
 ]
 
 ENGINES = ('ros', 'core')
@@ -61,24 +64,53 @@ def step_count(config: RunConfig) -> int:
     return int(round(config.scenario.duration / config.sim.sample_time))
 
 
-def apply_init(config: RunConfig, init: str, *, seed: int | None = None) -> RunConfig:
-    """Set the controller's J_hat(0) method; ``true`` is the plant's Jacobian at q0.
+def apply_init(config: RunConfig, init: str | None, *, seed: int | None = None) -> RunConfig:
+    """Set the controller's J_hat(0) method (``None``: keep the config's) and seed; ``true`` is the
+    plant's Jacobian at q0.
 
     The true Jacobian is read here, once, from a throw-away simulator and handed to the
     controller as ``init_method: matrix``: the controller itself never sees the plant.
     """
-    if init not in INIT_CHOICES:
+    if init is not None and init not in INIT_CHOICES:
         raise RunError(f'--init {init!r}: use one of {", ".join(INIT_CHOICES)}')
     changes: dict[str, object] = {}
     if seed is not None:
         changes['init_seed'] = seed
     if init == 'true':
-        with Simulator(sim_config(config.sim.replace(gui=False))) as sim:
-            J = np.asarray(sim.reset().jacobian)
-        changes.update(init_method='matrix', init_matrix=tuple(float(v) for v in J.reshape(-1)))
-    else:
+        changes.update(init_method='matrix', init_matrix=true_jacobian(config))
+    elif init is not None:
         changes['init_method'] = init
     return RunConfig(config.sim, config.controller.replace(**changes), config.scenario, config.recorder)
+
+
+def true_jacobian(config: RunConfig) -> tuple[float, ...]:
+    """The plant's Jacobian at q0, row-major, as ``init_matrix`` takes it."""
+    with Simulator(sim_config(config.sim.replace(gui=False))) as sim:
+        J = np.asarray(sim.reset().jacobian)
+    return tuple(float(v) for v in J.reshape(-1))
+
+
+def init_label(config: RunConfig) -> str:
+    """The name of the config's J_hat(0) for reports: its ``init_method``, or ``true`` for a matrix
+    that is exactly the plant's Jacobian at q0 (what ``--init true`` writes)."""
+    c = config.controller
+    if c.init_method == 'matrix' and c.init_matrix == true_jacobian(config):
+        return 'true'
+    return c.init_method
+
+
+def check_topics(config: RunConfig) -> None:
+    """``pjm run`` reports on its bag: the recorded topics must include the ones the report needs.
+
+    Raises:
+        RunError: naming the missing topics.
+    """
+    from pjm_sim.analysis import REQUIRED
+
+    missing = [t for t in REQUIRED if t not in config.recorder.topic_names()]
+    if missing:
+        raise RunError(f'pjm_recorder.topics: the report needs {", ".join(missing)}; add them, or leave '
+                       f'topics empty to record every interface topic')
 
 
 def check_sample_times(config: RunConfig) -> None:
@@ -107,12 +139,14 @@ def check_joint_names(config: RunConfig, names: Sequence[str]) -> None:
 
 def preflight(config: RunConfig) -> None:
     """Check what can fail before a run writes anything: sample times, the robot model (URDF,
-    end-effector link, q0), joint names against the controller's, and J_hat(0) (rank).
+    end-effector link, q0), joint names against the controller's, J_hat(0) (rank) and the
+    recorded topics (:func:`check_topics`).
 
     Raises:
         RunError, SimulatorError, ControlError: with the offending key named.
     """
     check_sample_times(config)
+    check_topics(config)
     with Simulator(sim_config(config.sim.replace(gui=False))) as sim:
         sim.reset()
         names = tuple(sim.joint_names)

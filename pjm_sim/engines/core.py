@@ -46,7 +46,8 @@ def run_core(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | No
         check_joint_names(config, sim.joint_names)  # before the bag exists: a refusal leaves nothing behind
         state = sim.reset()
         reference = make_reference(config.scenario, state.ee_position, sample_time=ts)
-        with BagWriter(bag_path, storage=config.recorder.storage, custom_metadata=metadata) as bag:
+        with BagWriter(bag_path, topics=record.topics, storage=config.recorder.storage,
+                       custom_metadata=metadata) as bag:
             try:
                 for k in range(n_steps + 1):
                     chi_d, nu_d = reference(k * ts)
@@ -71,24 +72,31 @@ def run_core(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | No
 
 
 class _Recording:
-    """Writes one step's interface messages, as the nodes publish them."""
+    """Writes one step's interface messages, as the nodes publish them, on the recorder's topics."""
 
     def __init__(self, config: RunConfig) -> None:
         self.factory = MessageFactory()
         self.frame = config.sim.frame_id
         self.ref_frame = config.scenario.frame_id
+        self.topics = config.recorder.topic_names()
+        self.every = len(self.topics) == len(itf.TOPICS)
 
     def __call__(self, bag: BagWriter, stamp: int, names: Sequence[str], state: SimState,
                  chi_d: object, nu_d: object, out: ControlOutput) -> None:
         f, frame, ref_frame = self.factory, self.frame, self.ref_frame
-        bag.write(itf.CLOCK, stamp, f.clock(stamp))
-        bag.write(itf.JOINT_STATES, stamp, f.joint_state(stamp, names, state.q, state.dq))
-        bag.write(itf.EE_POSE, stamp, f.pose_stamped(stamp, frame, state.ee_position, state.ee_orientation))
-        bag.write(itf.TRUE_JACOBIAN, stamp, f.matrix_msg(state.jacobian))
-        bag.write(itf.REFERENCE, stamp, f.point_stamped(stamp, ref_frame, chi_d))
-        bag.write(itf.REFERENCE_VELOCITY, stamp, f.vector3_stamped(stamp, ref_frame, nu_d))
-        bag.write(itf.COMMANDS, stamp, f.vector_msg(out.omega))
-        bag.write(itf.JACOBIAN, stamp, f.matrix_msg(out.J_hat))
-        bag.write(itf.ERROR, stamp, f.vector3_stamped(stamp, frame, out.error))
-        bag.write(itf.GAINS, stamp, f.vector3_stamped(stamp, frame, out.gains))
-        bag.write(itf.FREN_INPUT, stamp, f.vector3_stamped(stamp, frame, out.fren_input))
+        messages = {
+            itf.CLOCK: f.clock(stamp),
+            itf.JOINT_STATES: f.joint_state(stamp, names, state.q, state.dq),
+            itf.EE_POSE: f.pose_stamped(stamp, frame, state.ee_position, state.ee_orientation),
+            itf.TRUE_JACOBIAN: f.matrix_msg(state.jacobian),
+            itf.REFERENCE: f.point_stamped(stamp, ref_frame, chi_d),
+            itf.REFERENCE_VELOCITY: f.vector3_stamped(stamp, ref_frame, nu_d),
+            itf.COMMANDS: f.vector_msg(out.omega),
+            itf.JACOBIAN: f.matrix_msg(out.J_hat),
+            itf.ERROR: f.vector3_stamped(stamp, frame, out.error),
+            itf.GAINS: f.vector3_stamped(stamp, frame, out.gains),
+            itf.FREN_INPUT: f.vector3_stamped(stamp, frame, out.fren_input),
+        }
+        for topic, msg in messages.items():
+            if self.every or topic in self.topics:
+                bag.write(topic, stamp, msg)

@@ -50,14 +50,7 @@ class RecorderNode(Node):
         p = self._params
         if not p.bag_path:
             raise ParameterError('bag_path', 'give the bag directory to create')
-        topics = {}
-        for name in p.topics or tuple(t.name for t in itf.TOPICS):
-            try:
-                spec = itf.topic('/' + name.lstrip('/'))
-            except KeyError:
-                raise ParameterError('topics', f'{name!r} is not an interface topic; '
-                                               f'record any of {", ".join(t.name for t in itf.TOPICS)}') from None
-            topics[spec.name] = spec.msgtype
+        topics = {name: itf.topic(name).msgtype for name in p.topic_names()}
         metadata = {}
         if p.metadata_file:
             try:
