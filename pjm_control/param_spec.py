@@ -191,7 +191,14 @@ class ParamSpec:
 
 
 def _float_hint(value: Any) -> str:
-    """`` (write 1.0)`` for an integer that was meant as a float, when it is one."""
+    """How to write ``value`` as a float, when it was meant as one: an integer, or text that
+    YAML 1.1 does not read as a float (``1e9``, ``1.0e9``: the exponent needs a sign)."""
+    if isinstance(value, str) and len(value) <= MAX_QUOTE:
+        try:
+            number = float(value)
+        except ValueError:
+            return ''
+        return f' (YAML reads it as text; write {number!r})' if math.isfinite(number) else ''
     if isinstance(value, bool) or not isinstance(value, int) or not INT64_MIN <= value <= INT64_MAX:
         return ''
     return f' (write {float(value)!r})'
@@ -326,14 +333,15 @@ def _read_text(path: Path) -> str:
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
     except OSError as exc:
         raise ParameterError(None, f'cannot read parameter file {path}: {exc.strerror}') from None
-    with os.fdopen(fd, 'rb') as file:
+    try:
         if not stat.S_ISREG(os.fstat(fd).st_mode):
             raise ParameterError(None, f'{path}: not a regular file (a directory, FIFO or device); '
                                        f'give a YAML parameter file')
-        try:
-            data = file.read(MAX_FILE_BYTES + 1)
-        except OSError as exc:
-            raise ParameterError(None, f'cannot read parameter file {path}: {exc.strerror}') from None
+        data = os.read(fd, MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise ParameterError(None, f'cannot read parameter file {path}: {exc.strerror}') from None
+    finally:
+        os.close(fd)
     if len(data) > MAX_FILE_BYTES:
         raise ParameterError(None, f'{path}: larger than {MAX_FILE_BYTES // 1024} KiB, the limit of a '
                                    f'parameter file')
@@ -375,10 +383,11 @@ class _LimitedLoader(yaml.SafeLoader):
         first: dict[str, int] = {}
         for key_node, _ in node.value:
             mark = key_node.start_mark
-            if not isinstance(key_node, yaml.ScalarNode) or key_node.tag != 'tag:yaml.org,2002:str':
-                shown = key_node.value if isinstance(key_node, yaml.ScalarNode) else key_node.id
-                raise _refusal(mark, f'key {quote(shown)} is not a string; keys are names (quote it if '
-                                     f'it is one)')
+            if not isinstance(key_node, yaml.ScalarNode):
+                raise _refusal(mark, f'a {key_node.id} as a key; keys are parameter or node names')
+            if key_node.tag != 'tag:yaml.org,2002:str':
+                raise _refusal(mark, f'key {quote(key_node.value)} is not a string; keys are parameter or '
+                                     f'node names (quote it if it is one)')
             key = key_node.value
             if len(key) > MAX_STRING:
                 raise _refusal(mark, f'key of {len(key)} characters, more than {MAX_STRING}: {quote(key)}')
@@ -400,8 +409,12 @@ class _LimitedLoader(yaml.SafeLoader):
 _LimitedLoader.add_constructor('tag:yaml.org,2002:int', _LimitedLoader.construct_yaml_int)
 
 
-def _refusal(mark: yaml.Mark, problem: str) -> yaml.MarkedYAMLError:
-    return yaml.MarkedYAMLError(problem=problem, problem_mark=mark)
+class _Refused(yaml.MarkedYAMLError):
+    """Valid YAML that a parameter file must not contain (:func:`limits_text`)."""
+
+
+def _refusal(mark: yaml.Mark, problem: str) -> _Refused:
+    return _Refused(problem=problem, problem_mark=mark)
 
 
 def parse_ros_yaml(text: str, *, source: str = '<text>') -> dict[str, dict[str, Any]]:
@@ -414,7 +427,8 @@ def parse_ros_yaml(text: str, *, source: str = '<text>') -> dict[str, dict[str, 
         mark = getattr(exc, 'problem_mark', None)
         where = f'{path}:{mark.line + 1}:{mark.column + 1}' if mark is not None else path
         problem = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
-        raise ParameterError(None, f'{where}: not valid YAML: {problem[:2 * MAX_QUOTE]}') from None
+        kind = '' if isinstance(exc, _Refused) else 'not valid YAML: '
+        raise ParameterError(None, f'{where}: {kind}{problem[:2 * MAX_QUOTE]}') from None
     if doc is None:
         return {}
     if not isinstance(doc, dict):

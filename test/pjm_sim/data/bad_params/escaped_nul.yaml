@@ -1,0 +1,3 @@
+pjm_sim:
+  ros__parameters:
+    frame_id: "od\0om"

@@ -1,0 +1,3 @@
+pjm_reference:
+  ros__parameters:
+    duration: 1.0e9

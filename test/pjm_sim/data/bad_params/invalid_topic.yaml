@@ -1,0 +1,3 @@
+pjm_recorder:
+  ros__parameters:
+    topics: [/pjm/error, /pjm/eror]

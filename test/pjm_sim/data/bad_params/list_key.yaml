@@ -1,0 +1,4 @@
+pjm_controller:
+  ros__parameters:
+    ? [a, b]
+    : 0.5

@@ -1,0 +1,3 @@
+pjm_controller:
+  ros__parameters:
+    eta: {x: 0.5}

@@ -1,0 +1,3 @@
+pjm_controller:
+  ros__parameters:
+    mu: .nan

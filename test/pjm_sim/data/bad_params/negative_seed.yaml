@@ -1,0 +1,3 @@
+pjm_controller:
+  ros__parameters:
+    init_seed: -1

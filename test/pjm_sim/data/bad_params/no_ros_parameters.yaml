@@ -1,0 +1,2 @@
+pjm_controller:
+  mu: 1.0

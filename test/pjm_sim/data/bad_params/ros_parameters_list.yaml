@@ -1,0 +1,2 @@
+pjm_controller:
+  ros__parameters: [mu, 1.0]

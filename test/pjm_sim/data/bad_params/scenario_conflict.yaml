@@ -1,0 +1,3 @@
+pjm_reference:
+  ros__parameters:
+    scenario: circle

@@ -1,0 +1,3 @@
+pjm_sim:
+  ros__parameters:
+    substeps: 4.0

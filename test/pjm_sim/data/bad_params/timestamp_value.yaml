@@ -1,0 +1,3 @@
+pjm_sim:
+  ros__parameters:
+    frame_id: 2001-12-14

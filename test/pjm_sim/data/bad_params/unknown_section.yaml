@@ -1,0 +1,3 @@
+pjm_contoller:
+  ros__parameters:
+    mu: 1.0

@@ -1,0 +1,3 @@
+/**:
+  ros__parameters:
+    gian: 1.0
