@@ -87,11 +87,12 @@ def _shown(name: str) -> str:
 
 def limits_text() -> str:
     """The limits every parameter file and value obey, as one README paragraph."""
-    return (f'Every parameter file is a regular UTF-8 file of at most {MAX_FILE_BYTES // 1024} KiB, '
-            f'nested at most {MAX_DEPTH} deep, without anchors or aliases (`&`, `*`), duplicate keys '
-            f'or non-string keys; every string is at most {MAX_STRING} characters (paths '
-            f'{MAX_PATH}) without NUL, every array at most {MAX_ITEMS} entries, every integer within '
-            f'int64 and every float finite. Errors quote at most {MAX_QUOTE} characters of a value.')
+    return (f'Every parameter file `pjm run --params` reads is a regular UTF-8 file of at most '
+            f'{MAX_FILE_BYTES // 1024} KiB, nested at most {MAX_DEPTH} deep, without anchors or aliases '
+            f'(`&`, `*`), duplicate keys or non-string keys; every string is at most {MAX_STRING} '
+            f'characters (paths {MAX_PATH}) without NUL, every array at most {MAX_ITEMS} entries, every '
+            f'integer within int64 and every float finite (the nodes check the value limits too). Errors '
+            f'quote at most {MAX_QUOTE} characters of a value.')
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,50 @@
+"""`pjm_recorder.topics`: validated before anything runs, honoured by both engines of `pjm run`."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from pjm_control.errors import ParameterError
+from pjm_sim import report as report_module
+from pjm_sim.analysis import REQUIRED
+from pjm_sim.cli import main
+from pjm_sim.recording import read_bag
+from pjm_sim.run_config import RecorderParams
+
+SUBSET = ['/pjm/error', '/velocity_controller/commands', 'joint_states', '/ee_pose', '/pjm/reference', '/clock']
+
+
+def test_topics_are_interface_topics_given_once():
+    assert RecorderParams(topics=('pjm/error', '/clock')).topic_names() == ('/pjm/error', '/clock')
+    assert len(RecorderParams().topic_names()) == 11
+    with pytest.raises(ParameterError, match=r"^topics\[1\]: '/pjm/eror' is not an interface topic"):
+        RecorderParams(topics=('/pjm/error', '/pjm/eror'))
+    with pytest.raises(ParameterError, match=r'^topics\[1\]: /pjm/error is given twice'):
+        RecorderParams(topics=('/pjm/error', 'pjm/error'))
+
+
+@pytest.mark.parametrize('engine', ['core', 'ros'])
+def test_both_engines_record_only_the_listed_topics(tmp_path, monkeypatch, engine):
+    monkeypatch.setattr(report_module, 'write_figures', lambda data, out_dir: {})
+    params = tmp_path / 'p.yaml'
+    params.write_text(f'pjm_recorder:\n  ros__parameters:\n    topics: {SUBSET}\n')
+    out = tmp_path / 'run'
+    assert main(['run', 'regulation', '--engine', engine, '--duration', '0.2', '--params', str(params),
+                 '--out', str(out)]) == 0
+    bag = read_bag(out / 'bag')
+    assert set(bag.topics) == {'/' + t.lstrip('/') for t in SUBSET}
+    assert {len(s) for s in bag.topics.values()} == {21}
+    report = json.loads((out / 'report.json').read_text())
+    assert report['estimation_error_final'] is None and report['p_deviation_max'] is None
+    assert any('/pjm/jacobian' in note for note in report['notes'])
+
+
+def test_a_subset_without_what_the_report_needs_is_refused_first(tmp_path, capsys):
+    params = tmp_path / 'p.yaml'
+    params.write_text('pjm_recorder:\n  ros__parameters:\n    topics: [/pjm/error, /clock]\n')
+    out = tmp_path / 'run'
+    assert main(['run', 'regulation', '--engine', 'core', '--params', str(params), '--out', str(out)]) == 2
+    err = capsys.readouterr().err
+    assert 'pjm_recorder.topics: the report needs' in err and REQUIRED[1] in err and not out.exists()
