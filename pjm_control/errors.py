@@ -37,6 +37,7 @@ class TuningError(ParameterError):
         value: Offending value.
         bound: Human-readable bound, e.g. ``'<= 2.69'``.
         equation: Paper equation the bound comes from, e.g. ``'(24)'``.
+        warning: The text to log when ``allow_unsafe_tuning`` lets the run go on anyway.
     """
 
     def __init__(self, key: str, value: object, bound: str, equation: str, why: str = '') -> None:
@@ -46,6 +47,7 @@ class TuningError(ParameterError):
         text = f'value {value!r} violates {bound} (eq. {equation})'
         if why:
             text += f': {why}'
+        self.warning = f'{key}: {text}; running anyway because allow_unsafe_tuning is true'
         text += '; fix the value, or set allow_unsafe_tuning: true to run anyway (logs a warning)'
         super().__init__(key, text)
 

@@ -16,6 +16,9 @@ joints (base_x, base_y, base_yaw, arm_joint_1..5) with base_x prismatic along wo
 holonomic constraint reads a0 = diag(1, 1, 0). :func:`paper_literal_jacobian` keeps the printed
 matrix; under our convention it fails criterion (i), which the validator reports.
 
+Joints are numbered from 1 in messages, as omega_1..omega_n in the paper and the figures; parameter
+keys keep their 0-based list index (``init_b0[0]`` is joint 1).
+
 Eq. (10) itself is missing from the paper's text; from (5)-(9) it is
 ``[[a0 | b0], [a0 | c0], [a0 | d0]]`` row by row, i.e. ``[[1,0,0, 0..0], [0,1,0, 0..0],
 [0,0,0, d0]]`` in our order.
@@ -98,15 +101,15 @@ class InitSpec:
         if kind not in ('prismatic', 'revolute'):
             raise ParameterError(f'init_joint_types[{j}]', f'{kind!r}: use prismatic or revolute')
         if kind == 'revolute' and axis not in REVOLUTE_AXES:
-            raise ParameterError(f'init_joint_axes[{j}]', f'{axis!r} for revolute joint {j}: use z '
+            raise ParameterError(f'init_joint_axes[{j}]', f'{axis!r} for revolute joint {j + 1}: use z '
                                                           f'(it turns about the vertical) or any')
         if kind == 'prismatic' and axis not in PRISMATIC_AXES:
-            raise ParameterError(f'init_joint_axes[{j}]', f'{axis!r} for prismatic joint {j}: give the task '
+            raise ParameterError(f'init_joint_axes[{j}]', f'{axis!r} for prismatic joint {j + 1}: give the task '
                                                           f'axis it moves ({", ".join(PRISMATIC_AXES)})')
         for name in ('b0', 'c0', 'd0'):
             value = getattr(self, name)[j]
             if kind == 'prismatic' and value != 0.0:
-                raise ParameterError(f'init_{name}[{j}]', f'{value!r} for prismatic joint {j}: its column '
+                raise ParameterError(f'init_{name}[{j}]', f'{value!r} for prismatic joint {j + 1}: its column '
                                                           f'is its unit axis (eq. 6), set 0.0')
 
     @property
@@ -204,15 +207,20 @@ def _check_constraints(J: FloatArray, spec: InitSpec) -> Criterion:
     for j, (kind, axis) in enumerate(zip(spec.joint_types, spec.joint_axes)):
         col = J[:, j]
         if kind == 'prismatic' and not np.allclose(col, _unit(axis), rtol=0.0, atol=_EXACT):
-            problems.append(f'prismatic joint {j} moves task axis {axis}, so its column must be '
+            problems.append(f'prismatic joint {j + 1} moves task axis {axis}, so its column must be '
                             f'{_unit(axis).tolist()}, got {col.tolist()}')
         if kind == 'revolute' and axis == 'z' and abs(col[2]) > _EXACT:
-            problems.append(f'revolute joint {j} turns about the vertical axis and cannot change '
+            problems.append(f'revolute joint {j + 1} turns about the vertical axis and cannot change '
                             f'the height: its z entry should be 0, got {col[2]:g}')
     if problems:
         return Criterion('i', False, '; '.join(problems))
-    return Criterion('i', True, 'prismatic columns are their unit axes, vertical-axis joints '
-                                'leave z unchanged')
+    held = []
+    if 'prismatic' in spec.joint_types:
+        held.append('prismatic columns are their unit axes')
+    if any(kind == 'revolute' and axis == 'z' for kind, axis in zip(spec.joint_types, spec.joint_axes)):
+        held.append('vertical-axis joints leave z unchanged')
+    return Criterion('i', True, ', '.join(held) if held else
+                     'no prismatic or vertical-axis joint, so no kinematic constraint to check')
 
 
 def validate_initial_jacobian(J: FloatArray, spec: InitSpec) -> InitReport:
@@ -235,7 +243,7 @@ def validate_initial_jacobian(J: FloatArray, spec: InitSpec) -> InitReport:
     dom_c = Criterion('iii', not outside,
                       f'revolute entries inside D_i = [{lo:g}, {hi:g}]' if not outside else
                       f'entries outside D_i = [{lo:g}, {hi:g}]: '
-                      + ', '.join(f'J[{i},{j}]={v:g}' for i, j, v in outside))
+                      + ', '.join(f'{"xyz"[i]} entry of joint {j + 1} = {v:g}' for i, j, v in outside))
     bound = spec.jacobian_bound
     inside = max(abs(lo), abs(hi)) <= bound and float(np.max(np.abs(J), initial=0.0)) <= bound
     sub_c = Criterion('iv', inside, f'D_i and J_hat(0) inside D = {{|J_ij| <= {bound:g}}}' if inside

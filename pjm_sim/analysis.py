@@ -29,9 +29,11 @@ from pjm_control.param_spec import parse_ros_yaml
 from pjm_sim.recording import BagContents, TopicSeries, read_bag
 from pjm_sim.run_config import META_ENGINE, META_INIT, META_INTERRUPTED, META_PARAMS, META_WALL, RunConfig
 
-__all__ = ['AnalysisError', 'RunData', 'analyse', 'load_run', 'metrics']
+__all__ = ['NEVER', 'AnalysisError', 'RunData', 'analyse', 'load_run', 'metrics', 'reference_step_times', 'rms_window']
 
 FloatArray = NDArray[np.float64]
+NEVER = 'never settled'
+"""How every text renders an axis whose settling time is null in report.json."""
 REQUIRED = ('/pjm/error', '/velocity_controller/commands', '/joint_states', '/ee_pose', '/pjm/reference')
 
 
@@ -215,6 +217,13 @@ def estimation_series(data: RunData) -> tuple[FloatArray, FloatArray] | None:
     return eps, dev
 
 
+def rms_window(t: FloatArray, t_step: float) -> tuple[float, float]:
+    """The window of ``rms_error_m``: the second half of the time after the last reference step
+    (the second half of the run when the reference never jumps), in s."""
+    start = max(float(t_step), float(t[0]))
+    return 0.5 * (start + float(t[-1])), float(t[-1])
+
+
 def metrics(data: RunData, *, tolerance: float = 0.01) -> dict[str, Any]:
     """The report.json dictionary (SI units; see README for each key)."""
     cfg = data.config
@@ -228,8 +237,8 @@ def metrics(data: RunData, *, tolerance: float = 0.01) -> dict[str, Any]:
         scenario = 'unknown'
         t_step = reference_step_times(data)[-1]
     settle = [_settling(t, data.error[:, i], t_step, tolerance) for i in range(3)]
-    half = t >= 0.5 * (t[0] + t[-1])
-    rms = np.sqrt(np.mean(data.error[half] ** 2, axis=0))
+    window = t >= rms_window(t, t_step)[0]
+    rms = np.sqrt(np.mean(data.error[window] ** 2, axis=0))
     sat = cfg.controller.omega_sat
     est = estimation_series(data)
     wall = _float_or_none(data.metadata.get(META_WALL))

@@ -2,7 +2,7 @@
 
     pjm run {regulation,disturbance,circle} [--params FILE] [--out DIR] [--engine ros|core]
             [--init paper|paper_literal|zero|random|true] [--seed N] [--duration S] [--gui]
-    pjm report PATH [--out DIR]
+    pjm report PATH [--out DIR] [--tolerance M]
 """
 
 from __future__ import annotations
@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
+import os
 import signal
 import sys
 import threading
@@ -19,7 +20,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from pjm_control.errors import ControlError, ParameterError
-from pjm_sim.analysis import AnalysisError
+from pjm_sim.analysis import NEVER, AnalysisError
 from pjm_sim.engines import ENGINES, INIT_CHOICES, RunError, apply_init, metadata_for, preflight, run
 from pjm_sim.plant import SimulatorError
 from pjm_sim.recording import RecordingError
@@ -29,18 +30,29 @@ __all__ = ['main']
 
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
+TOLERANCE_HELP = ('settling tolerance in metres: an axis has settled once |e_i| stays within it '
+                  '(default 0.01)')
 
 
 class Progress:
-    """A one-line progress bar on a terminal; a few plain lines otherwise."""
+    """A one-line progress bar on a terminal; a few plain lines otherwise.
 
-    def __init__(self, stream: TextIO, label: str) -> None:
+    Once ``stop`` is set (Ctrl-C) it stops at the fraction last shown and says so once, so an
+    engine's final ``progress(1.0)`` does not claim a stopped run reached 100%.
+    """
+
+    def __init__(self, stream: TextIO, label: str, *, stop: threading.Event | None = None) -> None:
         self.stream = stream
         self.label = label
         self.tty = stream.isatty()
         self.last = -1
+        self.stop = stop
+        self.stopped = False
 
     def __call__(self, fraction: float) -> None:
+        if self.stop is not None and self.stop.is_set():
+            self._stopped()
+            return
         pct = int(100 * min(max(fraction, 0.0), 1.0))
         if self.tty:
             bar = '#' * (pct // 4) + '.' * (25 - pct // 4)
@@ -50,6 +62,14 @@ class Progress:
         elif pct // 25 > self.last // 25 or pct == 100 and self.last != 100:
             self.stream.write(f'{self.label}: {pct}%\n')
         self.last = pct
+        self.stream.flush()
+
+    def _stopped(self) -> None:
+        if self.stopped:
+            return
+        self.stopped = True
+        prefix = '\n' if self.tty and 0 <= self.last < 100 else ''
+        self.stream.write(f'{prefix}{self.label}: stopped at {max(self.last, 0)}%\n')
         self.stream.flush()
 
 
@@ -83,7 +103,7 @@ def _parser() -> argparse.ArgumentParser:
                      help='ROS 2 parameter YAML with pjm_sim / pjm_controller / pjm_reference / '
                           'pjm_recorder sections (defaults: the paper)')
     run.add_argument('--out', type=Path, metavar='DIR',
-                     help='output folder, must be new or empty (default: runs/<scenario>-<time>)')
+                     help='output folder, must be new or empty (default: runs/<scenario>-<date>-<time>-<engine>)')
     run.add_argument('--engine', choices=ENGINES, default='ros',
                      help='ros: the real node graph in one process; core: same objects, no ROS')
     run.add_argument('--init', choices=INIT_CHOICES, default='paper',
@@ -92,14 +112,13 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument('--seed', type=int, metavar='N', help='seed of the random J_hat(0)')
     run.add_argument('--duration', type=float, metavar='S', help='run length in seconds of sim time')
     run.add_argument('--gui', action='store_true', help='watch in the PyBullet GUI')
-    run.add_argument('--tolerance', type=float, default=0.01, metavar='M',
-                     help='settling tolerance in metres (default 0.01)')
+    run.add_argument('--tolerance', type=float, default=0.01, metavar='M', help=TOLERANCE_HELP)
     report = sub.add_parser('report', help='recompute the report of a run folder or a bag',
                             description='Recompute report.json, report.md and figures/ from a bag alone.')
     report.add_argument('path', type=Path, help='a run folder (with bag/) or a rosbag2 folder')
-    report.add_argument('--out', type=Path, metavar='DIR', help='where to write (default: the run folder, '
-                        'or <bag>-report beside a bare bag)')
-    report.add_argument('--tolerance', type=float, default=0.01, metavar='M')
+    report.add_argument('--out', type=Path, metavar='DIR', help='where to write, must be new or empty '
+                        '(default: the run folder, or <bag>-report beside a bare bag)')
+    report.add_argument('--tolerance', type=float, default=0.01, metavar='M', help=TOLERANCE_HELP)
     return parser
 
 
@@ -110,34 +129,57 @@ def _config(args: argparse.Namespace) -> RunConfig:
         config = RunConfig(config.sim, config.controller, config.scenario.replace(duration=float(args.duration)),
                            config.recorder)
     if args.gui:
+        _check_display()
         config = RunConfig(config.sim.replace(gui=True), config.controller, config.scenario, config.recorder)
     config = apply_init(config, args.init, seed=args.seed)
     for violation in config.controller.tuning_violations():  # only with allow_unsafe_tuning
-        print(f'pjm: warning: allow_unsafe_tuning: {violation}', file=sys.stderr)
+        print(f'pjm: warning: allow_unsafe_tuning: {violation.warning}', file=sys.stderr)
     return config
+
+
+def _check_display() -> None:
+    """On Linux the PyBullet GUI needs an X display, and without one it ends the process: refuse first."""
+    if not sys.platform.startswith('linux'):
+        return
+    display = os.environ.get('DISPLAY', '')
+    fix = 'run without --gui, or under a display (e.g. xvfb-run pjm run ...)'
+    if not display:
+        raise RunError(f'--gui: no display (DISPLAY is not set); {fix}')
+    host, _, number = display.rpartition(':')
+    number = number.split('.')[0]
+    if host in ('', 'unix') and number.isdigit() and not Path(f'/tmp/.X11-unix/X{number}').exists():
+        raise RunError(f'--gui: no X server on DISPLAY={display} (no /tmp/.X11-unix/X{number}); {fix}')
 
 
 def _out_dir(args: argparse.Namespace) -> Path:
     out = args.out or Path('runs') / f'{args.scenario}-{time.strftime("%Y%m%d-%H%M%S")}-{args.engine}'
+    _check_new_or_empty(out)
+    return out
+
+
+def _check_new_or_empty(out: Path) -> None:
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise RunError(f'--out {out}: exists and is not empty; choose a new folder')
-    return out
 
 
 def _summary(report: dict[str, Any], out: Path) -> str:
     s, f = report['settling_time_s'], report['final_abs_error_m']
 
     def fmt(v: float | None) -> str:
-        return 'never' if v is None else f'{v:.3g}'
+        return 'n/a' if v is None else f'{v:.3g}'
 
+    wall = report['wall_time_s']
     rows = [
         f"{report['scenario']} ({report['engine']} engine, init {report['init']}): "
-        f"{report['duration_s']:.1f} s of sim time in {fmt(report['wall_time_s'])} s wall",
-        '| axis | settling time [s] | final abs error [m] | RMS 2nd half [m] |',
+        f"{report['duration_s']:.1f} s of sim time "
+        + ('(wall time not recorded)' if wall is None else f'in {wall:.3g} s wall'),
+        '| axis | settling time [s] | final abs error [m] | RMS error [m] |',
         '|---|---|---|---|',
     ]
-    rows += [f"| {a} | {fmt(s[a])} | {f[a]:.3g} | {report['rms_error_m'][a]:.3g} |" for a in 'xyz']
-    rows += [f"max |omega| {max(report['max_abs_joint_velocity'].values()):.3g}, "
+    rows += [f"| {a} | {NEVER if s[a] is None else fmt(s[a])} | {f[a]:.3g} | {report['rms_error_m'][a]:.3g} |"
+             for a in 'xyz']
+    rows += ['RMS over the second half of the time after the last reference step (report.md gives the window)',
+             f"max |omega| {max(report['max_abs_joint_velocity'].values()):.3g}, "
              f"||epsilon|| final {fmt(report['estimation_error_final'])}, "
              f"max ||I - P_k|| {fmt(report['p_deviation_max'])}",
              f'report: {out / "report.md"}   figures: {out / "figures"}/']
@@ -158,8 +200,9 @@ def _run(args: argparse.Namespace) -> int:
     (out / 'params.yaml').write_text(config.dump())
     bag = out / 'bag'
     metadata = metadata_for(config, engine=args.engine, init=args.init)
-    progress = Progress(sys.stderr, f'{args.scenario} ({args.engine})')
-    with sigint_sets(threading.Event()) as stop:
+    stop = threading.Event()
+    progress = Progress(sys.stderr, f'{args.scenario} ({args.engine})', stop=stop)
+    with sigint_sets(stop):
         result = run(args.engine, config, bag, metadata=metadata, progress=progress, stop=stop)
     from pjm_sim.report import write_report
     report = write_report(bag, out, tolerance=args.tolerance)
@@ -174,11 +217,14 @@ def _report(args: argparse.Namespace) -> int:
     _check_tolerance(args.tolerance)
     path: Path = args.path
     if (path / 'bag').is_dir():
-        bag, out = path / 'bag', args.out or path
+        bag, default = path / 'bag', path
     elif path.exists():
-        bag, out = path, args.out or path.with_name(path.name + '-report')
+        bag, default = path, path.with_name(path.name + '-report')
     else:
         raise RunError(f'{path}: no such run folder or bag')
+    out = args.out or default
+    if args.out is not None and out.resolve() != default.resolve():  # the default rewrites its own report
+        _check_new_or_empty(out)
     from pjm_sim.report import write_report
     report = write_report(bag, out, tolerance=args.tolerance)
     print(_summary(report, out))

@@ -1,33 +1,100 @@
-"""Figures of a run, analogues of the paper's Figs. 1, 3, 5-7, A1 and A2 (matplotlib, Agg)."""
+"""Figures of a run, analogues of the paper's Figs. 1, 3, 5-7, A1 and A2 (matplotlib, Agg).
+
+File names and titles name the run: the scenario picks the paper's figure (regulation Fig. 5,
+disturbance Fig. 6, circle Fig. 7) and every name ends in ``_<scenario>_<init>``, e.g.
+``fig6b_errors_disturbance_paper.png``. Each figure is built by a function returning the
+matplotlib figure (so tests can inspect it) and saved by :func:`write_figures`.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import re
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.axes import Axes
 
-from pjm_sim.analysis import RunData, estimation_series
+from pjm_sim.analysis import RunData, estimation_series, reference_step_times
 
-__all__ = ['FIGURES', 'write_figures']
+__all__ = [
+    'FIGURE_KINDS',
+    'FigureStatus',
+    'errors_figure',
+    'figure_names',
+    'path_3d_figure',
+    'path_xy_figure',
+    'scenario_figure_number',
+    'write_figures',
+]
 
 AXES = ('x', 'y', 'z')
-FIGURES = {
-    'fig1_estimation.png': 'Fig. 1: ||I - P_k|| and ||epsilon|| against time',
-    'fig3_memberships.png': 'Fig. 3: membership functions per axis',
-    'fig5a_position.png': 'Figs. 5-7 (a): end-effector position and reference per axis',
-    'fig5b_errors.png': 'Figs. 5-7 (b): control errors',
-    'fig5c_prismatic.png': 'Figs. 5-7 (c): prismatic velocities omega_1, omega_2',
-    'fig5d_revolute.png': 'Figs. 5-7 (d): revolute velocities omega_3..omega_n',
-    'path_xy.png': 'End-effector path in the x-y plane',
-    'path_3d.png': 'End-effector path in 3-D (Fig. 7e)',
-    'figA1_gains.png': 'Fig. A1: adaptive gains K_s',
-    'figA2_fren_input.png': 'Fig. A2: FREN input s(k)',
-}
+SCENARIO_FIGURE = {'regulation': '5', 'disturbance': '6', 'circle': '7'}
+FIGURE_KINDS = ('estimation', 'memberships', 'position', 'errors', 'prismatic', 'revolute', 'path_xy',
+                'path_3d', 'gains', 'fren_input')
+"""The figures of a run, in report order."""
+
+
+@dataclass(frozen=True)
+class FigureStatus:
+    """What became of one figure.
+
+    Attributes:
+        caption: What the figure shows and which paper figure it stands for.
+        written: The file exists.
+        note: Why it is missing, or a caveat about a written figure ('' when none).
+    """
+
+    caption: str
+    written: bool
+    note: str = ''
+
+
+def scenario_figure_number(scenario: str) -> str:
+    """The paper's figure of ``scenario``: '5', '6', '7', or '5-7' for a bag of unknown scenario."""
+    return SCENARIO_FIGURE.get(scenario, '5-7')
+
+
+def _slug(text: str) -> str:
+    return re.sub(r'[^A-Za-z0-9-]+', '-', text).strip('-') or 'unknown'
+
+
+def figure_names(scenario: str, init: str) -> dict[str, str]:
+    """Figure kind (:data:`FIGURE_KINDS`) -> file name for a run of ``scenario`` with ``init``."""
+    n = scenario_figure_number(scenario).replace('-', 'to')
+    stems = {'estimation': 'fig1_estimation', 'memberships': 'fig3_memberships',
+             'position': f'fig{n}a_position', 'errors': f'fig{n}b_errors', 'prismatic': f'fig{n}c_prismatic',
+             'revolute': f'fig{n}d_revolute', 'path_xy': 'path_xy',
+             'path_3d': 'fig7e_path_3d' if scenario == 'circle' else 'path_3d',
+             'gains': 'figA1_gains', 'fren_input': 'figA2_fren_input'}
+    suffix = f'_{_slug(scenario)}_{_slug(init)}.png'
+    return {kind: stems[kind] + suffix for kind in FIGURE_KINDS}
+
+
+def _captions(scenario: str) -> dict[str, str]:
+    n = scenario_figure_number(scenario)
+    return {
+        'estimation': 'Fig. 1: ||I - P_k|| and ||epsilon|| against time',
+        'memberships': 'Fig. 3: membership functions per axis',
+        'position': f'Fig. {n}a: end-effector position and reference per axis',
+        'errors': f'Fig. {n}b: control errors, tolerance band and settling instants',
+        'prismatic': f'Fig. {n}c: prismatic velocities omega_1, omega_2',
+        'revolute': f'Fig. {n}d: revolute velocities omega_3..omega_n',
+        'path_xy': 'End-effector path in the x-y plane, start and goal(s)',
+        'path_3d': 'Fig. 7e: end-effector path in 3-D' if scenario == 'circle' else 'End-effector path in 3-D',
+        'gains': 'Fig. A1: adaptive gains K_s',
+        'fren_input': 'Fig. A2: FREN input s(k)',
+    }
+
+
+def _tag(report: Mapping[str, Any]) -> str:
+    return f"{report['scenario']}, J_hat(0) {report['init']}"
 
 
 def _save(fig: plt.Figure, path: Path) -> None:
@@ -36,23 +103,47 @@ def _save(fig: plt.Figure, path: Path) -> None:
     plt.close(fig)
 
 
-def _per_axis(t: np.ndarray, series: np.ndarray, labels: str, title: str, ylabel: str, path: Path,
-              ref: np.ndarray | None = None, ref_label: str = 'reference') -> None:
+def _per_axis(t: np.ndarray, series: np.ndarray, labels: str, title: str, ylabel: str,
+              ref: np.ndarray | None = None, ref_label: str = 'reference',
+              decorate: Callable[[Axes, int], None] | None = None) -> plt.Figure:
     fig, axs = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
     for i, ax in enumerate(axs):
         ax.plot(t, series[:, i], label=f'{labels} {AXES[i]}')
         if ref is not None:
             ax.plot(t, ref[:, i], '--', label=f'{ref_label} {AXES[i]}')
+        if decorate is not None:
+            decorate(ax, i)
         ax.set_ylabel(f'{AXES[i]} [{ylabel}]')
         ax.grid(True, alpha=0.3)
         ax.legend(loc='best', fontsize=8)
     axs[-1].set_xlabel('time [s]')
     axs[0].set_title(title)
-    _save(fig, path)
+    return fig
+
+
+def errors_figure(data: RunData, report: Mapping[str, Any]) -> plt.Figure:
+    """Fig. 5-7 (b): e per axis with the +-tolerance band, the settling instants and the goal change."""
+    tol = report['settling_tolerance_m']
+    settle = report['settling_time_s']
+    t_step = report['reference_step_time_s']
+
+    def decorate(ax: Axes, i: int) -> None:
+        ax.axhspan(-tol, tol, color='tab:green', alpha=0.15, label=f'+-{tol:g} m tolerance')
+        if t_step and t_step > data.t[0]:
+            ax.axvline(t_step, color='tab:gray', linestyle='--', label=f'goal moved at {t_step:g} s')
+        s = settle[AXES[i]]
+        if s is None:
+            ax.text(0.99, 0.05, 'never settled', transform=ax.transAxes, ha='right', color='tab:red')
+        else:
+            ax.axvline(s, color='tab:red', linestyle=':', label=f'settled at {s:.2f} s')
+
+    n = scenario_figure_number(report['scenario'])
+    return _per_axis(data.t, data.error, 'e', f'Fig. {n}b analogue: control error e = chi - chi_d ({_tag(report)})',
+                     'm', decorate=decorate)
 
 
 def _velocities(t: np.ndarray, omega: np.ndarray, names: Sequence[str], idx: Sequence[int], title: str,
-                unit: str, path: Path) -> None:
+                unit: str) -> plt.Figure:
     fig, ax = plt.subplots(figsize=(8, 4))
     for j in idx:
         ax.plot(t, omega[:, j], label=f'omega_{j + 1} ({names[j]})')
@@ -61,82 +152,142 @@ def _velocities(t: np.ndarray, omega: np.ndarray, names: Sequence[str], idx: Seq
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(loc='best', fontsize=8)
-    _save(fig, path)
+    return fig
 
 
-def write_figures(data: RunData, out_dir: Path) -> dict[str, str]:
-    """Write every figure that the data allows into ``out_dir``.
+def _reference_pieces(data: RunData) -> list[tuple[float, np.ndarray]]:
+    """The reference split at its jumps: (start time, rows) per piece."""
+    starts = [int(np.searchsorted(data.t, s)) for s in reference_step_times(data)]
+    bounds = sorted(set(starts)) + [len(data.t)]
+    return [(float(data.t[a]), data.reference[a:b]) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
 
-    Returns:
-        Figure file name -> '' when written, or the reason it is missing.
-    """
-    out_dir.mkdir(parents=True, exist_ok=True)
-    status: dict[str, str] = {}
-    t = data.t
-    est = estimation_series(data)
-    if est is None:
-        status['fig1_estimation.png'] = 'needs /pjm/jacobian and /pjm/true_jacobian in the bag'
-    else:
-        fig, ax = plt.subplots(figsize=(8, 4))
-        ax.plot(t, est[1], label='||I - P_k||_2')
-        ax.plot(t, est[0], label='||epsilon(k)||_F = ||J* - J_hat||_F')
-        ax.set_xlabel('time [s]')
-        ax.set_ylabel('norm [-] / [m/rad]')
-        ax.set_title('Estimation quality (Fig. 1)')
-        ax.grid(True, alpha=0.3)
-        ax.legend()
-        _save(fig, out_dir / 'fig1_estimation.png')
-        status['fig1_estimation.png'] = ''
-    _memberships(data, out_dir / 'fig3_memberships.png')
-    status['fig3_memberships.png'] = '' if data.has_params else 'drawn with default parameters'
-    _per_axis(t, data.ee, 'chi', 'End-effector position', 'm', out_dir / 'fig5a_position.png',
-              ref=data.reference, ref_label='chi_d')
-    _per_axis(t, data.error, 'e', 'Control error e = chi - chi_d', 'm', out_dir / 'fig5b_errors.png')
-    n = data.omega.shape[1]
-    prismatic = [j for j, kind in enumerate(data.config.controller.init_joint_types[:n]) if kind == 'prismatic']
-    revolute = [j for j in range(n) if j not in prismatic]
-    if prismatic:
-        _velocities(t, data.omega, data.joint_names, prismatic, 'Prismatic joint velocities', 'm/s',
-                    out_dir / 'fig5c_prismatic.png')
-        status['fig5c_prismatic.png'] = ''
-    else:
-        status['fig5c_prismatic.png'] = 'the robot has no prismatic joints'
-    _velocities(t, data.omega, data.joint_names, revolute, 'Revolute joint velocities', 'rad/s',
-                out_dir / 'fig5d_revolute.png')
-    status.update({'fig5a_position.png': '', 'fig5b_errors.png': '', 'fig5d_revolute.png': ''})
+
+def _draw_path(ax: Axes, data: RunData, dims: int) -> None:
+    """End-effector path, its start and end, and the reference: goals as markers, motion as a line."""
+    def cols(rows: np.ndarray) -> list[np.ndarray]:
+        return [rows[..., i] for i in range(dims)]
+
+    ax.plot(*cols(data.ee), label='end effector')
+    ax.plot(*cols(data.ee[:1]), 'o', color='tab:green', label='start')
+    ax.plot(*cols(data.ee[-1:]), 's', color='tab:blue', markersize=5, label='end')
+    pieces = _reference_pieces(data)
+    goals = sum(1 for _, rows in pieces if np.ptp(rows, axis=0).max() <= 1e-9)
+    k = 0
+    for start, rows in pieces:
+        if np.ptp(rows, axis=0).max() <= 1e-9:
+            k += 1
+            label = 'goal' if goals == 1 else f'goal {k} (from {start:g} s)'
+            ax.plot(*cols(rows[:1]), 'X', markersize=10, color=f'C{2 + k}', label=label)
+        else:
+            ax.plot(*cols(rows), '--', color='tab:orange', label='reference')
+
+
+def path_xy_figure(data: RunData, report: Mapping[str, Any]) -> plt.Figure:
+    """The end-effector path in the x-y plane with start, end and goal markers."""
     fig, ax = plt.subplots(figsize=(6, 6))
-    ax.plot(data.ee[:, 0], data.ee[:, 1], label='end effector')
-    ax.plot(data.reference[:, 0], data.reference[:, 1], '--', label='reference')
-    ax.plot(data.ee[0, 0], data.ee[0, 1], 'o', label='start')
+    _draw_path(ax, data, 2)
     ax.set_xlabel('x [m]')
     ax.set_ylabel('y [m]')
-    ax.set_title('End-effector path, x-y plane')
+    ax.set_title(f'End-effector path, x-y plane ({_tag(report)})')
     ax.axis('equal')
     ax.grid(True, alpha=0.3)
     ax.legend()
-    _save(fig, out_dir / 'path_xy.png')
+    return fig
+
+
+def path_3d_figure(data: RunData, report: Mapping[str, Any]) -> plt.Figure:
+    """The end-effector path in 3-D, equal aspect (a metre is a metre on every axis)."""
     fig = plt.figure(figsize=(7, 6))
     ax3 = fig.add_subplot(projection='3d')
-    ax3.plot(data.ee[:, 0], data.ee[:, 1], data.ee[:, 2], label='end effector')
-    ax3.plot(data.reference[:, 0], data.reference[:, 1], data.reference[:, 2], '--', label='reference')
+    _draw_path(ax3, data, 3)
+    points = np.vstack([data.ee, data.reference])
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    half = max(float((hi - lo).max()) / 2.0, 1e-3) * 1.05
+    for centre, set_lim in zip((lo + hi) / 2.0, (ax3.set_xlim, ax3.set_ylim, ax3.set_zlim)):
+        set_lim(centre - half, centre + half)
+    ax3.set_box_aspect((1.0, 1.0, 1.0))
     ax3.set_xlabel('x [m]')
     ax3.set_ylabel('y [m]')
     ax3.set_zlabel('z [m]')
-    ax3.set_title('End-effector path, 3-D')
+    fig_no = ' (Fig. 7e)' if report['scenario'] == 'circle' else ''
+    ax3.set_title(f'End-effector path, 3-D{fig_no} ({_tag(report)})')
     ax3.legend()
-    _save(fig, out_dir / 'path_3d.png')
-    status.update({'path_xy.png': '', 'path_3d.png': ''})
-    for name, values, title, unit in (('figA1_gains.png', data.gains, 'Adaptive gains K_s (Fig. A1)', '1/s'),
-                                      ('figA2_fren_input.png', data.fren_input, 'FREN input s(k) (Fig. A2)', 'm')):
-        if np.all(np.isnan(values)):
-            status[name] = 'the bag has no ' + ('/pjm/gains' if 'gains' in name else '/pjm/fren_input')
+    return fig
+
+
+def _estimation_figure(t: np.ndarray, est: tuple[np.ndarray, np.ndarray], report: Mapping[str, Any]) -> plt.Figure:
+    fig, ax = plt.subplots(figsize=(8, 4))
+    ax.plot(t, est[1], label='||I - P_k||_2')
+    ax.plot(t, est[0], label='||epsilon(k)||_F = ||J* - J_hat||_F')
+    ax.set_xlabel('time [s]')
+    ax.set_ylabel('norm [-] / [m/rad]')
+    ax.set_title(f'Fig. 1 analogue: estimation quality ({_tag(report)})')
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    return fig
+
+
+def write_figures(data: RunData, report: Mapping[str, Any], out_dir: Path) -> dict[str, FigureStatus]:
+    """Write every figure that the data allows into ``out_dir``.
+
+    Args:
+        data: The aligned run.
+        report: Its report dictionary (scenario, init, tolerance and settling times are drawn).
+        out_dir: Folder to write into (created).
+
+    Returns:
+        File name -> :class:`FigureStatus`, in :data:`FIGURE_KINDS` order.
+    """
+    out_dir.mkdir(parents=True, exist_ok=True)
+    names = figure_names(report['scenario'], report['init'])
+    captions = _captions(report['scenario'])
+    builders = _builders(data, report)
+    status: dict[str, FigureStatus] = {}
+    for kind in FIGURE_KINDS:
+        result = builders[kind]()
+        if isinstance(result, str):
+            status[names[kind]] = FigureStatus(captions[kind], False, result)
             continue
-        _per_axis(t, values, 'K_s' if 'gains' in name else 's', title, unit, out_dir / name)
-        status[name] = ''
+        _save(result, out_dir / names[kind])
+        note = '' if kind != 'memberships' or data.has_params else 'drawn with default parameters'
+        status[names[kind]] = FigureStatus(captions[kind], True, note)
     return status
 
 
-def _memberships(data: RunData, path: Path) -> None:
+def _builders(data: RunData, report: Mapping[str, Any]) -> dict[str, Callable[[], plt.Figure | str]]:
+    """Figure kind -> a function giving the figure, or the reason it cannot be drawn."""
+    t, tag = data.t, _tag(report)
+    n = scenario_figure_number(report['scenario'])
+    est = estimation_series(data)
+    joints = data.omega.shape[1]
+    prismatic = [j for j, kind in enumerate(data.config.controller.init_joint_types[:joints]) if kind == 'prismatic']
+    revolute = [j for j in range(joints) if j not in prismatic]
+
+    def optional(values: np.ndarray, topic: str, label: str, title: str, unit: str) -> Callable[[], plt.Figure | str]:
+        if np.all(np.isnan(values)):
+            return lambda: f'the bag has no {topic}'
+        return lambda: _per_axis(t, values, label, f'{title} ({tag})', unit)
+
+    return {
+        'estimation': (lambda: _estimation_figure(t, est, report)) if est is not None else
+        (lambda: 'needs /pjm/jacobian and /pjm/true_jacobian in the bag'),
+        'memberships': lambda: _memberships(data, tag),
+        'position': lambda: _per_axis(t, data.ee, 'chi', f'Fig. {n}a analogue: end-effector position ({tag})',
+                                      'm', ref=data.reference, ref_label='chi_d'),
+        'errors': lambda: errors_figure(data, report),
+        'prismatic': (lambda: _velocities(t, data.omega, data.joint_names, prismatic,
+                                          f'Fig. {n}c analogue: prismatic joint velocities ({tag})', 'm/s'))
+        if prismatic else (lambda: 'the robot has no prismatic joints'),
+        'revolute': lambda: _velocities(t, data.omega, data.joint_names, revolute,
+                                        f'Fig. {n}d analogue: revolute joint velocities ({tag})', 'rad/s'),
+        'path_xy': lambda: path_xy_figure(data, report),
+        'path_3d': lambda: path_3d_figure(data, report),
+        'gains': optional(data.gains, '/pjm/gains', 'K_s', 'Fig. A1 analogue: adaptive gains K_s', '1/s'),
+        'fren_input': optional(data.fren_input, '/pjm/fren_input', 's', 'Fig. A2 analogue: FREN input s(k)', 'm'),
+    }
+
+
+def _memberships(data: RunData, tag: str) -> plt.Figure:
     frens = data.config.controller.frens()
     fig, axs = plt.subplots(3, 1, figsize=(8, 7))
     for i, (ax, fren) in enumerate(zip(axs, frens)):
@@ -149,5 +300,5 @@ def _memberships(data: RunData, path: Path) -> None:
         ax.set_xlabel(f's_{AXES[i]} [m]')
         ax.grid(True, alpha=0.3)
         ax.legend(loc='center right', fontsize=7)
-    axs[0].set_title(f'Membership functions ({data.config.controller.fren_shape})')
-    _save(fig, path)
+    axs[0].set_title(f'Fig. 3 analogue: membership functions, {data.config.controller.fren_shape} ({tag})')
+    return fig

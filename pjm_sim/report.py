@@ -1,25 +1,54 @@
-"""report.json, report.md and figures of a run, from its bag."""
+"""report.json, report.md and figures of a run, from its bag.
+
+report.md sets each result beside what the paper reports for the same scenario: regulation
+Fig. 5, disturbance Fig. 6, circle Fig. 7 (:data:`PAPER`); Fig. 1 and eq. (11) are the paper's one
+estimation run and hold for every scenario. An axis that never settles is ``null`` in report.json
+and ``never settled`` in every text (:data:`NEVER`).
+"""
 
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from pjm_control.controller import PJMController
 from pjm_control.errors import ControlError
-from pjm_sim.analysis import RunData, analyse
-from pjm_sim.figures import FIGURES, write_figures
+from pjm_sim.analysis import NEVER, RunData, analyse, rms_window
+from pjm_sim.figures import FigureStatus, scenario_figure_number, write_figures
 
-__all__ = ['PAPER', 'markdown', 'write_report']
+__all__ = ['NEVER', 'PAPER', 'PAPER_ESTIMATION', 'fmt_seconds', 'fmt_settling', 'markdown', 'write_report']
 
-PAPER = {
-    'settling': 'z first at about 6 s, x at 10 s, y at 13 s (Fig. 5b)',
-    'omega': '0.6 (saturation reached, Fig. 5c-d)',
-    'epsilon': 'settles near 0.143-0.16 (Fig. 1, eq. 41)',
-    'p_dev': 'within [0, 1.85] (eq. 11)',
-    'disturbance': 're-converges within about 5 s (goal moved at 15 s, converged by 20 s)',
+PAPER: dict[str, dict[str, str]] = {
+    'regulation': {
+        'settling': 'z first at about 6 s, x at 10 s, y at 13 s (Fig. 5b)',
+        'final': 'converged (Fig. 5b)',
+        'rms': '-',
+        'omega': '0.6 m/s and +-0.6 rad/s: saturation reached (Fig. 5c-d)',
+    },
+    'disturbance': {
+        'settling': 'the errors converge again by 20 s (Fig. 6b)',
+        'after': 'about 5 s: goal moved at 15 s, converged again by 20 s (Fig. 6b)',
+        'final': 'converged again (Fig. 6b)',
+        'rms': '-',
+        'omega': '0.6 m/s prismatic and +-0.6 rad/s revolute during the disturbance (Fig. 6c-d)',
+    },
+    'circle': {
+        'settling': 'no settling time given: x and y follow the circle, z stays constant (Fig. 7a)',
+        'final': 'tracking error plotted, not quantified (Fig. 7b)',
+        'rms': 'tracking error plotted, not quantified (Fig. 7b)',
+        'omega': 'prismatic joints follow the periodic motion (Fig. 7c)',
+        'revolute': 'revolute velocities remain close to zero to keep the arm posture (Fig. 7d)',
+    },
 }
+"""What the paper reports per scenario, keyed by row."""
+
+PAPER_ESTIMATION = {
+    'epsilon': 'settles near 0.143-0.16 (Fig. 1, eq. 41)',
+    'p_dev': 'within [0, 1.85] (eq. 11, Fig. 1)',
+}
+"""The paper's one estimation run (Fig. 1), quoted for every scenario."""
 
 
 def _fmt(v: Any, unit: str = '') -> str:
@@ -30,18 +59,74 @@ def _fmt(v: Any, unit: str = '') -> str:
     return f'{v}{unit}'
 
 
-def markdown(report: dict[str, Any], data: RunData, figures: dict[str, str]) -> str:
+def fmt_settling(v: float | None) -> str:
+    """A settling time in s, or :data:`NEVER`."""
+    return NEVER if v is None else f'{v:.3g} s'
+
+
+def fmt_seconds(v: float | None) -> str:
+    """A time such as a sample time in s, without float noise (0.009999999999999787 -> 0.01 s)."""
+    return 'n/a' if v is None else f'{v:.6g} s'
+
+
+def _paper(report: Mapping[str, Any]) -> dict[str, str]:
+    return PAPER.get(report['scenario'], {'settling': '-', 'final': '-', 'rms': '-', 'omega': '-'})
+
+
+def _rms_window_text(report: Mapping[str, Any], data: RunData) -> str:
+    start, end = rms_window(data.t, report['reference_step_time_s'])
+    after = report['reference_step_time_s'] > data.t[0]
+    what = 'second half of the time after the goal moved' if after else 'second half of the run'
+    return f'RMS error over t in [{start:.4g}, {end:.4g}] s, the {what}'
+
+
+def _result_rows(report: Mapping[str, Any], data: RunData) -> list[str]:
+    s, after, paper = report['settling_time_s'], report['settling_time_after_step_s'], _paper(report)
+    omega = report['max_abs_joint_velocity']
+    step = report['reference_step_time_s']
+    since = f', sim time, after the reference step at {step:g} s' if step > data.t[0] else ''
+    rows = [
+        f"| settling time to {report['settling_tolerance_m']:g} m (x, y, z{since}) | "
+        + ', '.join(fmt_settling(s[a]) for a in 'xyz') + f" | {paper['settling']} |",
+    ]
+    if report['scenario'] == 'disturbance':
+        rows.append(f"| re-convergence after the goal moved at {report['reference_step_time_s']:g} s (x, y, z) | "
+                    + ', '.join(fmt_settling(after[a]) for a in 'xyz') + f" | {paper['after']} |")
+    rows += [
+        '| final abs error (x, y, z) | ' + ', '.join(_fmt(report['final_abs_error_m'][a], ' m') for a in 'xyz')
+        + f" | {paper['final']} |",
+        f'| {_rms_window_text(report, data)} (x, y, z) | '
+        + ', '.join(_fmt(report['rms_error_m'][a], ' m') for a in 'xyz') + f" | {paper['rms']} |",
+        f'| max abs joint velocity | {_fmt(max(omega.values()))} | {paper["omega"]} |',
+    ]
+    if 'revolute' in paper:
+        revolute = [name for name, kind in zip(data.joint_names, data.config.controller.init_joint_types)
+                    if kind == 'revolute' and name in omega]
+        if revolute:
+            rows.append(f"| max abs revolute velocity ({', '.join(revolute)}) | "
+                        f"{_fmt(max(omega[n] for n in revolute), ' rad/s')} | {paper['revolute']} |")
+    rows += [
+        f"| share of steps with a saturated joint | {_fmt(report['saturated_fraction'])} | - |",
+        f"| ‖epsilon‖_F final / max | {_fmt(report['estimation_error_final'])} / "
+        f"{_fmt(report['estimation_error_max'])} | {PAPER_ESTIMATION['epsilon']} |",
+        f"| max ‖I - P_k‖_2 | {_fmt(report['p_deviation_max'])} | {PAPER_ESTIMATION['p_dev']} |",
+        f"| wall time, real-time factor | {_fmt(report['wall_time_s'], ' s')}, "
+        f"{_fmt(report['real_time_factor'])} | - |",
+    ]
+    return rows
+
+
+def markdown(report: dict[str, Any], data: RunData, figures: Mapping[str, FigureStatus]) -> str:
     """The human-readable report."""
     c = data.config.controller
-    s = report['settling_time_s']
-    after = report['settling_time_after_step_s']
+    n = scenario_figure_number(report['scenario'])
     lines = [
         f"# pjm run: {report['scenario']} ({report['engine']} engine, init {report['init']})",
         '',
         '## Parameters',
         '',
         '| parameter | value |', '|---|---|',
-        f"| Ts | {report['sample_time_s']} s |",
+        f"| Ts | {fmt_seconds(report['sample_time_s'])} |",
         f'| eta | {list(c.eta)} |', f'| mu | {c.mu} |', f'| xi | {c.xi} |',
         f'| C1, C2 | {c.c1}, {c.c2} |',
         f'| beta_x, beta_y, beta_z (NL..PL) | {list(c.beta_x)}, {list(c.beta_y)}, {list(c.beta_z)} |',
@@ -53,27 +138,10 @@ def markdown(report: dict[str, Any], data: RunData, figures: dict[str, str]) -> 
         '',
         *_init_lines(data),
         '',
-        '## Results beside the paper',
+        f'## Results beside the paper (Fig. {n})',
         '',
         '| quantity | this run | paper |', '|---|---|---|',
-        f"| settling time to {report['settling_tolerance_m']} m (x, y, z) | "
-        f"{_fmt(s['x'], ' s')}, {_fmt(s['y'], ' s')}, {_fmt(s['z'], ' s')} | {PAPER['settling']} |",
-        '| final abs error (x, y, z) | ' + ', '.join(_fmt(report['final_abs_error_m'][a], ' m') for a in 'xyz')
-        + ' | converged |',
-        '| RMS error, second half (x, y, z) | ' + ', '.join(_fmt(report['rms_error_m'][a], ' m') for a in 'xyz')
-        + ' | - |',
-        f"| max abs joint velocity | {_fmt(max(report['max_abs_joint_velocity'].values()))} | {PAPER['omega']} |",
-        f"| share of steps with a saturated joint | {_fmt(report['saturated_fraction'])} | - |",
-        f"| ‖epsilon‖_F final / max | {_fmt(report['estimation_error_final'])} / "
-        f"{_fmt(report['estimation_error_max'])} | {PAPER['epsilon']} |",
-        f"| max ‖I - P_k‖_2 | {_fmt(report['p_deviation_max'])} | {PAPER['p_dev']} |",
-    ]
-    if report['scenario'] == 'disturbance':
-        lines.append(f"| re-convergence after the goal moved at {report['reference_step_time_s']} s (x, y, z) | "
-                     + ', '.join(_fmt(after[a], ' s') for a in 'xyz') + f" | {PAPER['disturbance']} |")
-    lines += [
-        f"| wall time, real-time factor | {_fmt(report['wall_time_s'], ' s')}, "
-        f"{_fmt(report['real_time_factor'])} | - |",
+        *_result_rows(report, data),
         '',
         'Exact equality is not expected: the paper gives neither the sample time, nor the goals, the',
         'circle or the membership breakpoints, and its plant is not this PyBullet model. The choices',
@@ -82,12 +150,11 @@ def markdown(report: dict[str, Any], data: RunData, figures: dict[str, str]) -> 
         '## Figures',
         '',
     ]
-    for name, caption in FIGURES.items():
-        why = figures.get(name)
-        if why == '':
-            lines.append(f'- [{caption}](figures/{name})')
+    for name, fig in figures.items():
+        if fig.written:
+            lines.append(f'- [{fig.caption}](figures/{name})' + (f' ({fig.note})' if fig.note else ''))
         else:
-            lines.append(f'- {caption}: MISSING ({why or "not produced"})')
+            lines.append(f'- {fig.caption}: not drawn ({fig.note})')
     if report['notes']:
         lines += ['', '## Notes', ''] + [f'- {n}' for n in report['notes']]
     if report.get('interrupted'):
@@ -106,7 +173,7 @@ def _init_lines(data: RunData) -> list[str]:
 def write_report(bag: Path, out_dir: Path, *, tolerance: float = 0.01) -> dict[str, Any]:
     """Compute and write report.json, report.md and figures/ for ``bag`` into ``out_dir``."""
     data, report = analyse(bag, tolerance=tolerance)
-    figures = write_figures(data, out_dir / 'figures')
+    figures = write_figures(data, report, out_dir / 'figures')
     (out_dir / 'report.json').write_text(json.dumps(report, indent=2) + '\n')
     (out_dir / 'report.md').write_text(markdown(report, data, figures))
     return report

@@ -308,7 +308,7 @@ class ControllerNode(LifecycleNode):
     def _warn_tuning(self, params: ControllerParams) -> None:
         if params.allow_unsafe_tuning:
             for violation in params.tuning_violations():
-                self.get_logger().warn(f'allow_unsafe_tuning: {violation}')
+                self.get_logger().warn(f'allow_unsafe_tuning: {violation.warning}')
 
 
 def main(args: list[str] | None = None) -> int:

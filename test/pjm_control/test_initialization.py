@@ -38,7 +38,7 @@ def test_literal_matrix_matches_swapped_joint_order_and_fails_ours():
     literal = paper_literal_jacobian()
     report = validate_initial_jacobian(literal, spec)
     assert not report.criteria[0].holds
-    assert 'prismatic joint 0 moves task axis x' in report.criteria[0].reason
+    assert 'prismatic joint 1 moves task axis x' in report.criteria[0].reason
     swapped = InitSpec(spec.joint_types, ('y', 'x') + spec.joint_axes[2:], spec.b0, spec.c0, spec.d0)
     np.testing.assert_array_equal(build_initial_jacobian(swapped), literal)
 
@@ -48,7 +48,7 @@ def test_paper_values_are_full_rank_and_in_domain():
     assert report.rank == 3
     assert [c.holds for c in report.criteria[1:]] == [True, True, True]
     # The paper's d0 gives arm_joint_1 (vertical axis) a z entry: (i) says so.
-    assert not report.criteria[0].holds and 'revolute joint 3' in report.criteria[0].reason
+    assert not report.criteria[0].holds and 'revolute joint 4' in report.criteria[0].reason
 
 
 def test_rank_deficient_refused_with_reason():
@@ -78,7 +78,7 @@ def test_domain_criteria():
     J = build_initial_jacobian(spec)
     J[2, 4] = 0.5
     report = validate_initial_jacobian(J, spec)
-    assert not report.criteria[2].holds and 'J[2,4]=0.5' in report.criteria[2].reason
+    assert not report.criteria[2].holds and 'z entry of joint 5 = 0.5' in report.criteria[2].reason
     wide = InitSpec(spec.joint_types, spec.joint_axes, spec.b0, spec.c0, spec.d0, (-3.0, 3.0), 2.0)
     assert not validate_initial_jacobian(build_initial_jacobian(wide), wide).criteria[3].holds
 
@@ -93,6 +93,16 @@ def test_generic_robot_all_revolute():
                     (0.0,) + (0.04, -0.03, 0.02, 0.01, -0.02, 0.03))
     J, report = initial_jacobian('paper', spec)
     assert J.shape == (3, 7) and report.all_hold
+    assert 'prismatic' not in report.criteria[0].reason
+    assert report.criteria[0].reason == 'vertical-axis joints leave z unchanged'
+    free = dataclasses.replace(spec, joint_axes=('any',) * 7, d0=(0.03,) + spec.d0[1:])
+    assert 'no prismatic or vertical-axis joint' in initial_jacobian('paper', free)[1].criteria[0].reason
+
+
+def test_messages_number_joints_from_one_and_keep_the_key_index():
+    with pytest.raises(ParameterError) as info:
+        dataclasses.replace(youbot_init_spec(), b0=(0.5,) + (0.0,) * 7)
+    assert info.value.key == 'init_b0[0]' and 'for prismatic joint 1:' in str(info.value)
 
 
 @pytest.mark.parametrize('changes, key', [

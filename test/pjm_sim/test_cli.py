@@ -19,8 +19,9 @@ PJM = [sys.executable, '-m', 'pjm_sim.cli']
 def test_run_writes_everything_and_report_reproduces_it(tmp_path, capsys):
     out = tmp_path / 'run'
     assert main(['run', 'regulation', '--engine', 'core', '--duration', '5.0', '--out', str(out)]) == 0
-    for name in ('params.yaml', 'report.json', 'report.md', 'bag/metadata.yaml', 'figures/fig1_estimation.png',
-                 'figures/fig3_memberships.png', 'figures/figA2_fren_input.png', 'figures/path_3d.png'):
+    for name in ('params.yaml', 'report.json', 'report.md', 'bag/metadata.yaml',
+                 'figures/fig1_estimation_regulation_paper.png', 'figures/fig3_memberships_regulation_paper.png',
+                 'figures/figA2_fren_input_regulation_paper.png', 'figures/path_3d_regulation_paper.png'):
         assert (out / name).exists(), name
     assert 'settling time' in capsys.readouterr().out
     first = (out / 'report.json').read_text()
@@ -100,7 +101,7 @@ def test_ctrl_c_closes_the_bag_and_still_reports(tmp_path, engine):
     assert proc.returncode == 130, stderr
     report = json.loads((out / 'report.json').read_text())
     assert report['interrupted'] and 0 < report['duration_s'] < 600.0
-    assert (out / 'bag' / 'metadata.yaml').exists() and (out / 'figures' / 'fig5b_errors.png').exists()
+    assert (out / 'bag' / 'metadata.yaml').exists() and (out / 'figures' / 'fig7b_errors_circle_paper.png').exists()
     assert 'interrupted' in stderr
 
 
@@ -132,7 +133,9 @@ def test_unsafe_tuning_override_runs_with_a_warning(tmp_path, capsys):
     out = tmp_path / 'run'
     assert main(['run', 'regulation', '--engine', 'core', '--duration', '1.0', '--params', str(params),
                  '--out', str(out)]) == 0
-    assert 'warning: allow_unsafe_tuning: eta[0]: value 3.0 violates' in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert 'warning: allow_unsafe_tuning: eta[0]: value 3.0 violates' in err
+    assert 'running anyway because allow_unsafe_tuning is true' in err and 'set allow_unsafe_tuning' not in err
     assert '(ii) holds: rank 3 of 3' in (out / 'report.md').read_text()
 
 
