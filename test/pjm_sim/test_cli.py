@@ -2,15 +2,19 @@
 
 from __future__ import annotations
 
+import io
 import json
+import os
+import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
 
-from pjm_sim.cli import main
+from pjm_sim.cli import Progress, main
 from pjm_sim.run_config import RunConfig
 
 PJM = [sys.executable, '-m', 'pjm_sim.cli']
@@ -102,7 +106,7 @@ def test_ctrl_c_closes_the_bag_and_still_reports(tmp_path, engine):
     report = json.loads((out / 'report.json').read_text())
     assert report['interrupted'] and 0 < report['duration_s'] < 600.0
     assert (out / 'bag' / 'metadata.yaml').exists() and (out / 'figures' / 'fig7b_errors_circle_paper.png').exists()
-    assert 'interrupted' in stderr
+    assert 'interrupted' in stderr and '100%' not in stderr and 'stopped at' in stderr
 
 
 def test_help_on_every_subcommand():
@@ -155,3 +159,58 @@ def test_bad_input_is_one_line_on_stderr_and_writes_nothing(tmp_path, text):
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith('pjm: error: '), res.stderr
     assert res.stdout == '' and not out.exists()
+
+
+def test_report_out_must_be_new_or_empty(tmp_path, capsys):
+    run_dir = tmp_path / 'run'
+    assert main(['run', 'regulation', '--engine', 'core', '--duration', '0.3', '--out', str(run_dir)]) == 0
+    busy = tmp_path / 'busy'
+    busy.mkdir()
+    (busy / 'keep.txt').write_text('mine')
+    capsys.readouterr()
+    assert main(['report', str(run_dir), '--out', str(busy)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith('pjm: error: --out') and 'not empty' in err[0]
+    assert sorted(p.name for p in busy.iterdir()) == ['keep.txt']
+    assert main(['report', str(run_dir), '--out', str(run_dir)]) == 0  # its own default folder
+
+
+@pytest.mark.parametrize('display', [None, ':987'])
+def test_gui_without_a_display_is_one_error_line_and_leaves_nothing(tmp_path, display):
+    env = {k: v for k, v in os.environ.items() if k != 'DISPLAY'}
+    if display is not None:
+        env['DISPLAY'] = display
+    out = tmp_path / 'run'
+    res = subprocess.run([*PJM, 'run', 'regulation', '--engine', 'core', '--gui', '--duration', '0.3',
+                          '--out', str(out)], capture_output=True, text=True, timeout=120, env=env)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('pjm: error: --gui'), res.stderr
+    assert res.stdout == '' and not out.exists()
+
+
+def test_help_names_the_default_folder_and_the_tolerance(tmp_path, monkeypatch):
+    env = dict(os.environ, COLUMNS='400')
+    run_help = subprocess.run([*PJM, 'run', '--help'], capture_output=True, text=True, timeout=60, env=env).stdout
+    report_help = subprocess.run([*PJM, 'report', '--help'], capture_output=True, text=True, timeout=60,
+                                 env=env).stdout
+    assert 'runs/<scenario>-<date>-<time>-<engine>' in run_help
+    tolerance = [line for line in report_help.splitlines() if '--tolerance' in line]
+    assert tolerance and 'settling tolerance in metres' in tolerance[-1]
+    monkeypatch.chdir(tmp_path)
+    assert main(['run', 'regulation', '--engine', 'core', '--duration', '0.2']) == 0
+    made = [p.name for p in (tmp_path / 'runs').iterdir()]
+    assert len(made) == 1 and re.fullmatch(r'regulation-\d{8}-\d{6}-core', made[0]), made
+
+
+def test_progress_stops_where_the_run_stopped():
+    stop = threading.Event()
+    stream = io.StringIO()
+    progress = Progress(stream, 'circle (core)', stop=stop)
+    progress(0.0)
+    progress(0.5)
+    stop.set()
+    progress(1.0)  # what an engine reports after it ended
+    progress(1.0)
+    text = stream.getvalue()
+    assert '100%' not in text and text.count('stopped at 50%') == 1, text
