@@ -127,3 +127,11 @@ def test_wrong_joint_names_refused_before_the_bag_exists(tmp_path):
     with pytest.raises(RunError, match='joint_names'):
         run_core(RunConfig(iiwa, config.controller, config.scenario, config.recorder), tmp_path / 'bag')
     assert not (tmp_path / 'bag').exists()
+
+
+def test_paper_literal_init_converges_and_only_its_p_deviation_differs(tmp_path):
+    """README, Results: eq. (6) as printed fails criterion (i) yet converges; max ||I - P_k|| is 4.24."""
+    _, _, literal = run(tmp_path, 'regulation', init='paper_literal', duration=10.0)
+    assert all(literal['settling_time_s'][a] is not None for a in 'xyz')
+    assert max(literal['final_abs_error_m'].values()) < 2e-3  # still shrinking at 10 s
+    assert literal['p_deviation_max'] == pytest.approx(4.239, abs=1e-3)
