@@ -27,7 +27,7 @@ def test_topics_are_interface_topics_given_once():
 
 @pytest.mark.parametrize('engine', ['core', 'ros'])
 def test_both_engines_record_only_the_listed_topics(tmp_path, monkeypatch, engine):
-    monkeypatch.setattr(report_module, 'write_figures', lambda data, out_dir: {})
+    monkeypatch.setattr(report_module, 'write_figures', lambda *args, **kwargs: {})
     params = tmp_path / 'p.yaml'
     params.write_text(f'pjm_recorder:\n  ros__parameters:\n    topics: {SUBSET}\n')
     out = tmp_path / 'run'

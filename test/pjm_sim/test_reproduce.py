@@ -21,7 +21,7 @@ VOLATILE = ('wall_time_s', 'real_time_factor')
 @pytest.fixture
 def no_figures(monkeypatch: pytest.MonkeyPatch) -> None:
     """report.json does not depend on the figures; skipping them keeps 30 runs short."""
-    monkeypatch.setattr(report_module, 'write_figures', lambda data, out_dir: {})
+    monkeypatch.setattr(report_module, 'write_figures', lambda *args, **kwargs: {})
 
 
 def _report(out: Path) -> dict[str, object]:
