@@ -26,7 +26,7 @@ from pjm_control.errors import ParameterError
 from pjm_control.estimator import p_deviation
 from pjm_control.law import damped_pinv
 from pjm_control.param_spec import parse_ros_yaml
-from pjm_sim.recording import BagContents, TopicSeries, read_bag
+from pjm_sim.recording import META_RECOVERED_FROM, BagContents, TopicSeries, read_bag
 from pjm_sim.run_config import META_ENGINE, META_INIT, META_INTERRUPTED, META_PARAMS, META_WALL, RunConfig
 
 __all__ = ['AnalysisError', 'RunData', 'analyse', 'load_run', 'metrics']
@@ -160,6 +160,10 @@ def load_run(bag: BagContents | str | Path) -> RunData:
     gains = _keyed(contents['/pjm/gains'], 'xyz') if '/pjm/gains' in contents else {}
     fren = _keyed(contents['/pjm/fren_input'], 'xyz') if '/pjm/fren_input' in contents else {}
     stamps = [s for s in stamps if s in q and s in ee and s in ref]
+    if META_RECOVERED_FROM in contents.custom_metadata and stamps:
+        notes.append(f'recovered from the unclosed bag {contents.custom_metadata[META_RECOVERED_FROM]} (the run '
+                     f'was killed or crashed; that file is untouched): the run ends at {stamps[-1] / 1e9:g} s '
+                     f'of sim time')
     nan3 = np.full(3, np.nan)
 
     def stack(d: dict[int, np.ndarray] | None, default: np.ndarray | None = None) -> np.ndarray | None:
@@ -255,6 +259,8 @@ def metrics(data: RunData, *, tolerance: float = 0.01) -> dict[str, Any]:
         'settling_time_after_step_s': _axes([None if s is None else round(s - t_step, 9) for s in settle]),
         'steps': int(t.size),
         'interrupted': data.metadata.get(META_INTERRUPTED, 'false') == 'true',
+        'recovered': META_RECOVERED_FROM in data.metadata,
+        'recovered_until_s': float(t[-1]) if META_RECOVERED_FROM in data.metadata else None,
         'notes': list(data.notes),
     }
     return out

@@ -3,6 +3,9 @@
     pjm run {regulation,disturbance,circle} [--params FILE] [--out DIR] [--engine ros|core]
             [--init paper|paper_literal|zero|random|true] [--seed N] [--duration S] [--gui]
     pjm report PATH [--out DIR]
+
+``pjm report`` on a bag that was never closed (the run was killed) first rewrites its complete
+part beside it, as ``<bag>-recovered`` (README, "How a run can fail").
 """
 
 from __future__ import annotations
@@ -10,6 +13,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
+import os
 import signal
 import sys
 import threading
@@ -22,13 +26,15 @@ from pjm_control.errors import ControlError, ParameterError
 from pjm_sim.analysis import AnalysisError
 from pjm_sim.engines import ENGINES, INIT_CHOICES, RunError, apply_init, metadata_for, preflight, run
 from pjm_sim.plant import SimulatorError
-from pjm_sim.recording import RecordingError
+from pjm_sim.recording import OPEN_METADATA_FILE, RecordingError, recover_bag, recovered_path, unclosed_storage
 from pjm_sim.run_config import SCENARIOS, RunConfig
 
 __all__ = ['main']
 
 EXIT_USAGE = 2
-EXIT_INTERRUPTED = 130
+EXIT_INTERRUPTED = 128 + signal.SIGINT  # 130
+EXIT_TERMINATED = 128 + signal.SIGTERM  # 143
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 class Progress:
@@ -54,22 +60,30 @@ class Progress:
 
 
 @contextlib.contextmanager
-def sigint_sets(stop: threading.Event) -> Iterator[threading.Event]:
-    """Inside the block, the first Ctrl-C only sets ``stop`` (the engines end between steps, so no
-    KeyboardInterrupt lands mid-write); a second one interrupts as usual."""
+def stop_on_signals(stop: threading.Event) -> Iterator[list[int]]:
+    """Inside the block, the first SIGINT (Ctrl-C) or SIGTERM (``timeout``, ``docker stop``, systemd,
+    CI cancellation) only sets ``stop``: the engines end between steps, so nothing lands mid-write,
+    and the bag is closed and the report written. The signals received are appended to the yielded
+    list. A second one acts as usual (SIGINT: KeyboardInterrupt; SIGTERM: the process ends)."""
+    received: list[int] = []
     if threading.current_thread() is not threading.main_thread():
-        yield stop
+        yield received
         return
+    previous = {signum: signal.getsignal(signum) for signum in STOP_SIGNALS}
 
     def handler(signum: int, frame: object) -> None:
+        received.append(signum)
         stop.set()
-        signal.signal(signal.SIGINT, previous)
+        for other, action in previous.items():
+            signal.signal(other, action)
 
-    previous = signal.signal(signal.SIGINT, handler)
+    for signum in STOP_SIGNALS:
+        signal.signal(signum, handler)
     try:
-        yield stop
+        yield received
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for signum, action in previous.items():
+            signal.signal(signum, action)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -95,7 +109,9 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument('--tolerance', type=float, default=0.01, metavar='M',
                      help='settling tolerance in metres (default 0.01)')
     report = sub.add_parser('report', help='recompute the report of a run folder or a bag',
-                            description='Recompute report.json, report.md and figures/ from a bag alone.')
+                            description='Recompute report.json, report.md and figures/ from a bag alone. A bag that '
+                                        'was never closed (a killed run) is first recovered '
+                                        'into <bag>-recovered beside it; it is left untouched.')
     report.add_argument('path', type=Path, help='a run folder (with bag/) or a rosbag2 folder')
     report.add_argument('--out', type=Path, metavar='DIR', help='where to write (default: the run folder, '
                         'or <bag>-report beside a bare bag)')
@@ -155,19 +171,30 @@ def _run(args: argparse.Namespace) -> int:
     out = _out_dir(args)
     preflight(config)
     out.mkdir(parents=True, exist_ok=True)
-    (out / 'params.yaml').write_text(config.dump())
+    _write_synced(out / 'params.yaml', config.dump())
     bag = out / 'bag'
     metadata = metadata_for(config, engine=args.engine, init=args.init)
     progress = Progress(sys.stderr, f'{args.scenario} ({args.engine})')
-    with sigint_sets(threading.Event()) as stop:
+    stop = threading.Event()
+    with stop_on_signals(stop) as received:
         result = run(args.engine, config, bag, metadata=metadata, progress=progress, stop=stop)
-    from pjm_sim.report import write_report
-    report = write_report(bag, out, tolerance=args.tolerance)
-    print(_summary(report, out))
+        from pjm_sim.report import write_report
+        report = write_report(bag, out, tolerance=args.tolerance)
+        print(_summary(report, out))
     if result.interrupted:
-        print('interrupted: the bag is closed and the report covers what was run', file=sys.stderr)
-        return EXIT_INTERRUPTED
-    return 0
+        name = signal.Signals(received[0]).name if received else 'stopped'
+        print(f'interrupted ({name}): the bag is closed and the report covers what was run', file=sys.stderr)
+    if received:
+        return 128 + received[0]
+    return EXIT_INTERRUPTED if result.interrupted else 0
+
+
+def _write_synced(path: Path, text: str) -> None:
+    """Write ``text`` and fsync it: params.yaml must survive a power loss during the run."""
+    with path.open('w', encoding='utf-8') as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -179,10 +206,29 @@ def _report(args: argparse.Namespace) -> int:
         bag, out = path, args.out or path.with_name(path.name + '-report')
     else:
         raise RunError(f'{path}: no such run folder or bag')
+    if unclosed_storage(bag) is not None:
+        bag = _recovered(bag)
     from pjm_sim.report import write_report
     report = write_report(bag, out, tolerance=args.tolerance)
     print(_summary(report, out))
     return 0
+
+
+def _recovered(bag: Path) -> Path:
+    """The closed bag rewritten from the unclosed ``bag`` (:func:`~pjm_sim.recording.recover_bag`),
+    made now or found from an earlier ``pjm report``."""
+    target = recovered_path(bag)
+    if (target / 'metadata.yaml').is_file():
+        print(f'pjm: {bag} was never closed; using the bag recovered from it earlier, {target}', file=sys.stderr)
+        return target
+    recovery = recover_bag(bag, out=target)
+    steps = min(recovery.message_count.values())
+    print(f'pjm: {bag} was never closed (the run was killed or crashed): recovered {steps} message(s) per '
+          f'topic, up to {recovery.end_ns / 1e9:g} s, into {target}; {recovery.source} is untouched',
+          file=sys.stderr)
+    if not recovery.has_open_metadata:
+        print(f'pjm: warning: {bag} has no {OPEN_METADATA_FILE}: its parameters are unknown', file=sys.stderr)
+    return target
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -6,20 +6,38 @@ of its raw subscriptions (:meth:`~BagWriter.write_raw`), the core engine message
 :class:`MessageFactory` (:meth:`~BagWriter.write`); for the same content both give the same value
 bytes. :func:`read_bag` returns the arrays the analysis needs. Topics, layouts, QoS and the stamp
 rule are :mod:`pjm_control.interface`'s; what a run's bag holds is in the README (`pjm run`).
+
+Durability (README, "How a run can fail"): the writer puts complete MCAP chunks (sqlite3: committed
+transactions) on disk, fsynced, at least every :data:`FLUSH_PERIOD_NS` of bag time, and keeps the
+custom metadata known so far in :data:`OPEN_METADATA_FILE` beside the storage file until it closes.
+A bag left unclosed by a kill, crash or power loss is rewritten by :func:`recover_bag`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping
+import os
+import shutil
+import sqlite3
+import struct
+import tempfile
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
+from io import BytesIO
 from pathlib import Path
 from types import TracebackType
 from typing import Any
 
 import numpy as np
+import yaml
+from mcap.exceptions import McapError
+from mcap.records import Channel, Chunk, Message
+from mcap.stream_reader import StreamReader
 from numpy.typing import NDArray
-from rosbags.interfaces import Connection, Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.interfaces import Connection as BagConnection
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer, WriterError
+from rosbags.rosbag2.storage_mcap import McapWriter
+from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
@@ -50,20 +68,35 @@ from pjm_control.interface import (
     topic,
     vector_layout,
 )
+from pjm_sim.run_config import META_INTERRUPTED
 
 __all__ = [
+    'FLUSH_PERIOD_NS',
+    'META_RECOVERED_FROM',
+    'OPEN_METADATA_FILE',
     'BagContents',
     'BagExistsError',
     'BagWriter',
     'MessageFactory',
+    'Recovery',
     'RecordingError',
     'TopicSeries',
     'offered_qos',
     'read_bag',
+    'recover_bag',
+    'recovered_path',
+    'unclosed_storage',
 ]
 
 FloatArray = NDArray[np.float64]
 _INFINITE = QosTime(sec=9223372036, nsec=854775807)  # rmw's "infinite" duration as Jazzy writes it
+FLUSH_PERIOD_NS = 500_000_000
+"""Bag time after which the pending chunk is put on disk: a kill loses less than this plus one step."""
+OPEN_METADATA_FILE = 'custom_data.open.yaml'
+"""In an open bag: the custom metadata set so far, for :func:`recover_bag`; removed at close."""
+META_RECOVERED_FROM = 'pjm/recovered_from'
+"""Custom metadata of a recovered bag: the unclosed storage file it was rewritten from."""
+_STORAGE_SUFFIXES = {'.mcap': 'mcap', '.db3': 'sqlite3'}
 
 
 class RecordingError(Exception):
@@ -190,16 +223,22 @@ class BagWriter:
         except WriterError:
             raise BagExistsError(self._exists()) from None
         self._closed = False
+        self._open = False
+        self._pending = 0  # messages not yet on disk
+        self._chunk_start: int | None = None  # bag time of the first of them
+        self._flushed = False
         for key, value in (custom_metadata or {}).items():
             self.set_custom_metadata(key, value)
         try:
             self._writer.open()
         except WriterError:  # the path appeared meanwhile
             raise BagExistsError(self._exists()) from None
+        self._open = True
         self._store, qos = _typestore(), [offered_qos(QOS_PUBLISH)]
         self._connections = {t.name: self._writer.add_connection(t.name, t.msgtype, typestore=self._store,
                                                                  offered_qos_profiles=qos) for t in specs}
         self._counts = dict.fromkeys(self._connections, 0)
+        self._save_open_metadata()
 
     def _exists(self) -> str:
         return (f'bag path {str(self.path)!r} exists already and bags are never overwritten: '
@@ -223,20 +262,65 @@ class BagWriter:
         except WriterError:
             raise RecordingError(f'custom metadata {key!r}: the value must be a string, got '
                                  f'{type(value).__name__}; convert it first (e.g. json.dumps)') from None
+        if self._open:
+            self._save_open_metadata()
+
+    def _save_open_metadata(self) -> None:
+        """Write the custom metadata so far beside the storage file, atomically and fsynced."""
+        target = self.path / OPEN_METADATA_FILE
+        tmp = target.with_suffix('.tmp')
+        with tmp.open('w', encoding='utf-8') as f:
+            yaml.safe_dump(dict(self._writer.custom_data), f, default_flow_style=False, allow_unicode=True)
+            f.flush()
+            os.fsync(f.fileno())
+        tmp.replace(target)
+        _fsync_dir(self.path)
 
     def write_raw(self, topic_name: str, timestamp_ns: int, data: bytes | memoryview) -> None:
         """Write CDR bytes (encapsulation header included) as they are, e.g. from a raw subscription."""
-        self._writer.write(self._connection(topic_name), int(timestamp_ns), data)
-        self._counts[topic_name] += 1
+        connection = self._connection(topic_name)
+        self._store_message(connection, topic_name, int(timestamp_ns), data)
 
     def write(self, topic_name: str, timestamp_ns: int, msg: object) -> None:
         """Serialize a typestore message (:class:`MessageFactory`) as little-endian CDR and write it."""
         connection = self._connection(topic_name)
         data = self._store.serialize_cdr(msg, connection.msgtype, little_endian=True)
-        self._writer.write(connection, int(timestamp_ns), data)
-        self._counts[topic_name] += 1
+        self._store_message(connection, topic_name, int(timestamp_ns), data)
 
-    def _connection(self, topic_name: str) -> Connection:
+    def _store_message(self, connection: BagConnection, topic_name: str, timestamp: int,
+                       data: bytes | memoryview) -> None:
+        """Write one message; first flush the pending ones when a new bag time begins after the first
+        one, or :data:`FLUSH_PERIOD_NS` after the oldest pending one (so whole steps stay together)."""
+        start = self._chunk_start
+        if start is not None and timestamp != start and (not self._flushed or
+                                                          timestamp - start >= FLUSH_PERIOD_NS):
+            self.flush()
+        if self._chunk_start is None:
+            self._chunk_start = timestamp
+        self._writer.write(connection, timestamp, data)
+        self._counts[topic_name] += 1
+        self._pending += 1
+
+    def flush(self) -> None:
+        """Put every message written so far on disk, fsynced: MCAP closes its pending chunk, sqlite3
+        commits. Called by the writer itself (see :data:`FLUSH_PERIOD_NS`); a node may also call it on
+        a wall timer. A no-op when nothing is pending or the bag is closed."""
+        if self._closed or not self._pending:
+            return
+        storage = self._writer.storage
+        if isinstance(storage, McapWriter):
+            storage.close_chunk()
+            storage.bio.flush()
+            os.fsync(storage.bio.fileno())
+        elif isinstance(storage, Sqlite3Writer):
+            storage.conn.commit()  # sqlite's default synchronous=FULL syncs the commit
+        if not self._flushed:
+            _fsync_dir(self.path)  # the storage file's directory entry
+        self._flushed = True
+        self._pending = 0
+        self._chunk_start = None
+
+    def _connection(self, topic_name: str) -> BagConnection:
         if self._closed:
             raise RecordingError(f'{topic_name}: bag {str(self.path)!r} is closed')
         try:
@@ -250,6 +334,7 @@ class BagWriter:
         if not self._closed:
             self._closed = True
             self._writer.close()
+            (self.path / OPEN_METADATA_FILE).unlink(missing_ok=True)
 
     def __enter__(self) -> BagWriter:
         """The open writer."""
@@ -259,6 +344,14 @@ class BagWriter:
                  tb: TracebackType | None) -> None:
         """Close the bag, also when an exception (or Ctrl-C) is propagating."""
         self.close()
+
+
+def _fsync_dir(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 # --------------------------------------------------------------------------- reading
@@ -379,7 +472,7 @@ def _series(msgtype: str, stamps: list[int], messages: list[Any], topic_name: st
     return TopicSeries(topic_name, np.array(stamps, dtype=np.int64), arrays)
 
 
-def _interface_connections(reader: Reader) -> list[Connection]:
+def _interface_connections(reader: Reader) -> list[BagConnection]:
     connections = [c for c in reader.connections if c.topic in {t.name for t in TOPICS}]
     for c in connections:
         if c.msgtype != topic(c.topic).msgtype:
@@ -398,6 +491,7 @@ def read_bag(path: str | Path) -> BagContents:
             or a message that does not decode (or whose array layout is not the interface's).
     """
     bag_path = Path(path)
+    _check_closed(bag_path)
     store = _typestore()
     try:
         with Reader(bag_path) as reader:
@@ -414,7 +508,178 @@ def read_bag(path: str | Path) -> BagContents:
                 messages[conn.topic].append(msg)
             custom = dict(reader.storage.metadata.custom or {})
     except (ReaderError, OSError) as exc:
-        raise RecordingError(f'cannot read bag {str(bag_path)!r}: {exc}') from None
+        raise RecordingError(f'cannot read bag {str(bag_path)!r}: {exc}; its storage file is damaged or was '
+                             f'changed after the bag closed: record the run again') from None
     joint_states = messages.get('/joint_states') or []
     topics = {c.topic: _series(c.msgtype, stamps[c.topic], messages[c.topic], c.topic) for c in connections}
     return BagContents(bag_path, custom, topics, tuple(joint_states[0].name) if joint_states else ())
+
+
+def _check_closed(path: Path) -> None:
+    """Name what is wrong with a path that is not a closed rosbag2 bag, and what to do.
+
+    Raises:
+        RecordingError: no such path, not a directory, or a directory without metadata.yaml.
+    """
+    if not path.exists():
+        raise RecordingError(f'no bag at {str(path)!r}: give a run folder or a rosbag2 bag directory')
+    if not path.is_dir():
+        raise RecordingError(f'{str(path)!r} is a file: give the rosbag2 bag directory that holds it '
+                             f'(with its metadata.yaml)')
+    if (path / 'metadata.yaml').is_file():
+        return
+    if unclosed_storage(path) is not None:
+        raise RecordingError(f'bag {str(path)!r} was never closed (no metadata.yaml: the recording was killed '
+                             f'or crashed): `pjm report` recovers it into {str(recovered_path(path))!r}')
+    raise RecordingError(f'{str(path)!r} is not a rosbag2 bag (no metadata.yaml and no .mcap or .db3 file): '
+                         f'give a run folder or a bag directory')
+
+
+# --------------------------------------------------------------------------- recovery
+
+@dataclass(frozen=True)
+class Recovery:
+    """What :func:`recover_bag` rewrote.
+
+    Attributes:
+        source: The unclosed storage file (left untouched).
+        path: The recovered bag directory.
+        message_count: Messages per topic in the recovered bag.
+        end_ns: Bag time of its last message (None if none was recoverable).
+        has_open_metadata: Whether the custom metadata known at open was found.
+    """
+
+    source: Path
+    path: Path
+    message_count: dict[str, int]
+    end_ns: int | None
+    has_open_metadata: bool
+
+
+def unclosed_storage(path: str | Path) -> Path | None:
+    """The storage file of a bag directory that was never closed (no metadata.yaml), else None."""
+    path = Path(path)
+    if not path.is_dir() or (path / 'metadata.yaml').exists():
+        return None
+    files = sorted(f for f in path.iterdir() if f.suffix in _STORAGE_SUFFIXES and f.is_file())
+    return files[0] if len(files) == 1 else None
+
+
+def recovered_path(path: str | Path) -> Path:
+    """Where :func:`recover_bag` writes the bag recovered from ``path``: ``<path>-recovered`` beside it."""
+    path = Path(path)
+    return path.with_name(path.name + '-recovered')
+
+
+def recover_bag(path: str | Path, *, out: str | Path | None = None) -> Recovery:
+    """Rewrite the complete part of an unclosed bag as a new, closed bag; the original is only read.
+
+    The messages of every complete MCAP chunk (sqlite3: every committed transaction) are written
+    again, bytes and bag times unchanged, with the custom metadata the bag had at the kill
+    (:data:`OPEN_METADATA_FILE`), ``pjm/interrupted: 'true'`` and :data:`META_RECOVERED_FROM`.
+    Only interface topics are kept (pjm's bags have no others).
+
+    Args:
+        path: The unclosed bag directory.
+        out: The bag to create (default :func:`recovered_path`); it must not exist.
+
+    Raises:
+        RecordingError: ``path`` is not an unclosed bag, or nothing in it is recoverable.
+        BagExistsError: ``out`` exists.
+    """
+    path = Path(path)
+    source = unclosed_storage(path)
+    if source is None:
+        raise RecordingError(f'{str(path)!r} is not an unclosed bag (a directory with one .mcap or .db3 file '
+                             f'and no metadata.yaml): nothing to recover')
+    target = Path(out) if out is not None else recovered_path(path)
+    if target.exists():
+        raise BagExistsError(f'bag path {str(target)!r} exists already and bags are never overwritten: '
+                             f'delete it to recover {str(path)!r} again')
+    metadata, has_meta = _open_metadata(path)
+    messages = list(_mcap_messages(source) if source.suffix == '.mcap' else _sqlite_messages(source))
+    interface = {t.name for t in TOPICS}
+    messages = [m for m in messages if m[0] in interface]
+    if not messages:
+        raise RecordingError(f'bag {str(path)!r} holds no complete chunk of interface messages: it was killed '
+                             f'before its first flush, nothing is recoverable')
+    topics = list(dict.fromkeys(m[0] for m in messages))
+    metadata.update({META_INTERRUPTED: 'true', META_RECOVERED_FROM: f'{path.name}/{source.name}'})
+    with BagWriter(target, topics=topics, storage=_STORAGE_SUFFIXES[source.suffix],
+                   custom_metadata=metadata) as bag:
+        for name, timestamp, data in messages:
+            bag.write_raw(name, timestamp, data)
+        counts = bag.message_count
+    return Recovery(source, target, counts, max(m[1] for m in messages), has_meta)
+
+
+def _open_metadata(path: Path) -> tuple[dict[str, str], bool]:
+    file = path / OPEN_METADATA_FILE
+    try:
+        loaded = yaml.safe_load(file.read_text(encoding='utf-8'))
+    except FileNotFoundError:
+        return {}, False
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise RecordingError(f'{str(file)!r} cannot be read ({exc}): move it away to recover without it'
+                             ) from None
+    if not isinstance(loaded, dict) or not all(isinstance(k, str) and isinstance(v, str)
+                                               for k, v in loaded.items()):
+        raise RecordingError(f'{str(file)!r} is not a mapping of strings: move it away to recover without it')
+    return dict(loaded), True
+
+
+def _mcap_messages(source: Path) -> Iterator[tuple[str, int, bytes]]:
+    """(topic, log time, data) of every message in a complete chunk, in file order.
+
+    A chunk counts only when all its bytes are there (a cut chunk's data is shorter than its
+    uncompressed size, or does not decompress); reading stops at the first incomplete record.
+    """
+    with source.open('rb') as f:
+        reader = StreamReader(f, emit_chunks=True)
+        channels: dict[int, str] = {}
+        try:
+            for record in reader.records:
+                if isinstance(record, Chunk):
+                    if record.compression or len(record.data) != record.uncompressed_size:
+                        return  # cut (BagWriter never compresses)
+                    yield from _chunk_messages(record, channels)
+                elif isinstance(record, Channel):
+                    channels[record.id] = record.topic
+        except (McapError, struct.error, ValueError):
+            return
+
+
+def _chunk_messages(chunk: Chunk, channels: dict[int, str]) -> Iterator[tuple[str, int, bytes]]:
+    inner = StreamReader(BytesIO(chunk.data), skip_magic=True)
+    out = []
+    try:
+        for record in inner.records:
+            if isinstance(record, Channel):
+                channels[record.id] = record.topic
+            elif isinstance(record, Message):
+                out.append((channels[record.channel_id], record.log_time, record.data))
+    except McapError:  # the end of the chunk's records
+        pass
+    yield from out
+
+
+def _sqlite_messages(source: Path) -> Iterator[tuple[str, int, bytes]]:
+    """(topic, timestamp, data) of every committed message, in insertion order.
+
+    The database and its journal are copied first, so that sqlite's rollback of the transaction
+    cut by the kill happens on the copy and the original stays untouched.
+    """
+    with tempfile.TemporaryDirectory(dir=source.parent.parent) as tmp:
+        copy = Path(tmp) / source.name
+        for suffix in ('', '-journal', '-wal'):
+            if (src := source.with_name(source.name + suffix)).exists():
+                shutil.copyfile(src, copy.with_name(copy.name + suffix))
+        conn = sqlite3.connect(copy)
+        try:
+            rows = conn.execute('SELECT topics.name, messages.timestamp, messages.data FROM messages '
+                                'JOIN topics ON messages.topic_id = topics.id ORDER BY messages.id').fetchall()
+        except sqlite3.DatabaseError as exc:
+            raise RecordingError(f'{str(source)!r}: {exc}; nothing is recoverable') from None
+        finally:
+            conn.close()
+    yield from ((name, int(ts), bytes(data)) for name, ts, data in rows)

@@ -90,7 +90,10 @@ def markdown(report: dict[str, Any], data: RunData, figures: dict[str, str]) -> 
             lines.append(f'- {caption}: MISSING ({why or "not produced"})')
     if report['notes']:
         lines += ['', '## Notes', ''] + [f'- {n}' for n in report['notes']]
-    if report.get('interrupted'):
+    if report.get('recovered'):
+        lines += ['', f"**The run was killed or crashed; its bag was recovered up to "
+                      f"{_fmt(report['recovered_until_s'], ' s')} of sim time and the report covers that.**"]
+    elif report.get('interrupted'):
         lines += ['', '**The run was interrupted; the report covers what was run.**']
     return '\n'.join(lines) + '\n'
 

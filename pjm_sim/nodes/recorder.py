@@ -6,8 +6,11 @@ came to :meth:`BagWriter.write_raw`, timestamped with the node's clock (sim time
 ``use_sim_time`` is true). Analyse by header stamp: the bag timestamp is the receive time.
 
 The bag is never overwritten: an existing ``bag_path`` ends the node with a one-line error and
-a non-zero exit code. The bag is closed -- metadata written, nothing lost -- on shutdown, Ctrl-C
-or an exception. ``metadata_file``: a file whose text goes into the bag's custom metadata under
+a non-zero exit code. The bag is closed -- metadata written, nothing lost -- on shutdown, Ctrl-C,
+SIGTERM or an exception (exit code 0 on a signal, as ROS 2 nodes do). A SIGKILL or crash loses at
+most the last 0.5 s (bag time, or wall time when messages stop): :class:`BagWriter` flushes, and
+`pjm report` recovers the rest (README, "How a run can fail").
+``metadata_file``: a file whose text goes into the bag's custom metadata under
 ``pjm/params.yaml``.
 """
 
@@ -21,8 +24,8 @@ from rclpy.node import Node
 
 from pjm_control import interface as itf
 from pjm_control.errors import ControlError, ParameterError
-from pjm_control.nodes._ros import declare_snapshot, qos_profile, spin_node
-from pjm_sim.recording import BagWriter, RecordingError
+from pjm_control.nodes._ros import declare_snapshot, qos_profile, spin_node, steady_clock
+from pjm_sim.recording import FLUSH_PERIOD_NS, BagWriter, RecordingError
 from pjm_sim.run_config import META_PARAMS, RECORDER_NODE, RecorderParams
 
 __all__ = ['META_PARAMS', 'RecorderNode', 'main']
@@ -74,6 +77,8 @@ class RecorderNode(Node):
         except BaseException:
             self._writer.close()
             raise
+        # The writer flushes by bag time; this also bounds what a kill loses when messages stop.
+        self.create_timer(FLUSH_PERIOD_NS / 1e9, self._writer.flush, clock=steady_clock())
         self.get_logger().info(f'recording {len(topics)} topics to {p.bag_path} ({p.storage})')
 
     @property

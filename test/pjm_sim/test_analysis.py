@@ -35,7 +35,9 @@ def test_a_non_zero_extra_command_is_left_for_the_count_check() -> None:
 
 def test_a_bag_recorded_before_issue_8_gives_the_same_report() -> None:
     _, report = analyse(BEFORE / 'bag')
-    assert json.loads(json.dumps(report)) == json.loads((BEFORE / 'report.json').read_text())
+    report = json.loads(json.dumps(report))
+    assert report.pop('recovered') is False and report.pop('recovered_until_s') is None  # keys added later
+    assert report == json.loads((BEFORE / 'report.json').read_text())
     meta = yaml.safe_load((BEFORE / 'bag' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     counts = {t['topic_metadata']['name']: t['message_count'] for t in meta['topics_with_message_count']}
     contents = read_bag(BEFORE / 'bag')

@@ -222,7 +222,7 @@ def test_bad_arguments_create_nothing(tmp_path: Path) -> None:
     with pytest.raises(RecordingError, match="topics: '/pjm/typo' is not an interface topic"):
         BagWriter(tmp_path / 'x', topics=['/pjm/typo'])
     assert not (tmp_path / 'x').exists()
-    with pytest.raises(RecordingError, match='cannot read bag'):
+    with pytest.raises(RecordingError, match='no bag at'):
         read_bag(tmp_path / 'missing')
 
 
