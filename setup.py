@@ -28,6 +28,7 @@ setup(
         'PyYAML>=6',
         'pybullet>=3.2.5',
         'rosbags>=0.10',
+        'mcap>=1.1',  # reads the complete chunks of a bag a kill left unclosed (pjm report)
         'matplotlib>=3.7',
         'setuptools',
     ],

@@ -249,10 +249,11 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None,
     """The Jazzy ``main()`` of a pjm node: init, build, spin until Ctrl-C, SIGTERM or shutdown.
 
     rclpy's signal handlers (SIGINT and SIGTERM) shut the context down, so ``spin`` returns
-    between callbacks and the node is destroyed in order (the recorder closes its bag). A
-    construction error of type ``config_errors`` (a bad parameter file, a bag that exists) is
-    one line on stderr and exit code 1. (``with rclpy.init():`` is not used: Jazzy's rclpy 7.1.6
-    returns None from ``init``.)
+    between callbacks and the node is destroyed in order (the recorder closes its bag); exit code
+    0, also when the signal lands while the node is being built (whatever rclpy call then fails is
+    a consequence of the shutdown). A construction error of type ``config_errors`` (a bad parameter
+    file, a bag that exists) is one line on stderr and exit code 1. (``with rclpy.init():`` is not
+    used: Jazzy's rclpy 7.1.6 returns None from ``init``.)
 
     Returns:
         The process exit code.
@@ -260,13 +261,18 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None,
     rclpy.init(args=args)
     try:
         node = factory()
-    except config_errors as exc:
-        print(f'[FATAL] {exc}', file=sys.stderr, flush=True)
-        rclpy.try_shutdown()
-        return 1
     except (KeyboardInterrupt, ExternalShutdownException):
         rclpy.try_shutdown()
         return 0
+    except Exception as exc:
+        signalled = not rclpy.ok()  # the handler shut the context down mid-construction
+        rclpy.try_shutdown()
+        if signalled:
+            return 0
+        if isinstance(exc, config_errors):
+            print(f'[FATAL] {exc}', file=sys.stderr, flush=True)
+            return 1
+        raise
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):

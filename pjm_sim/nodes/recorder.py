@@ -74,11 +74,11 @@ class RecorderNode(Node):
                 qos = qos_profile(itf.QOS_RECORD.best_effort() if best_effort else itf.QOS_RECORD)
                 self.create_subscription(_message_class(msgtype), topic.lstrip('/'),
                                          lambda data, topic=topic: self._write(topic, data), qos, raw=True)
+            # The writer flushes by bag time; this also bounds what a kill loses when messages stop.
+            self.create_timer(FLUSH_PERIOD_NS / 1e9, self._writer.flush, clock=steady_clock())
         except BaseException:
             self._writer.close()
             raise
-        # The writer flushes by bag time; this also bounds what a kill loses when messages stop.
-        self.create_timer(FLUSH_PERIOD_NS / 1e9, self._writer.flush, clock=steady_clock())
         self.get_logger().info(f'recording {len(topics)} topics to {p.bag_path} ({p.storage})')
 
     @property

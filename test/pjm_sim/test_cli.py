@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
+import random
 import signal
 import subprocess
 import sys
@@ -11,6 +13,7 @@ import time
 import pytest
 
 from pjm_sim.cli import main
+from pjm_sim.recording import OPEN_METADATA_FILE
 from pjm_sim.run_config import RunConfig
 
 PJM = [sys.executable, '-m', 'pjm_sim.cli']
@@ -80,8 +83,9 @@ def test_report_on_missing_path(tmp_path, capsys):
     assert 'no such run folder or bag' in capsys.readouterr().err
 
 
+@pytest.mark.parametrize('signum, code', [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 @pytest.mark.parametrize('engine', ['core', 'ros'])
-def test_ctrl_c_closes_the_bag_and_still_reports(tmp_path, engine):
+def test_sigint_and_sigterm_close_the_bag_and_still_report(tmp_path, engine, signum, code):
     out = tmp_path / 'run'
     proc = subprocess.Popen([*PJM, 'run', 'circle', '--engine', engine, '--duration', '600.0', '--out', str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -92,16 +96,86 @@ def test_ctrl_c_closes_the_bag_and_still_reports(tmp_path, engine):
             if bags and bags[0].stat().st_size > 100_000:
                 break
             time.sleep(0.05)
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(signum)
         stdout, stderr = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == 130, stderr
+    assert proc.returncode == code, stderr
     report = json.loads((out / 'report.json').read_text())
-    assert report['interrupted'] and 0 < report['duration_s'] < 600.0
+    assert report['interrupted'] and 0 < report['duration_s'] < 600.0 and not report['recovered']
     assert (out / 'bag' / 'metadata.yaml').exists() and (out / 'figures' / 'fig5b_errors.png').exists()
-    assert 'interrupted' in stderr
+    assert f'interrupted ({signal.Signals(signum).name})' in stderr
+    assert not (out / 'bag' / OPEN_METADATA_FILE).exists()
+
+
+KILLABLE = """
+import sys
+from pjm_sim.cli import main
+from pjm_sim.recording import OPEN_METADATA_FILE
+from pjm_sim.recording import BagWriter
+
+def traced(write):
+    last = [None]
+    def wrapper(self, topic_name, timestamp_ns, data):
+        write(self, topic_name, timestamp_ns, data)
+        if timestamp_ns != last[0]:  # the newest bag time handed to the writer, once per step
+            last[0] = timestamp_ns
+            print(timestamp_ns, flush=True)
+    return wrapper
+
+BagWriter.write, BagWriter.write_raw = traced(BagWriter.write), traced(BagWriter.write_raw)
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+@pytest.mark.parametrize('engine, seed', [('core', 1), ('ros', 3)])
+def test_sigkill_at_a_random_moment_then_report_recovers_all_but_the_last_second(tmp_path, capsys, engine, seed):
+    out = tmp_path / 'run'
+    duration = 2.0
+    wait_steps = random.Random(seed).randint(2, int(0.9 * duration / 0.01))  # after the first state
+    proc = subprocess.Popen([sys.executable, '-c', KILLABLE, 'run', 'circle', '--engine', engine, '--duration',
+                             str(duration), '--out', str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        for _ in range(wait_steps):
+            assert proc.stdout.readline(), proc.communicate(timeout=60)[1]
+        proc.kill()
+        written = [int(line) for line in proc.stdout.read().split() if line.isdigit()]
+        proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    last_written_s = (written[-1] if written else 0) / 1e9
+    storage = out / 'bag' / 'bag.mcap'
+    digest = hashlib.sha256(storage.read_bytes()).hexdigest()
+    assert not (out / 'bag' / 'metadata.yaml').exists() and (out / 'params.yaml').exists()
+    assert main(['report', str(out)]) == 0
+    assert 'bag/bag.mcap is untouched' in capsys.readouterr().err
+    assert hashlib.sha256(storage.read_bytes()).hexdigest() == digest
+    assert sorted(p.name for p in (out / 'bag').iterdir()) == ['bag.mcap', OPEN_METADATA_FILE]
+    assert (out / 'bag-recovered' / 'metadata.yaml').exists()
+    report = json.loads((out / 'report.json').read_text())
+    assert report['recovered'] and report['interrupted'] and report['engine'] == engine
+    assert report['scenario'] == 'circle'  # the parameters survived
+    assert last_written_s - report['recovered_until_s'] <= 1.0, (last_written_s, report['recovered_until_s'])
+    assert any('recovered from the unclosed bag bag/bag.mcap' in n for n in report['notes'])
+    if engine == 'core':  # again (once is enough): the recovered bag is reused
+        assert main(['report', str(out)]) == 0
+        assert 'using the bag recovered from it earlier' in capsys.readouterr().err
+        assert json.loads((out / 'report.json').read_text()) == report
+
+
+def test_report_on_an_unclosed_bag_without_anything_complete_says_so(tmp_path, capsys):
+    bag = tmp_path / 'bag'
+    bag.mkdir()
+    (bag / 'bag.mcap').write_bytes(b'\x89MCAP0\r\n')
+    assert main(['report', str(bag)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and 'nothing is recoverable' in err[0]
+    (bag / 'bag.mcap').unlink()
+    assert main(['report', str(bag)]) == 2
+    assert 'is not a rosbag2 bag (no metadata.yaml and no .mcap or .db3 file)' in capsys.readouterr().err
 
 
 def test_help_on_every_subcommand():
