@@ -12,6 +12,7 @@ import signal
 import subprocess
 import sys
 import time
+import uuid
 from pathlib import Path
 
 import pytest
@@ -27,10 +28,13 @@ BIN = Path(sys.executable).parent
 
 
 def _start(ros: Harness, name: str, *ros_args: str) -> tuple[subprocess.Popen, rclpy.node.Node]:
-    proc = subprocess.Popen([str(BIN / name), '--ros-args', *ros_args], env=os.environ.copy(),
+    """Start ``name`` in a namespace of its own (no other node of that name can be mistaken for it)."""
+    ns = f'/signals_{uuid.uuid4().hex[:12]}'
+    proc = subprocess.Popen([str(BIN / name), '--ros-args', '-r', f'__ns:={ns}', *ros_args], env=os.environ.copy(),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    probe = ros.add(rclpy.create_node(f'probe_{name}', context=ros.context))
-    if not ros.spin_until(lambda: name in probe.get_node_names() or proc.poll() is not None, timeout=30.0):
+    probe = ros.add(rclpy.create_node('probe', namespace=ns, context=ros.context))
+    if not ros.spin_until(lambda: (name, ns) in probe.get_node_names_and_namespaces() or proc.poll() is not None,
+                          timeout=30.0):
         proc.kill()
         pytest.fail(f'{name} did not appear in the graph: {proc.communicate()[1]}')
     assert proc.poll() is None, proc.communicate()[1]
