@@ -10,7 +10,6 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import sys
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -22,11 +21,11 @@ from geometry_msgs.msg import Vector3Stamped
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 
+from executables import executable
 from pjm_control.interface import TOPICS
 from pjm_control.nodes._ros import stamp_ns
 from pjm_sim.recording import read_bag
 
-BIN = Path(sys.executable).parent
 DURATION = 2.0
 END_NS = int(DURATION * 1e9)
 
@@ -81,7 +80,7 @@ def test_four_processes_record_a_complete_bag(tmp_path: Path, observer) -> None:
     def start(name: str) -> None:
         logs[name] = tmp_path / f'{name}.log'
         with logs[name].open('w') as log:
-            procs[name] = subprocess.Popen([str(BIN / name), '--ros-args', '--params-file', str(params)],
+            procs[name] = subprocess.Popen([str(executable(name)), '--ros-args', '--params-file', str(params)],
                                            env=env, stdout=log, stderr=subprocess.STDOUT)
 
     def report() -> str:

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +19,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header
 from std_srvs.srv import Trigger
 
+from executables import executable
 from pjm_control.controller import PJMController
 from pjm_control.controller_params import YOUBOT_JOINT_NAMES, ControllerParams
 from pjm_control.interface import QOS_PUBLISH, matrix_layout, vector_layout
@@ -242,7 +242,7 @@ def test_never_subscribes_the_true_jacobian(ros: Harness) -> None:
 def test_bad_parameter_file_exits_with_one_line(tmp_path: Path) -> None:
     params = tmp_path / 'bad.yaml'
     params.write_text('pjm_controller:\n  ros__parameters:\n    eta: [3.0, 0.5, 0.1]\n')
-    exe = Path(sys.executable).parent / 'pjm_controller'
+    exe = executable('pjm_controller')
     proc = subprocess.run([str(exe), '--ros-args', '--params-file', str(params)], env=os.environ.copy(),
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 1

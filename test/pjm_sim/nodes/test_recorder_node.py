@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +15,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
+from executables import executable
 from pjm_control.interface import (
     QOS_PUBLISH,
     TOPICS,
@@ -105,7 +105,7 @@ def test_refuses_an_existing_bag(ros: Harness, tmp_path: Path) -> None:
     with pytest.raises(BagExistsError):
         _recorder(ros, bag)
     assert (bag / 'keep.txt').read_text() == 'old run'
-    exe = Path(sys.executable).parent / 'pjm_recorder'
+    exe = executable('pjm_recorder')
     proc = subprocess.run([str(exe), '--ros-args', '-p', f'bag_path:={bag}'], env=os.environ.copy(),
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode != 0
