@@ -14,12 +14,11 @@ import os
 import time
 
 from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
 from launch.conditions import IfCondition
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
-
-from launch import LaunchDescription
 
 PACKAGE = 'pjm_youbot'
 SCENARIOS = ('regulation', 'disturbance', 'circle')
@@ -27,8 +26,10 @@ SCENARIOS = ('regulation', 'disturbance', 'circle')
 
 def generate_launch_description():
     config = os.path.join(get_package_share_directory(PACKAGE), 'config')
-    scenario = LaunchConfiguration('scenario')
-    scenario_file = PathJoinSubstitution([config, [scenario, '.yaml']])
+    # A parameter file given as a list of strings and substitutions is their concatenation, which
+    # every launch_ros release accepts; PathJoinSubstitution([config, [scenario, '.yaml']]) needs
+    # launch >= 3.4.5 and fails on Jazzy's earlier releases (issue 10).
+    scenario_file = [config, os.sep, LaunchConfiguration('scenario'), '.yaml']
     return LaunchDescription([
         DeclareLaunchArgument('scenario', default_value='regulation', choices=list(SCENARIOS),
                               description='Reference scenario: config/<scenario>.yaml'),

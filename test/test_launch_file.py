@@ -1,19 +1,25 @@
-"""The launch file and the node parameter files (launch itself is not installable here).
+"""The launch file and the node parameter files.
 
-The launch file must compile and start the four executables setup.py installs; the config files
-must be what the nodes declare (the dataclass defaults, floats written as floats) and must be
-accepted by the real nodes through rcl's own parameter-file parser.
+The launch file must compile and start the four executables setup.py installs; where launch is
+importable (a ROS 2 install; PyPI has no Jazzy launch) it is also run by launch's own machinery
+against stand-in executables. The config files must be what the nodes declare (the dataclass
+defaults, floats written as floats) and must be accepted by the real nodes through rcl's own
+parameter-file parser.
 """
 
 from __future__ import annotations
 
 import ast
+import json
+import os
 import py_compile
+import sys
 from pathlib import Path
 
 import pytest
 import yaml
 
+from executables import PACKAGE
 from pjm_control.controller_params import ControllerParams
 from pjm_control.param_spec import ParamSet, specs_of
 from pjm_sim.run_config import RecorderParams, RunConfig, ScenarioParams, SimParams
@@ -63,6 +69,83 @@ def test_launch_file_starts_the_four_installed_executables() -> None:
     assert "DeclareLaunchArgument('scenario'" in text
     for name in ('pjm_sim.yaml', 'pjm_controller.yaml', 'pjm_reference.yaml', 'pjm_recorder.yaml'):
         assert name in text and (CONFIG / name).is_file()
+
+
+# A stand-in for each node: records its arguments and the text of every parameter file it is given.
+_RECORDING_EXE = """#!{python}
+import json, sys
+from pathlib import Path
+args = sys.argv[1:]
+files = [args[i + 1] for i, a in enumerate(args) if a == '--params-file']
+record = {{'args': args, 'files': files, 'texts': [Path(f).read_text() for f in files]}}
+(Path({out!r}) / (Path(sys.argv[0]).name + '.json')).write_text(json.dumps(record))
+"""
+
+
+def _stand_in_install(prefix: Path, out: Path) -> None:
+    """A colcon-style install of pjm_youbot: ament index marker, the real config, fake executables."""
+    marker = prefix / 'share' / 'ament_index' / 'resource_index' / 'packages' / PACKAGE
+    marker.parent.mkdir(parents=True)
+    marker.touch()
+    (prefix / 'share' / PACKAGE).mkdir(parents=True)
+    (prefix / 'share' / PACKAGE / 'config').symlink_to(CONFIG)
+    (prefix / 'lib' / PACKAGE).mkdir(parents=True)
+    for name in NODES:
+        exe = prefix / 'lib' / PACKAGE / name
+        exe.write_text(_RECORDING_EXE.format(python=sys.executable, out=str(out)))
+        exe.chmod(0o755)
+
+
+def _launch(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, arguments: dict[str, str]) -> dict[str, dict]:
+    """Run the launch file with ``ros2 launch``'s machinery; return what each stand-in node received."""
+    pytest.importorskip('launch.launch_description_sources',
+                        reason='launch is not on PyPI: this runs where ROS 2 Jazzy is installed (colcon test)')
+    from launch import LaunchDescription, LaunchService
+    from launch.actions import IncludeLaunchDescription
+    from launch.launch_description_sources import PythonLaunchDescriptionSource
+
+    out = tmp_path / 'received'
+    out.mkdir()
+    _stand_in_install(tmp_path / 'install', out)
+    monkeypatch.setenv('AMENT_PREFIX_PATH', os.pathsep.join(
+        p for p in (str(tmp_path / 'install'), os.environ.get('AMENT_PREFIX_PATH', '')) if p))
+    service = LaunchService(noninteractive=True)
+    service.include_launch_description(LaunchDescription([IncludeLaunchDescription(
+        PythonLaunchDescriptionSource(str(LAUNCH)), launch_arguments=list(arguments.items()))]))
+    assert service.run() == 0
+    return {p.stem: json.loads(p.read_text()) for p in out.glob('*.json')}
+
+
+def _parameters(received: dict) -> dict[str, object]:
+    """The node's parameters, later files overriding earlier ones as rcl applies them."""
+    merged: dict[str, object] = {}
+    for text in received['texts']:
+        for section in yaml.safe_load(text).values():
+            merged.update(section['ros__parameters'])
+    return merged
+
+
+def test_launch_runs_the_four_nodes_with_their_config(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    bag = str(tmp_path / 'bag')
+    received = _launch(tmp_path, monkeypatch, {'scenario': 'circle', 'bag_path': bag})
+    assert sorted(received) == sorted(NODES)
+    for name, got in received.items():
+        assert got['args'][0] == '--ros-args' and Path(got['files'][0]).name == f'{name}.yaml', got
+        assert Path(got['files'][0]).resolve() == (CONFIG / f'{name}.yaml').resolve()
+    assert Path(received['pjm_reference']['files'][1]).resolve() == (CONFIG / 'circle.yaml').resolve()
+    reference = _parameters(received['pjm_reference'])
+    assert reference['scenario'] == 'circle' and reference['use_sim_time'] is True
+    controller = _parameters(received['pjm_controller'])
+    assert controller['autostart'] is True and controller['use_sim_time'] is True
+    assert _parameters(received['pjm_recorder'])['bag_path'] == bag
+    assert _parameters(received['pjm_sim'])['wait_for_recorder'] is True
+
+
+def test_launch_without_recording_starts_no_recorder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    received = _launch(tmp_path, monkeypatch, {'record': 'false'})
+    assert sorted(received) == sorted(set(NODES) - {'pjm_recorder'})
+    assert _parameters(received['pjm_reference'])['scenario'] == 'regulation'
+    assert _parameters(received['pjm_sim'])['wait_for_recorder'] is False
 
 
 def _section(path: Path, node: str) -> dict[str, object]:
