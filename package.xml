@@ -12,7 +12,11 @@
   <maintainer email="maintainers@users.noreply.pjmyoubot.example">pjm_youbot maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- Every package the code imports; test/test_package_xml.py keeps this list and the imports equal. -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
