@@ -14,6 +14,7 @@ setup(
     description='PJM data-driven modelling and FREN control of a KUKA youBot (ROS 2 Jazzy)',
     python_requires='>=3.10',
     packages=find_packages(exclude=['test', 'test.*']),
+    # The one copy of the bundled URDF: the simulator reads it next to its module (zip_safe=False).
     package_data={'pjm_sim': ['models/*.urdf']},
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
@@ -21,14 +22,13 @@ setup(
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
         (f'share/{PACKAGE}/config/robots', glob('config/robots/*.yaml')),
         (f'share/{PACKAGE}/launch', glob('launch/*.py')),
-        (f'share/{PACKAGE}/urdf', glob('pjm_sim/models/*.urdf')),
     ],
     install_requires=[
         'numpy>=1.26,<3',
         'PyYAML>=6',
         'pybullet>=3.2.5',
         'rosbags>=0.10',
-        'matplotlib>=3.7',
+        'matplotlib>=3.6.3',  # Ubuntu 24.04's python3-matplotlib
         'setuptools',
     ],
     extras_require={
@@ -40,7 +40,7 @@ setup(
         ],
         'test': ['pytest>=7', 'hypothesis>=6', 'ruff>=0.6'],
     },
-    zip_safe=True,
+    zip_safe=False,
     maintainer='pjm_youbot maintainers',
     maintainer_email='maintainers@users.noreply.pjmyoubot.example',
     license='Apache-2.0',
