@@ -38,7 +38,8 @@ setup(
             'ros-jazzy-common-interfaces',
             'ros-jazzy-rosgraph-msgs',
         ],
-        'test': ['pytest>=7', 'hypothesis>=6', 'ruff>=0.6'],
+        # wheel: test_installed_wheel.py builds the wheel without build isolation (setuptools < 70.1)
+        'test': ['pytest>=7', 'hypothesis>=6', 'ruff>=0.6', 'wheel'],
     },
     zip_safe=False,
     maintainer='pjm_youbot maintainers',

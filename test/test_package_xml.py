@@ -25,6 +25,12 @@ PYTHON_KEYS = {
     'rosbags': 'python3-rosbags-pip',
     'pytest': 'python3-pytest',
     'hypothesis': 'python3-hypothesis',
+    'setuptools': 'python3-setuptools',
+}
+
+# Declared although no code imports them: key -> why.
+NOT_IMPORTED = {
+    'python3-wheel': 'test_installed_wheel.py builds the wheel with setuptools < 70.1',
 }
 
 
@@ -79,7 +85,7 @@ def test_package_xml_declares_every_import_of_the_tests() -> None:
 
 def test_package_xml_declares_nothing_the_code_does_not_import() -> None:
     used = {PYTHON_KEYS.get(m, m) for m in _external(_imports((*PACKAGE_CODE, 'test')))}
-    unused = _depends('exec_depend', 'depend', 'test_depend') - used
+    unused = _depends('exec_depend', 'depend', 'test_depend') - used - set(NOT_IMPORTED)
     assert not unused, f'package.xml declares {sorted(unused)}, which nothing imports: remove them'
 
 
