@@ -9,9 +9,10 @@ the third-party packages of the test's own environment (numpy, pybullet, rclpy..
 visible through a ``.pth`` file listing this interpreter's ``sys.path`` entries, minus every entry
 from which ``pjm_sim`` or ``pjm_control`` would import (the source tree, a colcon build or
 install). Directories named in a ``.pth`` file get no ``.pth`` processing of their own, so the dev
-venv's editable-install hook does not run there; ``PYTHONPATH`` is cleared for the same reason,
-and the test checks that ``pjm_sim`` resolves inside the temporary venv. The ROS libraries'
-``LD_LIBRARY_PATH`` is inherited from this process's environment.
+venv's editable-install hook does not run there. ``PYTHONPATH`` (where colcon puts its build and
+install) is cleared for pip and for the venv's processes, and a test checks that ``pjm_sim``
+resolves inside the temporary venv. The ROS libraries' ``LD_LIBRARY_PATH`` is inherited from this
+process's environment.
 """
 
 from __future__ import annotations
@@ -43,8 +44,13 @@ def _setuptools_builds_wheels() -> bool:
     return (major, minor) >= (70, 1) or importlib.util.find_spec('wheel') is not None
 
 
+def _clean_env() -> dict[str, str]:
+    """This environment without PYTHONPATH, which would put a colcon build or install first."""
+    return {k: v for k, v in os.environ.items() if k != 'PYTHONPATH'}
+
+
 def _pip(*args: str) -> None:
-    proc = subprocess.run([sys.executable, '-m', 'pip', '--disable-pip-version-check', *args],
+    proc = subprocess.run([sys.executable, '-m', 'pip', '--disable-pip-version-check', *args], env=_clean_env(),
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
 
@@ -75,14 +81,13 @@ def venv(tmp_path_factory: pytest.TempPathFactory) -> Path:
     env = tmp / 'venv'
     subprocess.run([sys.executable, '-m', 'venv', '--without-pip', str(env)], check=True, timeout=120)
     python = env / 'bin' / 'python'
-    _pip('--python', str(python), 'install', '--no-deps', '--no-index', str(wheels[0]))
+    _pip('--python', str(python), 'install', '--no-deps', '--no-index', '--ignore-installed', str(wheels[0]))
     (_purelib(env) / '_pjm_test_dependencies.pth').write_text('\n'.join(_visible_paths()) + '\n')
     return env
 
 
 def _run(venv: Path, *args: str) -> subprocess.CompletedProcess[str]:
-    env = {k: v for k, v in os.environ.items() if k != 'PYTHONPATH'}
-    return subprocess.run(args, cwd=venv, env=env, capture_output=True, text=True, timeout=120)
+    return subprocess.run(args, cwd=venv, env=_clean_env(), capture_output=True, text=True, timeout=120)
 
 
 def test_the_wheel_is_what_gets_imported(venv: Path) -> None:
