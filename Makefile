@@ -33,6 +33,7 @@ pybullet-note:
 
 test: venv
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/mypy
 	$(PY) -m pytest -q
 
 demo: venv

@@ -39,7 +39,7 @@ setup(
             'ros-jazzy-rosgraph-msgs',
         ],
         # wheel: test_installed_wheel.py builds the wheel without build isolation (setuptools < 70.1)
-        'test': ['pytest>=7', 'hypothesis>=6', 'ruff>=0.6', 'wheel'],
+        'test': ['pytest>=7', 'hypothesis>=6', 'ruff>=0.6', 'mypy>=1.8', 'wheel'],
     },
     zip_safe=False,
     maintainer='pjm_youbot maintainers',

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from pjm_control import interface as itf
 from pjm_control.errors import ParameterError
 from pjm_control.estimator import p_deviation
 from pjm_control.law import damped_pinv
@@ -32,7 +33,7 @@ from pjm_sim.run_config import META_ENGINE, META_INIT, META_INTERRUPTED, META_PA
 __all__ = ['AnalysisError', 'RunData', 'analyse', 'load_run', 'metrics']
 
 FloatArray = NDArray[np.float64]
-REQUIRED = ('/pjm/error', '/velocity_controller/commands', '/joint_states', '/ee_pose', '/pjm/reference')
+REQUIRED = (itf.ERROR, itf.COMMANDS, itf.JOINT_STATES, itf.EE_POSE, itf.REFERENCE)
 
 
 class AnalysisError(Exception):
@@ -91,16 +92,19 @@ def _drop_trailing_watchdog_zeros(notes: list[str], cmd: TopicSeries, steps: int
     return cmd.head(steps)
 
 
-def _common_prefix(notes: list[str], *series: TopicSeries | None) -> list[TopicSeries | None]:
-    present = [x for x in series if x is not None]
-    n = min(len(x) for x in present)
-    out: list[TopicSeries | None] = []
-    for x in series:
-        if x is not None and len(x) > n:
-            notes.append(f'{x.topic}: {len(x) - n} message(s) after the interruption dropped to pair it')
-            x = x.head(n)
-        out.append(x)
-    return out
+def _common_prefix(notes: list[str], required: tuple[TopicSeries, ...],
+                   optional: TopicSeries | None) -> tuple[list[TopicSeries], TopicSeries | None]:
+    """The series cut to their common length (``optional`` may be absent), with a note per cut."""
+    n = min(len(x) for x in (*required, optional) if x is not None)
+    cut = [_head(notes, x, n) for x in required]
+    return cut, (_head(notes, optional, n) if optional is not None else None)
+
+
+def _head(notes: list[str], series: TopicSeries, n: int) -> TopicSeries:
+    if len(series) <= n:
+        return series
+    notes.append(f'{series.topic}: {len(series) - n} message(s) after the interruption dropped to pair it')
+    return series.head(n)
 
 
 def _config_from(meta: dict[str, str], notes: list[str]) -> tuple[RunConfig, bool]:
@@ -129,13 +133,13 @@ def load_run(bag: BagContents | str | Path) -> RunData:
     notes: list[str] = []
     config, has_params = _config_from(dict(contents.custom_metadata), notes)
     interrupted = contents.custom_metadata.get(META_INTERRUPTED) == 'true'
-    err_s, js = contents['/pjm/error'], contents['/joint_states']
-    cmd_s = contents['/velocity_controller/commands']
-    jac_s = contents['/pjm/jacobian'] if '/pjm/jacobian' in contents else None
-    tj_s = contents['/pjm/true_jacobian'] if '/pjm/true_jacobian' in contents else None
+    err_s, js = contents[itf.ERROR], contents[itf.JOINT_STATES]
+    cmd_s = contents[itf.COMMANDS]
+    jac_s = contents[itf.JACOBIAN] if itf.JACOBIAN in contents else None
+    tj_s = contents[itf.TRUE_JACOBIAN] if itf.TRUE_JACOBIAN in contents else None
     if interrupted:  # a stopped run may end between a publisher's messages: keep the common prefix
-        err_s, cmd_s, jac_s = _common_prefix(notes, err_s, cmd_s, jac_s)
-        js, tj_s = _common_prefix(notes, js, tj_s)[:2]
+        (err_s, cmd_s), jac_s = _common_prefix(notes, (err_s, cmd_s), jac_s)
+        (js,), tj_s = _common_prefix(notes, (js,), tj_s)
     cmd_s = _drop_trailing_watchdog_zeros(notes, cmd_s, len(err_s))
     stamps = sorted(set(err_s.stamps_ns.tolist()))
     error = _keyed(err_s, 'xyz')
@@ -153,18 +157,16 @@ def load_run(bag: BagContents | str | Path) -> RunData:
         notes.append('no /pjm/true_jacobian paired with /joint_states: ||epsilon|| and ||I - P_k|| are '
                      'missing (Fig. 1)')
     q, dq = _keyed(js, 'position'), _keyed(js, 'velocity')
-    ee = _keyed(contents['/ee_pose'], 'xyz')
-    ref = _keyed(contents['/pjm/reference'], 'xyz')
-    ref_v = (_keyed(contents['/pjm/reference_velocity'], 'xyz')
-             if '/pjm/reference_velocity' in contents else {})
-    gains = _keyed(contents['/pjm/gains'], 'xyz') if '/pjm/gains' in contents else {}
-    fren = _keyed(contents['/pjm/fren_input'], 'xyz') if '/pjm/fren_input' in contents else {}
+    ee = _keyed(contents[itf.EE_POSE], 'xyz')
+    ref = _keyed(contents[itf.REFERENCE], 'xyz')
+    ref_v = (_keyed(contents[itf.REFERENCE_VELOCITY], 'xyz')
+             if itf.REFERENCE_VELOCITY in contents else {})
+    gains = _keyed(contents[itf.GAINS], 'xyz') if itf.GAINS in contents else {}
+    fren = _keyed(contents[itf.FREN_INPUT], 'xyz') if itf.FREN_INPUT in contents else {}
     stamps = [s for s in stamps if s in q and s in ee and s in ref]
     nan3 = np.full(3, np.nan)
 
-    def stack(d: dict[int, np.ndarray] | None, default: np.ndarray | None = None) -> np.ndarray | None:
-        if d is None:
-            return None
+    def stack(d: dict[int, np.ndarray], default: np.ndarray | None = None) -> FloatArray:
         return np.array([d.get(s, default) for s in stamps], dtype=np.float64)
 
     return RunData(

@@ -1,11 +1,9 @@
-"""Recording and read-back of the interface topics: a thin layer over rosbags, ROS-free.
+"""Recording and read-back of the interface topics, ROS-free: a thin layer over rosbags.
 
-:class:`BagWriter` is a :class:`rosbags.rosbag2.Writer` (version 9, MCAP or sqlite3) with every
-interface topic registered up front from the Jazzy typestore. The recorder node writes the bytes
-of its raw subscriptions (:meth:`~BagWriter.write_raw`), the core engine messages built by
-:class:`MessageFactory` (:meth:`~BagWriter.write`); for the same content both give the same value
-bytes. :func:`read_bag` returns the arrays the analysis needs. Topics, layouts, QoS and the stamp
-rule are :mod:`pjm_control.interface`'s; what a run's bag holds is in the README (`pjm run`).
+:class:`BagWriter` (a rosbag2 version 9 ``Writer``, MCAP or sqlite3) writes the recorder node's raw
+CDR bytes or the core engine's :class:`MessageFactory` messages, with equal value bytes for equal
+content; :func:`read_bag` returns the arrays the analysis needs. What a run's bag holds: README,
+"Running scenarios: `pjm`"; topics, layouts and stamps: :mod:`pjm_control.interface`.
 """
 
 from __future__ import annotations
@@ -39,6 +37,7 @@ from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__MultiArrayDimension
 from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__MultiArrayLayout as MultiArrayLayout
 
 from pjm_control.interface import (
+    JOINT_STATES,
     QOS_PUBLISH,
     TOPICS,
     ArrayDim,
@@ -415,6 +414,6 @@ def read_bag(path: str | Path) -> BagContents:
             custom = dict(reader.storage.metadata.custom or {})
     except (ReaderError, OSError) as exc:
         raise RecordingError(f'cannot read bag {str(bag_path)!r}: {exc}') from None
-    joint_states = messages.get('/joint_states') or []
+    joint_states = messages.get(JOINT_STATES) or []
     topics = {c.topic: _series(c.msgtype, stamps[c.topic], messages[c.topic], c.topic) for c in connections}
     return BagContents(bag_path, custom, topics, tuple(joint_states[0].name) if joint_states else ())
