@@ -14,6 +14,7 @@ setup(
     description='PJM data-driven modelling and FREN control of a KUKA youBot (ROS 2 Jazzy)',
     python_requires='>=3.10',
     packages=find_packages(exclude=['test', 'test.*']),
+    # The one copy of the bundled URDF: the simulator reads it next to its module (zip_safe=False).
     package_data={'pjm_sim': ['models/*.urdf']},
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
@@ -21,7 +22,6 @@ setup(
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
         (f'share/{PACKAGE}/config/robots', glob('config/robots/*.yaml')),
         (f'share/{PACKAGE}/launch', glob('launch/*.py')),
-        (f'share/{PACKAGE}/urdf', glob('pjm_sim/models/*.urdf')),
     ],
     install_requires=[
         'numpy>=1.26,<3',
@@ -29,7 +29,7 @@ setup(
         'pybullet>=3.2.5',
         'rosbags>=0.10',
         'mcap>=1.1',  # reads the complete chunks of a bag a kill left unclosed (pjm report)
-        'matplotlib>=3.7',
+        'matplotlib>=3.6.3',  # Ubuntu 24.04's python3-matplotlib
         'setuptools',
     ],
     extras_require={
@@ -39,9 +39,10 @@ setup(
             'ros-jazzy-common-interfaces',
             'ros-jazzy-rosgraph-msgs',
         ],
-        'test': ['pytest>=7', 'hypothesis>=6', 'ruff>=0.6', 'mypy>=1.8'],
+        # wheel: test_installed_wheel.py builds the wheel without build isolation (setuptools < 70.1)
+        'test': ['pytest>=7', 'hypothesis>=6', 'ruff>=0.6', 'mypy>=1.8', 'wheel'],
     },
-    zip_safe=True,
+    zip_safe=False,
     maintainer='pjm_youbot maintainers',
     maintainer_email='maintainers@users.noreply.pjmyoubot.example',
     license='Apache-2.0',
