@@ -4,7 +4,7 @@ pjm_sim:
   ros__parameters:
     sample_time: 0.01
     substeps: 4
-    mode: lockstep
+    mode: realtime
     real_time_factor: 1.0
     command_timeout: 0.5
     urdf_path: ''

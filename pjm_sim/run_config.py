@@ -76,8 +76,9 @@ class SimParams(ParamSet):
     sample_time: float = param(0.01, ParamSpec(
         'double', 'Sample time Ts: one step() per command', 's', low=0.0, high=1.0, low_open=True))
     substeps: int = param(4, ParamSpec('integer', 'Physics steps per sample time', low=1, high=1000))
-    mode: str = param('lockstep', ParamSpec(
-        'string', 'lockstep: one step per received command; realtime: steps on a wall timer',
+    mode: str = param('realtime', ParamSpec(
+        'string', 'realtime: steps on a wall timer, like a driver; lockstep: one step per received command '
+                  '(the experiment mode pjm run selects)',
         choices=('lockstep', 'realtime')))
     real_time_factor: float = param(1.0, ParamSpec(
         'double', 'Sim seconds per wall second in realtime mode', '', **_POS))
@@ -142,15 +143,15 @@ class RecorderParams(ParamSet):
                   'reliable publisher; best_effort also matches a best-effort driver',
         choices=('reliable', 'best_effort')))
     metadata_file: str = param('', ParamSpec(
-        'string', f'pjm_recorder node: file whose text is stored in the bag custom metadata {META_PARAMS} '
-                  f'(empty: none)'))
+        'string', f'pjm_recorder node: parameter file whose text is stored in the bag custom metadata '
+                  f'{META_PARAMS}; several joined by the path separator are merged, later keys winning (empty: none)'))
 
 
 @dataclass(frozen=True)
 class RunConfig:
     """The four node sections of one run."""
 
-    sim: SimParams = SimParams()
+    sim: SimParams = SimParams(mode='lockstep')
     controller: ControllerParams = ControllerParams()
     scenario: ScenarioParams = ScenarioParams()
     recorder: RecorderParams = RecorderParams()
@@ -185,7 +186,8 @@ class RunConfig:
             ref['scenario'] = scenario
         if ref.get('scenario') == 'circle' and 'duration' not in ref:
             ref['duration'] = 40.0
-        return cls(SimParams.from_dict(part(SimParams)), ControllerParams.from_dict(part(ControllerParams)),
+        sim = {'mode': 'lockstep', **part(SimParams)}  # a run is an experiment: lockstep unless a file says so
+        return cls(SimParams.from_dict(sim), ControllerParams.from_dict(part(ControllerParams)),
                    ScenarioParams.from_dict(ref), RecorderParams.from_dict(part(RecorderParams)))
 
     def dump(self) -> str:

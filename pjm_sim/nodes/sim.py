@@ -8,18 +8,25 @@ own sim time and ignores ``use_sim_time``.
 
 Modes:
 
-* ``lockstep`` (default): one ``Simulator.step`` per received command. The initial state (t = 0)
+* ``realtime`` (default, what a driver does when started alone): a wall timer steps every
+  Ts / real_time_factor with the last command, or with zero velocity once the last command is
+  older than ``command_timeout`` (wall time; logged once per spell) -- so the state topics flow
+  with no controller at all.
+* ``lockstep`` (the experiment mode that ``pjm run``, the launch file and the README recipe
+  select): one ``Simulator.step`` per received command. The initial state (t = 0)
   is published once the state topics have subscribers and the command topic a publisher (with
   ``wait_for_recorder``: also a subscriber of /pjm/true_jacobian -- only a recorder subscribes
   it -- and every subscriber the graph shows on the state topics has matched), and
   re-published every 0.5 s of wall time until the first command arrives (a command lost
   while the graph discovers itself). With ``duration`` > 0 the plant never steps past
-  t = duration; later commands are ignored (logged once).
-* ``realtime``: a wall timer steps every Ts / real_time_factor with the last command, or with
-  zero once the last command is older than ``command_timeout`` (wall time).
+  t = duration; later commands are ignored (logged once). With ``wait_for_recorder`` the match
+  must also have held for ``SETTLE_S`` of wall time, so the other nodes have discovered the
+  recorder too and it records their outputs from t = 0.
 
 A command with NaN/inf or the wrong length is logged (throttled) and replaced by zero velocity
-(in lockstep it still steps). ``~/reset`` (std_srvs/Trigger) rebuilds the plant and publishes
+(in lockstep it still steps); an entry beyond a joint's velocity limit is clipped by the plant
+and logged (throttled). A command publisher whose QoS cannot match the reliable subscription
+(e.g. best effort) is logged through rclpy's incompatible-QoS event. ``~/reset`` (std_srvs/Trigger) rebuilds the plant and publishes
 t = 0 again.
 """
 
@@ -31,6 +38,7 @@ from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
+from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -51,10 +59,11 @@ from pjm_control.nodes._ros import (
 from pjm_sim.plant import SimState, Simulator, SimulatorError, sim_config
 from pjm_sim.run_config import SIM_NODE, SimParams
 
-__all__ = ['REPUBLISH_PERIOD_S', 'SimNode', 'main', 'max_steps']
+__all__ = ['REPUBLISH_PERIOD_S', 'SETTLE_S', 'SimNode', 'main', 'max_steps']
 
 
 REPUBLISH_PERIOD_S = 0.5
+SETTLE_S = 0.5
 _SUPERVISE_S = 0.05
 _THROTTLE_S = 2.0
 
@@ -103,6 +112,8 @@ class SimNode(Node):
         self._finished_logged = False
         self._last_cmd: np.ndarray = self._zero
         self._last_cmd_time = -math.inf
+        self._timed_out = True  # realtime: no fresh command (the first command is not a recovery)
+        self._matched_since: float | None = None
 
         pub = qos_profile(itf.QOS_PUBLISH)
         self._clock_pub = self.create_publisher(Clock, itf.topic(itf.CLOCK).relative, pub)
@@ -110,7 +121,9 @@ class SimNode(Node):
         self._pose_pub = self.create_publisher(PoseStamped, itf.topic(itf.EE_POSE).relative, pub)
         self._jac_pub = self.create_publisher(Float64MultiArray, itf.topic(itf.TRUE_JACOBIAN).relative, pub)
         self._cmd_sub = self.create_subscription(Float64MultiArray, itf.topic(itf.COMMANDS).relative,
-                                                 self._on_command, qos_profile(itf.QOS_COMMAND))
+                                                 self._on_command, qos_profile(itf.QOS_COMMAND),
+                                                 event_callbacks=SubscriptionEventCallbacks(
+                                                     incompatible_qos=self._on_incompatible_qos))
         self.create_service(Trigger, '~/reset', self._on_reset)
         if self._lockstep:
             self._timer = self.create_timer(_SUPERVISE_S, self._supervise, clock=steady_clock())
@@ -187,7 +200,7 @@ class SimNode(Node):
 
     def _supervise(self) -> None:
         if not self._started:
-            if self._autostart and self._matched():
+            if self._autostart and self._settled():
                 self.start()
             return
         if (self._republish is not None and not self._commanded
@@ -202,6 +215,13 @@ class SimNode(Node):
         if self._done():
             return
         fresh = time.monotonic() - self._last_cmd_time <= self._params.command_timeout
+        if fresh == self._timed_out:
+            self._timed_out = not fresh
+            if fresh:
+                self.get_logger().info('receiving commands')
+            else:
+                self.get_logger().warn(f'no command for {self._params.command_timeout:g} s '
+                                       f'(command_timeout): applying zero velocity')
         self._step(self._last_cmd if fresh else self._zero)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
@@ -211,6 +231,7 @@ class SimNode(Node):
         self._extra_t0 = 0
         self._finished_logged = False
         self._last_cmd, self._last_cmd_time = self._zero, -math.inf
+        self._timed_out = True
         if self._started:
             self._publish_state()
         self.get_logger().info('reset: t = 0')
@@ -218,7 +239,26 @@ class SimNode(Node):
         response.message = 'simulator reset to t = 0'
         return response
 
+    def _on_incompatible_qos(self, info: QoSRequestedIncompatibleQoSInfo) -> None:
+        policy = getattr(info.last_policy_kind, 'name', info.last_policy_kind)
+        self.get_logger().error(
+            f'a publisher of {self._cmd_sub.topic_name} offers an incompatible QoS ({policy}; '
+            f'{info.total_count} so far): its commands never arrive; publish them reliable',
+            throttle_duration_sec=_THROTTLE_S)
+
     # ------------------------------------------------------------------ internals
+
+    def _settled(self) -> bool:
+        """Matched (and, waiting for a recorder, matched for ``SETTLE_S`` of wall time)."""
+        if not self._matched():
+            self._matched_since = None
+            return False
+        if not self._wait_for_recorder:
+            return True
+        now = time.monotonic()
+        if self._matched_since is None:
+            self._matched_since = now
+        return now - self._matched_since >= SETTLE_S
 
     def _matched(self) -> bool:
         if not (self._js_pub.get_subscription_count() > 0 and self._pose_pub.get_subscription_count() > 0
@@ -249,6 +289,13 @@ class SimNode(Node):
             self.get_logger().error(f'command {omega.tolist()} is not finite: applying zero velocity',
                                     throttle_duration_sec=_THROTTLE_S)
             return self._zero
+        limits = self._sim.velocity_limits
+        over = np.flatnonzero(np.abs(omega) > limits)
+        if over.size:
+            self.get_logger().warn(
+                'command beyond the velocity limit, clipped: ' + ', '.join(
+                    f'{self._names[i]} {omega[i]:.6g} -> +-{limits[i]:g}' for i in over[:3])
+                + (f' (+{over.size - 3} more)' if over.size > 3 else ''), throttle_duration_sec=_THROTTLE_S)
         return omega
 
     def _step(self, omega: np.ndarray) -> None:

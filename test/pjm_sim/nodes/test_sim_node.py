@@ -50,6 +50,8 @@ class Driver:
 
 
 def _sim(ros: Harness, **params: object) -> SimNode:
+    """A simulator node, in lockstep unless ``mode`` is given (the default mode is realtime)."""
+    params = {'mode': 'lockstep', **params}
     return ros.add(SimNode(context=ros.context,
                            parameter_overrides=[Parameter(k, value=v) for k, v in params.items()]))
 
@@ -147,7 +149,8 @@ def test_late_first_command_does_not_leave_the_loop_one_behind(ros: Harness):
     from pjm_control.nodes.controller import ControllerNode
     from pjm_sim.nodes.reference import ReferenceNode
 
-    sim = ros.add(SimNode(context=ros.context, republish_period=0.2))
+    sim = ros.add(SimNode(context=ros.context, republish_period=0.2,
+                          parameter_overrides=[Parameter('mode', value='lockstep')]))
     slow = SingleThreadedExecutor(context=ros.context)
     controller = ControllerNode(context=ros.context, parameter_overrides=[Parameter('autostart', value=True)])
     reference = ReferenceNode(context=ros.context, parameter_overrides=[Parameter('sample_time', value=0.01)])
