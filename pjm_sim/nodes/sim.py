@@ -26,8 +26,8 @@ Modes:
 A command with NaN/inf or the wrong length is logged (throttled) and replaced by zero velocity
 (in lockstep it still steps); an entry beyond a joint's velocity limit is clipped by the plant
 and logged (throttled). A command publisher whose QoS cannot match the reliable subscription
-(e.g. best effort) is logged through rclpy's incompatible-QoS event. ``~/reset`` (std_srvs/Trigger) rebuilds the plant and publishes
-t = 0 again.
+(e.g. best effort) is logged through rclpy's incompatible-QoS event. ``~/reset``
+(std_srvs/Trigger) rebuilds the plant and publishes t = 0 again.
 """
 
 from __future__ import annotations

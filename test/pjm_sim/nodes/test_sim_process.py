@@ -150,7 +150,7 @@ def test_the_command_timeout_is_logged_once_per_spell(sim_log: Path, observer: O
     for spell in (1, 2):
         spells = _count(sim_log, resumed)
         _send_for(observer, pub, [0.01] + [0.0] * (N - 1), 0.3)
-        assert observer.spin_until(lambda: _count(sim_log, resumed) > spells
+        assert observer.spin_until(lambda spells=spells: _count(sim_log, resumed) > spells
                                    and _count(sim_log, warning) == _count(sim_log, resumed), 10.0), sim_log.read_text()
         observer.spin_until(lambda: False, 4 * TIMEOUT_S)  # shows that it is not repeated
         assert _count(sim_log, warning) == _count(sim_log, resumed), f'spell {spell}:\n{sim_log.read_text()}'
