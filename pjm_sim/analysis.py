@@ -10,6 +10,11 @@ re-publishing its initial state while the graph discovers itself -- keeps the la
 Header-less arrays travel with a stamped companion from the same publisher callback and are
 paired with it in order: /pjm/true_jacobian with /joint_states, /velocity_controller/commands and
 /pjm/jacobian with /pjm/error. The time base is the controller's steps (/pjm/error).
+
+Coverage: a run's steps are k = 0..N, stamped k Ts. A bag that does not start at the first step
+(a recorder started late), misses steps, or whose topics do not cover the same steps is named
+in ``notes`` (:func:`coverage`), and the metrics that need every step (settling times, RMS,
+maxima, saturated share) -- or the last one (final values) -- are null, with the reason.
 """
 
 from __future__ import annotations
@@ -24,12 +29,14 @@ from numpy.typing import NDArray
 
 from pjm_control.errors import ParameterError
 from pjm_control.estimator import p_deviation
+from pjm_control.interface import step_stamp_ns
 from pjm_control.law import damped_pinv
 from pjm_control.param_spec import parse_ros_yaml
 from pjm_sim.recording import BagContents, TopicSeries, read_bag
 from pjm_sim.run_config import META_ENGINE, META_INIT, META_INTERRUPTED, META_PARAMS, META_WALL, RunConfig
 
-__all__ = ['AnalysisError', 'RunData', 'analyse', 'load_run', 'metrics']
+__all__ = ['AnalysisError', 'Coverage', 'RunData', 'analyse', 'coverage', 'load_run', 'metrics',
+           'peak_joint_velocity']
 
 FloatArray = NDArray[np.float64]
 REQUIRED = ('/pjm/error', '/velocity_controller/commands', '/joint_states', '/ee_pose', '/pjm/reference')
@@ -37,6 +44,21 @@ REQUIRED = ('/pjm/error', '/velocity_controller/commands', '/joint_states', '/ee
 
 class AnalysisError(Exception):
     """The bag lacks what the analysis needs."""
+
+
+@dataclass(frozen=True)
+class Coverage:
+    """Which of the run's steps the bag holds on every required topic.
+
+    Attributes:
+        whole: Every step from the run's first (t = 0) to the bag's last: run-wide metrics hold.
+        final: The run's last step is in the bag: final values hold.
+        notes: What is missing, one line each.
+    """
+
+    whole: bool = True
+    final: bool = True
+    notes: tuple[str, ...] = ()
 
 
 @dataclass
@@ -67,16 +89,97 @@ class RunData:
     metadata: dict[str, str]
     has_params: bool
     notes: list[str] = field(default_factory=list)
+    coverage: Coverage = Coverage()
 
 
 def _keyed(series: TopicSeries, name: str) -> dict[int, np.ndarray]:
     return dict(zip(series.stamps_ns.tolist(), series[name]))
 
 
-def _paired(stamped: TopicSeries, plain: TopicSeries, name: str) -> dict[int, np.ndarray] | None:
-    if len(plain) != len(stamped) or len(plain) == 0:
+def _paired(stamped: TopicSeries, plain: TopicSeries, name: str, *,
+            from_end: list[str] | None = None) -> dict[int, np.ndarray] | None:
+    """Pair in order; with ``from_end`` (a bag cut at its start, where the two streams began at
+    different messages but end together) pair the last messages, noting it there."""
+    m = min(len(plain), len(stamped))
+    if m == 0 or (len(plain) != len(stamped) and from_end is None):
         return None
-    return dict(zip(stamped.stamps_ns.tolist(), plain[name]))
+    if len(plain) != len(stamped):
+        from_end.append(f'{plain.topic} ({len(plain)}) and {stamped.topic} ({len(stamped)}) of a bag cut at its '
+                        f'start paired by their last {m} messages')
+    return dict(zip(stamped.stamps_ns[len(stamped) - m:].tolist(), plain[name][len(plain) - m:]))
+
+
+def _gaps(present: list[int], lo: int, hi: int) -> list[tuple[int, int]]:
+    """The index ranges [a, b] of lo..hi missing from the sorted ``present``."""
+    out: list[tuple[int, int]] = []
+    expect = lo
+    for k in present:
+        if k > hi:
+            break
+        if k > expect:
+            out.append((expect, k - 1))
+        expect = max(expect, k + 1)
+    if expect <= hi:
+        out.append((expect, hi))
+    return out
+
+
+def coverage(topics: dict[str, list[int]], *, sample_time: float | None, last_step_ns: int | None = None,
+             stop_ns: int | None = None) -> Coverage:
+    """Check that every required topic holds every step of the run.
+
+    Steps are k = 0..N stamped k Ts; on stamps that are not k Ts (e.g. a driver's wall clock) the
+    topics are only compared with each other.
+
+    Args:
+        topics: Header stamps per required stamped topic.
+        sample_time: Ts of the step grid (None: unknown, only the topics are compared).
+        last_step_ns: Stamp of the run's last step if known (a complete run of known duration).
+        stop_ns: An interrupted run's last step: later stamps are not the run's.
+    """
+    sets = {t: {s for s in v if stop_ns is None or s <= stop_ns} for t, v in topics.items()}
+    union = sorted(set().union(*sets.values()))
+    if not union:
+        return Coverage(whole=False, final=False, notes=('no step in the bag',))
+    grid = bool(sample_time) and all(step_stamp_ns(round(s / (sample_time * 1e9)), sample_time) == s
+                                     for s in union)
+    if grid:
+        def index(s: int) -> int:
+            return int(round(s / (sample_time * 1e9)))
+
+        def stamp(k: int) -> int:
+            return step_stamp_ns(k, sample_time)
+        hi = index(max(union[-1], last_step_ns if last_step_ns is not None else 0))
+    else:
+        position = {s: k for k, s in enumerate(union)}
+        index, stamp, hi = position.__getitem__, union.__getitem__, len(union) - 1
+    present = {t: sorted(index(s) for s in v) for t, v in sets.items()}
+    notes: list[str] = []
+    common = set.intersection(*sets.values())
+    first = index(min(common)) if common else hi + 1
+    if grid and 0 < first <= hi:
+        notes.append(f"the bag does not start at the run's first step (t = 0): every topic is present only "
+                     f'from t = {stamp(first) / 1e9:g} s, {first} step(s) are missing')
+    lo = first if grid and first <= hi else 0
+    whole = lo == 0 and bool(common)
+    final = bool(common)
+    for t, ks in present.items():
+        gaps = _gaps(ks, lo, hi)
+        if gaps:
+            count = sum(b - a + 1 for a, b in gaps)
+            spans = [f'{stamp(a) / 1e9:g} s' if a == b else f'{stamp(a) / 1e9:g}-{stamp(b) / 1e9:g} s'
+                     for a, b in gaps[:3]]
+            more = f' and {len(gaps) - 3} more' if len(gaps) > 3 else ''
+            notes.append(f"{t} lacks {count} of the run's {hi + 1} steps (t = {', '.join(spans)}{more})")
+            whole = False
+            final = final and gaps[-1][1] < hi
+    if not whole:
+        notes.append('settling times, RMS errors, max |omega|, the saturated share and the maxima of '
+                     '||epsilon|| and ||I - P_k|| are null: the bag does not hold every step of the run')
+    if not final:
+        notes.append(f"final values are null: the run's last step (t = {stamp(hi) / 1e9:g} s) is not in "
+                     f'every topic of the bag')
+    return Coverage(whole=whole, final=final, notes=tuple(notes))
 
 
 def _drop_trailing_watchdog_zeros(notes: list[str], cmd: TopicSeries, steps: int) -> TopicSeries:
@@ -138,15 +241,16 @@ def load_run(bag: BagContents | str | Path) -> RunData:
         js, tj_s = _common_prefix(notes, js, tj_s)[:2]
     cmd_s = _drop_trailing_watchdog_zeros(notes, cmd_s, len(err_s))
     stamps = sorted(set(err_s.stamps_ns.tolist()))
+    cut_start = stamps[0] > 0
     error = _keyed(err_s, 'xyz')
-    omega = _paired(err_s, cmd_s, 'data')
+    omega = _paired(err_s, cmd_s, 'data', from_end=notes if cut_start else None)
     if omega is None:
         raise AnalysisError(
             f'/velocity_controller/commands ({len(cmd_s)}) and /pjm/error ({len(err_s)}) differ in '
             f'count, so commands cannot be paired with steps: the recording lost messages, or the '
             f'controller watchdog sent zero commands on stale input')
-    J_hat = _paired(err_s, jac_s, 'data') if jac_s is not None else None
-    J_true = _paired(js, tj_s, 'data') if tj_s is not None else None
+    J_hat = _paired(err_s, jac_s, 'data', from_end=notes if cut_start else None) if jac_s is not None else None
+    J_true = _paired(js, tj_s, 'data', from_end=notes if cut_start else None) if tj_s is not None else None
     if J_hat is None:
         notes.append('no /pjm/jacobian paired with /pjm/error: estimation figures and metrics are missing')
     if J_true is None:
@@ -159,7 +263,17 @@ def load_run(bag: BagContents | str | Path) -> RunData:
              if '/pjm/reference_velocity' in contents else {})
     gains = _keyed(contents['/pjm/gains'], 'xyz') if '/pjm/gains' in contents else {}
     fren = _keyed(contents['/pjm/fren_input'], 'xyz') if '/pjm/fren_input' in contents else {}
+    ts = config.sim.sample_time if has_params else _median_step(stamps)
+    last = None
+    if has_params and not interrupted:
+        last = step_stamp_ns(int(round(config.scenario.duration / config.sim.sample_time)), config.sim.sample_time)
+    cov = coverage({'/pjm/error': stamps, '/joint_states': list(q), '/ee_pose': list(ee), '/pjm/reference': list(ref)},
+                   sample_time=ts, last_step_ns=last, stop_ns=stamps[-1] if interrupted else None)
+    notes.extend(cov.notes)
     stamps = [s for s in stamps if s in q and s in ee and s in ref]
+    if not stamps:
+        raise AnalysisError('no step of the bag has /pjm/error, /joint_states, /ee_pose and /pjm/reference '
+                            'with the same stamp: the topics do not come from one run')
     nan3 = np.full(3, np.nan)
 
     def stack(d: dict[int, np.ndarray] | None, default: np.ndarray | None = None) -> np.ndarray | None:
@@ -175,7 +289,12 @@ def load_run(bag: BagContents | str | Path) -> RunData:
         J_hat=stack(J_hat) if J_hat is not None else None,
         J_true=stack(J_true) if J_true is not None and all(s in J_true for s in stamps) else None,
         joint_names=contents.joint_names, config=config, metadata=dict(contents.custom_metadata),
-        has_params=has_params, notes=notes)
+        has_params=has_params, notes=notes, coverage=cov)
+
+
+def _median_step(stamps: list[int]) -> float | None:
+    """Ts of a bag without parameters: the median stamp difference, s (None below two steps)."""
+    return float(np.median(np.diff(stamps))) / 1e9 if len(stamps) > 1 else None
 
 
 def reference_step_times(data: RunData) -> list[float]:
@@ -234,6 +353,14 @@ def metrics(data: RunData, *, tolerance: float = 0.01) -> dict[str, Any]:
     est = estimation_series(data)
     wall = _float_or_none(data.metadata.get(META_WALL))
     duration = float(t[-1] - t[0])
+    whole, final = data.coverage.whole, data.coverage.final
+
+    def run_wide(value: Any) -> Any:
+        return value if whole else None
+
+    def last(value: Any) -> Any:
+        return value if final else None
+
     out: dict[str, Any] = {
         'scenario': scenario,
         'engine': data.metadata.get(META_ENGINE, 'unknown'),
@@ -241,23 +368,31 @@ def metrics(data: RunData, *, tolerance: float = 0.01) -> dict[str, Any]:
         'sample_time_s': ts,
         'duration_s': duration,
         'settling_tolerance_m': tolerance,
-        'settling_time_s': _axes(settle),
-        'final_abs_error_m': _axes([float(v) for v in np.abs(data.error[-1])]),
-        'rms_error_m': _axes([float(v) for v in rms]),
-        'max_abs_joint_velocity': {n: float(v) for n, v in zip(data.joint_names, np.abs(data.omega).max(axis=0))},
-        'saturated_fraction': float(np.mean(np.any(np.abs(data.omega) >= sat * (1 - 1e-9), axis=1))),
-        'estimation_error_final': float(est[0][-1]) if est else None,
-        'estimation_error_max': float(est[0].max()) if est else None,
-        'p_deviation_max': float(est[1].max()) if est else None,
+        'settling_time_s': _axes([run_wide(v) for v in settle]),
+        'final_abs_error_m': _axes([last(float(v)) for v in np.abs(data.error[-1])]),
+        'rms_error_m': _axes([run_wide(float(v)) for v in rms]),
+        'max_abs_joint_velocity': {n: run_wide(float(v))
+                                   for n, v in zip(data.joint_names, np.abs(data.omega).max(axis=0))},
+        'saturated_fraction': run_wide(float(np.mean(np.any(np.abs(data.omega) >= sat * (1 - 1e-9), axis=1)))),
+        'estimation_error_final': last(float(est[0][-1])) if est else None,
+        'estimation_error_max': run_wide(float(est[0].max())) if est else None,
+        'p_deviation_max': run_wide(float(est[1].max())) if est else None,
         'wall_time_s': wall,
         'real_time_factor': duration / wall if wall else None,
         'reference_step_time_s': t_step,
-        'settling_time_after_step_s': _axes([None if s is None else round(s - t_step, 9) for s in settle]),
+        'settling_time_after_step_s': _axes([None if s is None or not whole else round(s - t_step, 9)
+                                             for s in settle]),
         'steps': int(t.size),
         'interrupted': data.metadata.get(META_INTERRUPTED, 'false') == 'true',
         'notes': list(data.notes),
     }
     return out
+
+
+def peak_joint_velocity(report: dict[str, Any]) -> float | None:
+    """max over joints of ``max_abs_joint_velocity`` (None when the bag cannot tell)."""
+    values = [v for v in report['max_abs_joint_velocity'].values() if v is not None]
+    return max(values) if values else None
 
 
 def _float_or_none(text: str | None) -> float | None:

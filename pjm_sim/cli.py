@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from pjm_control.errors import ControlError, ParameterError
-from pjm_sim.analysis import AnalysisError
+from pjm_sim.analysis import AnalysisError, peak_joint_velocity
 from pjm_sim.engines import ENGINES, INIT_CHOICES, RunError, apply_init, metadata_for, preflight, run
 from pjm_sim.plant import SimulatorError
 from pjm_sim.recording import RecordingError
@@ -136,8 +136,8 @@ def _summary(report: dict[str, Any], out: Path) -> str:
         '| axis | settling time [s] | final abs error [m] | RMS 2nd half [m] |',
         '|---|---|---|---|',
     ]
-    rows += [f"| {a} | {fmt(s[a])} | {f[a]:.3g} | {report['rms_error_m'][a]:.3g} |" for a in 'xyz']
-    rows += [f"max |omega| {max(report['max_abs_joint_velocity'].values()):.3g}, "
+    rows += [f"| {a} | {fmt(s[a])} | {fmt(f[a])} | {fmt(report['rms_error_m'][a])} |" for a in 'xyz']
+    rows += [f"max |omega| {fmt(peak_joint_velocity(report))}, "
              f"||epsilon|| final {fmt(report['estimation_error_final'])}, "
              f"max ||I - P_k|| {fmt(report['p_deviation_max'])}",
              f'report: {out / "report.md"}   figures: {out / "figures"}/']
@@ -164,6 +164,7 @@ def _run(args: argparse.Namespace) -> int:
     from pjm_sim.report import write_report
     report = write_report(bag, out, tolerance=args.tolerance)
     print(_summary(report, out))
+    _print_notes(report)
     if result.interrupted:
         print('interrupted: the bag is closed and the report covers what was run', file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -182,7 +183,14 @@ def _report(args: argparse.Namespace) -> int:
     from pjm_sim.report import write_report
     report = write_report(bag, out, tolerance=args.tolerance)
     print(_summary(report, out))
+    _print_notes(report)
     return 0
+
+
+def _print_notes(report: dict[str, Any]) -> None:
+    """The report's notes (what the bag lacks, which metrics are null) on stderr."""
+    for note in report['notes']:
+        print(f'pjm: note: {note}', file=sys.stderr)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

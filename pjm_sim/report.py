@@ -8,7 +8,7 @@ from typing import Any
 
 from pjm_control.controller import PJMController
 from pjm_control.errors import ControlError
-from pjm_sim.analysis import RunData, analyse
+from pjm_sim.analysis import RunData, analyse, peak_joint_velocity
 from pjm_sim.figures import FIGURES, write_figures
 
 __all__ = ['PAPER', 'markdown', 'write_report']
@@ -62,7 +62,7 @@ def markdown(report: dict[str, Any], data: RunData, figures: dict[str, str]) -> 
         + ' | converged |',
         '| RMS error, second half (x, y, z) | ' + ', '.join(_fmt(report['rms_error_m'][a], ' m') for a in 'xyz')
         + ' | - |',
-        f"| max abs joint velocity | {_fmt(max(report['max_abs_joint_velocity'].values()))} | {PAPER['omega']} |",
+        f"| max abs joint velocity | {_fmt(peak_joint_velocity(report))} | {PAPER['omega']} |",
         f"| share of steps with a saturated joint | {_fmt(report['saturated_fraction'])} | - |",
         f"| ‖epsilon‖_F final / max | {_fmt(report['estimation_error_final'])} / "
         f"{_fmt(report['estimation_error_max'])} | {PAPER['epsilon']} |",
