@@ -52,10 +52,14 @@ def run(engine: str, config: RunConfig, bag_path: Path, *, metadata: dict[str, s
         return run_core(config, bag_path, metadata=metadata, progress=progress, stop=stop)
     if engine != 'ros':
         raise RunError(f'--engine {engine!r}: use one of {", ".join(ENGINES)}')
-    local_dds_environment()
+    lease = local_dds_environment()
     try:
-        from pjm_sim.engines.ros import run_ros
-    except ImportError as exc:
-        raise RunError(f'--engine ros needs rclpy ({exc}): install .[ros], source ROS 2, '
-                       f'or use --engine core') from exc
-    return run_ros(config, bag_path, metadata=metadata, progress=progress, stop=stop)
+        try:
+            from pjm_sim.engines.ros import run_ros
+        except ImportError as exc:
+            raise RunError(f'--engine ros needs rclpy ({exc}): install .[ros], source ROS 2, '
+                           f'or use --engine core') from exc
+        return run_ros(config, bag_path, metadata=metadata, progress=progress, stop=stop)
+    finally:
+        if lease is not None:
+            lease.release()

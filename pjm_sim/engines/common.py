@@ -5,9 +5,14 @@ ROS-free: the ros engine (:mod:`pjm_sim.engines.ros`) imports rclpy, this module
 
 from __future__ import annotations
 
+import fcntl
 import os
-from collections.abc import MutableMapping, Sequence
+import random
+import tempfile
+from collections.abc import Iterable, MutableMapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
+from typing import IO
 
 import numpy as np
 
@@ -16,13 +21,17 @@ from pjm_sim.plant import Simulator, sim_config
 from pjm_sim.run_config import META_ENGINE, META_INIT, META_PARAMS, RunConfig
 
 __all__ = [
+    'DOMAIN_CANDIDATES',
     'ENGINES',
     'INIT_CHOICES',
+    'DomainLease',
     'RunError',
     'RunResult',
     'apply_init',
     'check_joint_names',
     'check_sample_times',
+    'choose_domain',
+    'domains_in_use',
     'local_dds_environment',
     'metadata_for',
     'preflight',
@@ -125,12 +134,93 @@ def metadata_for(config: RunConfig, *, engine: str, init: str) -> dict[str, str]
     return {META_PARAMS: config.dump(), META_ENGINE: engine, META_INIT: init}
 
 
-def local_dds_environment(environ: MutableMapping[str, str] | None = None) -> None:
-    """Keep DDS on this host with a run-unique domain, unless the user chose otherwise.
+DOMAIN_CANDIDATES = range(10, 100)
+"""Domains ``pjm`` may choose (each uses UDP ports 7400 + 250 d .. + 249, the RTPS port mapping)."""
+_PORT_BASE, _DOMAIN_GAIN = 7400, 250
+
+
+class DomainLease:
+    """An advisory lock on one DDS domain, held while this process uses it (other ``pjm``
+    processes and test suites skip a leased domain).
+
+    Args:
+        domain: The domain id.
+        handle: The open, locked lock file (closed by :meth:`release`).
+    """
+
+    def __init__(self, domain: int, handle: IO[str]) -> None:
+        self.domain = domain
+        self._handle = handle
+
+    @classmethod
+    def acquire(cls, domain: int, *, lock_dir: Path | None = None) -> DomainLease | None:
+        """Lease ``domain``, or None if another process holds it."""
+        path = Path(lock_dir or tempfile.gettempdir()) / f'pjm-dds-domain-{domain}.lock'
+        handle = path.open('a')
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            return None
+        return cls(domain, handle)
+
+    def release(self) -> None:
+        """Give the domain back (idempotent)."""
+        self._handle.close()
+
+
+def domains_in_use(proc_net: Path = Path('/proc/net')) -> set[int]:
+    """Domains on which some DDS participant of this host has bound its ports (from the kernel's
+    UDP socket tables; empty where they cannot be read)."""
+    used: set[int] = set()
+    for name in ('udp', 'udp6'):
+        try:
+            lines = (proc_net / name).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            fields = line.split()
+            if len(fields) > 1 and ':' in fields[1]:
+                port = int(fields[1].rsplit(':', 1)[1], 16)
+                if port >= _PORT_BASE:
+                    used.add((port - _PORT_BASE) // _DOMAIN_GAIN)
+    return used
+
+
+def choose_domain(candidates: Iterable[int] = DOMAIN_CANDIDATES, *, used: set[int] | None = None,
+                  lock_dir: Path | None = None, seed: int | None = None) -> DomainLease:
+    """A domain no participant of this host uses and no other ``pjm`` process has leased, checked
+    in a random order (bounded: one look at the socket tables, one lock attempt per candidate).
+
+    Raises:
+        RunError: every candidate is in use.
+    """
+    busy = domains_in_use() if used is None else used
+    order = [d for d in candidates if d not in busy]
+    random.Random(seed).shuffle(order)
+    for domain in order:
+        lease = DomainLease.acquire(domain, lock_dir=lock_dir)
+        if lease is not None:
+            return lease
+    raise RunError('no free DDS domain on this host: set ROS_DOMAIN_ID to one nobody uses')
+
+
+def local_dds_environment(environ: MutableMapping[str, str] | None = None) -> DomainLease | None:
+    """Keep DDS on this host, on a domain nobody else uses, unless the user chose otherwise.
 
     The one place the package chooses ``ROS_AUTOMATIC_DISCOVERY_RANGE`` and ``ROS_DOMAIN_ID``
-    (``pjm run --engine ros`` and the test suite call it before rclpy starts).
+    (``pjm run --engine ros`` and the test suite call it before rclpy starts). Without a
+    ``ROS_DOMAIN_ID`` it picks one with :func:`choose_domain`; a forced one is kept, and the ros
+    engine then refuses to run beside a foreign publisher on its topics.
+
+    Returns:
+        The lease of the chosen domain (keep it while the domain is used), or None when
+        ``ROS_DOMAIN_ID`` was set already.
     """
     env = os.environ if environ is None else environ
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    env.setdefault('ROS_DOMAIN_ID', str(10 + os.getpid() % 90))
+    if env.get('ROS_DOMAIN_ID'):
+        return None
+    lease = choose_domain()
+    env['ROS_DOMAIN_ID'] = str(lease.domain)
+    return lease

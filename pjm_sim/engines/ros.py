@@ -17,6 +17,11 @@ matched, so nothing is lost and each topic carries exactly N + 1 messages.
 
 Same trajectory as :func:`pjm_sim.engines.core.run_core`, bit for bit: the stamp rule of
 :mod:`pjm_control.interface`, float64 all the way, one controller step per stamp.
+
+No cross-talk: a publisher on an interface topic that is not one of the graph's own (another run
+or any node on the same DDS domain) ends the run with :class:`RunError` -- before t = 0 if it is
+there already, else at the next check (every ``_FOREIGN_CHECK_S`` and after the last step) -- so
+mixed messages never give a run that looks complete.
 """
 
 from __future__ import annotations
@@ -34,7 +39,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.node import Node
 
-from pjm_control.interface import QOS_STATE
+from pjm_control.interface import QOS_STATE, TOPICS
 from pjm_control.nodes._ros import overrides_of, qos_profile
 from pjm_control.nodes.controller import ControllerNode
 from pjm_sim.engines.common import RunError, RunResult, check_joint_names, check_sample_times, step_count
@@ -50,6 +55,7 @@ STATE_TIMEOUT_S = 30.0
 _MATCH_TIMEOUT_S = 20.0
 _DRAIN_TIMEOUT_S = 5.0
 _PROGRESS_PERIOD_S = 0.25
+_FOREIGN_CHECK_S = 0.2
 
 
 def graph_overrides(config: RunConfig, bag_path: Path) -> dict[str, list[rclpy.parameter.Parameter]]:
@@ -147,23 +153,29 @@ def run_ros(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | Non
                     raise RunError(f'the node graph did not discover itself within {_MATCH_TIMEOUT_S:g} s')
                 if not spin():
                     break
+            _refuse_foreign(nodes)
             t0 = time.perf_counter()
             if not (interrupted or timed_out):
                 sim.start()
-            next_report = 0.0
+            next_report = next_check = 0.0
             while not (interrupted or timed_out):
                 done = steps_done()
                 if done >= n + 1:
                     break
-                if progress is not None and time.monotonic() >= next_report:
+                now = time.monotonic()
+                if progress is not None and now >= next_report:
                     progress(min(done / (n + 1), 1.0))
-                    next_report = time.monotonic() + _PROGRESS_PERIOD_S
+                    next_report = now + _PROGRESS_PERIOD_S
+                if now >= next_check:
+                    _refuse_foreign(nodes)
+                    next_check = now + _FOREIGN_CHECK_S
                 spin()
             wall = time.perf_counter() - t0
             drain_deadline = time.monotonic() + _DRAIN_TIMEOUT_S
             while not (interrupted or timed_out) and time.monotonic() < drain_deadline \
                     and min(recorder.message_count.values()) < n + 1:
                 spin()
+            _refuse_foreign(nodes)
         except (KeyboardInterrupt, ExternalShutdownException):
             interrupted = True
             wall = time.perf_counter() - t0
@@ -179,6 +191,25 @@ def run_ros(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | Non
     if progress is not None:
         progress(1.0)
     return RunResult(sim.steps, sim.sim_time, wall, interrupted, timed_out)
+
+
+def _refuse_foreign(nodes: list[Node]) -> None:
+    """Raise if the DDS domain shows more publishers on an interface topic than the graph has.
+
+    Raises:
+        RunError: naming the topic, the domain and the fix.
+    """
+    own = Counter(p.topic_name for node in nodes for p in node.publishers)
+    probe = nodes[0]
+    for spec in TOPICS:
+        count = probe.count_publishers(spec.name)
+        if count > own[spec.name]:
+            others = sorted({f'{i.node_namespace.rstrip("/")}/{i.node_name}'
+                             for i in probe.get_publishers_info_by_topic(spec.name)})
+            domain = probe.context.get_domain_id()
+            raise RunError(f'{count - own[spec.name]} foreign publisher(s) on {spec.name} in DDS domain {domain} '
+                           f'(publishers: {", ".join(others)}): another run or node would mix its messages into '
+                           f'this one; unset ROS_DOMAIN_ID (pjm then picks a free domain) or set one nobody uses')
 
 
 def _matched(nodes: Iterable[Node]) -> bool:
