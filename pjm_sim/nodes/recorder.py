@@ -7,13 +7,16 @@ came to :meth:`BagWriter.write_raw`, timestamped with the node's clock (sim time
 
 The bag is never overwritten: an existing ``bag_path`` ends the node with a one-line error and
 a non-zero exit code. The bag is closed -- metadata written, nothing lost -- on shutdown, Ctrl-C
-or an exception. ``metadata_file``: a file whose text goes into the bag's custom metadata under
-``pjm/params.yaml``.
+or an exception. ``metadata_file``: a parameter file whose text goes into the bag's custom
+metadata under ``pjm/params.yaml``; several files joined by ``os.pathsep`` (``a.yaml:b.yaml``,
+the files the other nodes were given) are merged first as rcl merges them, a later file's key
+winning, so that ``pjm report`` knows the run's parameters.
 """
 
 from __future__ import annotations
 
 import importlib
+import os
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +25,7 @@ from rclpy.node import Node
 from pjm_control import interface as itf
 from pjm_control.errors import ControlError, ParameterError
 from pjm_control.nodes._ros import declare_snapshot, qos_profile, spin_node
+from pjm_control.param_spec import parse_ros_yaml, to_ros_yaml
 from pjm_sim.recording import BagWriter, RecordingError
 from pjm_sim.run_config import META_PARAMS, RECORDER_NODE, RecorderParams
 
@@ -58,12 +62,7 @@ class RecorderNode(Node):
                 raise ParameterError('topics', f'{name!r} is not an interface topic; '
                                                f'record any of {", ".join(t.name for t in itf.TOPICS)}') from None
             topics[spec.name] = spec.msgtype
-        metadata = {}
-        if p.metadata_file:
-            try:
-                metadata[META_PARAMS] = Path(p.metadata_file).read_text()
-            except OSError as exc:
-                raise ParameterError('metadata_file', f'cannot read {p.metadata_file}: {exc}') from None
+        metadata = {META_PARAMS: _params_text(p.metadata_file)} if p.metadata_file else {}
         self._writer = BagWriter(p.bag_path, topics=topics, storage=p.storage, custom_metadata=metadata)
         try:
             for topic, msgtype in topics.items():
@@ -103,6 +102,27 @@ class RecorderNode(Node):
 
     def _write(self, topic: str, data: bytes) -> None:
         self._writer.write_raw(topic, self.get_clock().now().nanoseconds, data)
+
+
+def _params_text(files: str) -> str:
+    """The text of one parameter file, or several (``os.pathsep``-joined) merged into one.
+
+    Raises:
+        ParameterError: a file cannot be read or is not a parameter file.
+    """
+    texts = []
+    for name in files.split(os.pathsep):
+        try:
+            texts.append((name, Path(name).read_text()))
+        except OSError as exc:
+            raise ParameterError('metadata_file', f'cannot read {name}: {exc}') from None
+    if len(texts) == 1:
+        return texts[0][1]
+    merged: dict[str, dict[str, object]] = {}
+    for name, text in texts:
+        for node, params in parse_ros_yaml(text, source=name).items():
+            merged.setdefault(node, {}).update(params)
+    return to_ros_yaml(merged)
 
 
 def main(args: list[str] | None = None) -> int:

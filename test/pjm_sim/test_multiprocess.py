@@ -1,12 +1,14 @@
-"""The four console scripts as separate processes, configured by a parameter file.
+"""The four console scripts as separate processes, configured by parameter files.
 
 Started the way ``ros2 run`` would (``--ros-args --params-file``), in this test's environment
 (DDS on localhost, the run's domain id). The simulator runs 2 s of sim time in lockstep; then
-every process gets SIGINT and must exit 0, and the recorder's bag must be complete.
+every process gets SIGINT and must exit 0, and the recorder's bag must be complete. The README's
+recipe, started in its order, must give the report of ``pjm run --engine core``.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -24,9 +26,11 @@ from rclpy.executors import SingleThreadedExecutor
 
 from pjm_control.interface import TOPICS
 from pjm_control.nodes._ros import stamp_ns
+from pjm_sim.analysis import analyse
 from pjm_sim.recording import read_bag
 
 BIN = Path(sys.executable).parent
+CONFIG = Path(__file__).resolve().parents[2] / 'config'
 DURATION = 2.0
 END_NS = int(DURATION * 1e9)
 
@@ -128,8 +132,67 @@ def test_four_processes_record_a_complete_bag(tmp_path: Path, observer) -> None:
     for topic in ('/pjm/error', '/joint_states', '/pjm/reference'):
         assert set(contents[topic].stamps_ns.tolist()) == expected, topic  # no step missing
     assert set(errors) == expected  # and the observer saw the same
-    from pjm_sim.analysis import analyse
     _, report = analyse(bag)  # a bag from separate processes is analysed like a pjm run's
     assert report['steps'] == steps + 1 and report['scenario'] == 'unknown'
     for name in procs:
         assert 'Traceback' not in logs[name].read_text(), report()
+
+
+def _recipe(tmp_path: Path, bag: Path) -> dict[str, list[str]]:
+    """The README's four commands (section "ROS 2 workflow"), with config/ for the install's share
+    folder and a 2 s run: one more file, given to the reference and to the recorder's metadata."""
+    short = tmp_path / 'short.yaml'
+    short.write_text(yaml.safe_dump({'pjm_reference': {'ros__parameters': {'duration': DURATION}}}))
+    c = {name: str(CONFIG / f'{name}.yaml') for name in ('pjm_sim', 'pjm_controller', 'pjm_reference',
+                                                          'pjm_recorder', 'regulation')}
+    files = [c['pjm_sim'], c['pjm_controller'], c['pjm_reference'], c['regulation'], str(short)]
+    return {
+        'pjm_sim': ['--params-file', c['pjm_sim'], '-p', 'mode:=lockstep', '-p', f'duration:={DURATION}',
+                    '-p', 'wait_for_recorder:=true'],
+        'pjm_controller': ['--params-file', c['pjm_controller'], '-p', 'use_sim_time:=true', '-p', 'autostart:=true',
+                           '-p', 'state_timeout:=30.0'],
+        'pjm_reference': ['--params-file', c['pjm_reference'], '--params-file', c['regulation'],
+                          '--params-file', str(short)],
+        'pjm_recorder': ['--params-file', c['pjm_recorder'], '-p', f'bag_path:={bag}',
+                         '-p', f'metadata_file:={os.pathsep.join(files)}'],
+    }
+
+
+def test_the_readme_recipe_reports_what_pjm_run_reports(tmp_path: Path, observer) -> None:
+    node, spin_until = observer
+    bag = tmp_path / 'recipe' / 'bag'
+    errors: list[int] = []
+    node.create_subscription(Vector3Stamped, 'pjm/error', lambda m: errors.append(stamp_ns(m.header.stamp)), 100)
+    procs: dict[str, subprocess.Popen] = {}
+    logs: dict[str, Path] = {}
+
+    def report() -> str:
+        return '\n'.join(f'--- {n} (rc {p.poll()}):\n{logs[n].read_text()[-3000:]}' for n, p in procs.items())
+
+    try:
+        for name, args in _recipe(tmp_path, bag).items():  # in the README's order, without waiting
+            logs[name] = tmp_path / f'{name}.log'
+            with logs[name].open('w') as log:
+                procs[name] = subprocess.Popen([str(BIN / name), '--ros-args', *args], env=os.environ.copy(),
+                                               stdout=log, stderr=subprocess.STDOUT)
+        assert spin_until(lambda: END_NS in errors, 90.0), report()
+        for group in (('pjm_sim', 'pjm_controller', 'pjm_reference'), ('pjm_recorder',)):
+            for name in group:
+                procs[name].send_signal(signal.SIGINT)
+            for name in group:
+                procs[name].wait(timeout=20.0)
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.kill()
+                p.wait(timeout=10)
+    core = tmp_path / 'core'
+    done = subprocess.run([str(BIN / 'pjm'), 'run', 'regulation', '--engine', 'core', '--duration', str(DURATION),
+                           '--out', str(core)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    expected = json.loads((core / 'report.json').read_text())
+    _, got = analyse(bag)
+    assert got['notes'] == [], got['notes']
+    skip = {'wall_time_s', 'real_time_factor', 'engine'}
+    assert {k: v for k, v in got.items() if k not in skip} == {k: v for k, v in expected.items()
+                                                               if k not in skip | {'notes'}} | {'notes': []}
