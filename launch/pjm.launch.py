@@ -5,16 +5,18 @@
 Parameters come from share/pjm_youbot/config: pjm_sim.yaml, pjm_controller.yaml,
 pjm_reference.yaml overlaid by <scenario>.yaml, pjm_recorder.yaml. The controller, reference
 and recorder run on the simulator's clock (use_sim_time true); the controller (a lifecycle node)
-configures and activates itself (autostart); the simulator runs in lockstep
-without a duration limit and, when recording, starts once the recorder listens (stop with
-Ctrl-C; the recorder closes its bag on the way out).
+configures and activates itself (autostart); the simulator runs in lockstep for the scenario's
+duration and, when recording, starts once the recorder listens, so the bag holds every step from
+t = 0 and, in its metadata, the parameter files (stop with Ctrl-C once the run is over; the
+recorder closes its bag on the way out). It is the README's four-process recipe.
 """
 
 import os
 import time
 
+import yaml
 from ament_index_python.packages import get_package_share_directory
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
@@ -23,6 +25,26 @@ from launch import LaunchDescription
 
 PACKAGE = 'pjm_youbot'
 SCENARIOS = ('regulation', 'disturbance', 'circle')
+
+
+def _simulator_and_recorder(context, config):
+    """The two nodes that depend on the scenario's file: the simulator stops at its duration, the
+    recorder stores the parameter files the nodes were given."""
+    scenario_file = os.path.join(config, LaunchConfiguration('scenario').perform(context) + '.yaml')
+    with open(scenario_file) as f:
+        duration = float(yaml.safe_load(f)['pjm_reference']['ros__parameters']['duration'])
+    files = [os.path.join(config, f'{name}.yaml') for name in ('pjm_sim', 'pjm_controller', 'pjm_reference')]
+    return [
+        Node(package='pjm_youbot', executable='pjm_sim', name='pjm_sim', output='screen',
+             parameters=[os.path.join(config, 'pjm_sim.yaml'),
+                         {'mode': 'lockstep', 'duration': duration,
+                          'wait_for_recorder': LaunchConfiguration('record')}]),
+        Node(package='pjm_youbot', executable='pjm_recorder', name='pjm_recorder', output='screen',
+             condition=IfCondition(LaunchConfiguration('record')),
+             parameters=[os.path.join(config, 'pjm_recorder.yaml'),
+                         {'bag_path': LaunchConfiguration('bag_path'), 'use_sim_time': True,
+                          'metadata_file': os.pathsep.join(files + [scenario_file])}]),
+    ]
 
 
 def generate_launch_description():
@@ -35,16 +57,11 @@ def generate_launch_description():
         DeclareLaunchArgument('record', default_value='true', description='Run the recorder'),
         DeclareLaunchArgument('bag_path', default_value=f'pjm_bags/{time.strftime("%Y%m%d-%H%M%S")}',
                               description='Bag directory to create (must not exist)'),
-        Node(package='pjm_youbot', executable='pjm_sim', name='pjm_sim', output='screen',
-             parameters=[os.path.join(config, 'pjm_sim.yaml'),
-                         {'wait_for_recorder': LaunchConfiguration('record')}]),
+        OpaqueFunction(function=_simulator_and_recorder, args=[config]),
         Node(package='pjm_youbot', executable='pjm_controller', name='pjm_controller', output='screen',
-             parameters=[os.path.join(config, 'pjm_controller.yaml'), {'use_sim_time': True, 'autostart': True}]),
+             parameters=[os.path.join(config, 'pjm_controller.yaml'),
+                         {'use_sim_time': True, 'autostart': True, 'state_timeout': 30.0}]),
         Node(package='pjm_youbot', executable='pjm_reference', name='pjm_reference', output='screen',
              parameters=[os.path.join(config, 'pjm_reference.yaml'), scenario_file,
                          {'use_sim_time': True}]),
-        Node(package='pjm_youbot', executable='pjm_recorder', name='pjm_recorder', output='screen',
-             condition=IfCondition(LaunchConfiguration('record')),
-             parameters=[os.path.join(config, 'pjm_recorder.yaml'),
-                         {'bag_path': LaunchConfiguration('bag_path'), 'use_sim_time': True}]),
     ])
