@@ -6,7 +6,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 # DDS stays on this host: the test suite (test/conftest.py) and `pjm run` choose the discovery
-# range and a run-unique domain in one place, pjm_sim.engines.common.local_dds_environment.
+# range and a free, leased domain in one place, pjm_sim.engines.common.local_dds_environment.
 RUN_DIR ?= runs/demo-$(shell date +%Y%m%d-%H%M%S)
 
 .PHONY: test demo venv bench clean
