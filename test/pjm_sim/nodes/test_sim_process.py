@@ -147,6 +147,9 @@ def test_the_command_timeout_is_logged_once_per_spell(sim_log: Path, observer: O
     """Every spell of commands ("receiving commands") ends with exactly one timeout warning."""
     pub = _publisher(observer)
     warning, resumed = f'no command for {TIMEOUT_S:g} s', 'receiving commands'
+    # a spell of an earlier test may still be running: let it end first
+    assert observer.spin_until(lambda: _count(sim_log, warning) == _count(sim_log, resumed), 10.0), \
+        sim_log.read_text()
     for spell in (1, 2):
         spells = _count(sim_log, resumed)
         _send_for(observer, pub, [0.01] + [0.0] * (N - 1), 0.3)
