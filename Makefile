@@ -6,7 +6,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 # DDS stays on this host: the test suite (test/conftest.py) and `pjm run` choose the discovery
-# range and a run-unique domain in one place, pjm_sim.engines.common.local_dds_environment.
+# range and a free, leased domain in one place, pjm_sim.engines.common.local_dds_environment.
 RUN_DIR ?= runs/demo-$(shell date +%Y%m%d-%H%M%S)
 # PyPI has pybullet wheels for CPython 3.10 and 3.11 only; elsewhere (Ubuntu 24.04's 3.12) pip
 # compiles it for minutes, so say so before it starts. A version check, because asking pip

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from pjm_control.errors import ControlError, ParameterError
-from pjm_sim.analysis import NEVER, AnalysisError
+from pjm_sim.analysis import NEVER, AnalysisError, peak_joint_velocity
 from pjm_sim.engines import ENGINES, INIT_CHOICES, RunError, apply_init, init_label, metadata_for, preflight, run
 from pjm_sim.plant import SimulatorError
 from pjm_sim.recording import OPEN_METADATA_FILE, RecordingError, recover_bag, recovered_path, unclosed_storage
@@ -195,10 +195,10 @@ def _summary(report: dict[str, Any], out: Path) -> str:
         '| axis | settling time [s] | final abs error [m] | RMS error [m] |',
         '|---|---|---|---|',
     ]
-    rows += [f"| {a} | {NEVER if s[a] is None else fmt(s[a])} | {f[a]:.3g} | {report['rms_error_m'][a]:.3g} |"
+    rows += [f"| {a} | {NEVER if s[a] is None else fmt(s[a])} | {fmt(f[a])} | {fmt(report['rms_error_m'][a])} |"
              for a in 'xyz']
     rows += ['RMS over the second half of the time after the last reference step (report.md gives the window)',
-             f"max |omega| {max(report['max_abs_joint_velocity'].values()):.3g}, "
+             f"max |omega| {fmt(peak_joint_velocity(report))}, "
              f"||epsilon|| final {fmt(report['estimation_error_final'])}, "
              f"max ||I - P_k|| {fmt(report['p_deviation_max'])}",
              f'report: {out / "report.md"}   figures: {out / "figures"}/']
@@ -226,6 +226,7 @@ def _run(args: argparse.Namespace) -> int:
         from pjm_sim.report import write_report
         report = write_report(bag, out, tolerance=args.tolerance)
         print(_summary(report, out))
+        _print_notes(report)
     if result.interrupted:
         name = signal.Signals(received[0]).name if received else 'stopped'
         print(f'interrupted ({name}): the bag is closed and the report covers what was run', file=sys.stderr)
@@ -259,6 +260,7 @@ def _report(args: argparse.Namespace) -> int:
     from pjm_sim.report import write_report
     report = write_report(bag, out, tolerance=args.tolerance)
     print(_summary(report, out))
+    _print_notes(report)
     return 0
 
 
@@ -277,6 +279,12 @@ def _recovered(bag: Path) -> Path:
     if not recovery.has_open_metadata:
         print(f'pjm: warning: {bag} has no {OPEN_METADATA_FILE}: its parameters are unknown', file=sys.stderr)
     return target
+
+
+def _print_notes(report: dict[str, Any]) -> None:
+    """The report's notes (what the bag lacks, which metrics are null) on stderr."""
+    for note in report['notes']:
+        print(f'pjm: note: {note}', file=sys.stderr)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

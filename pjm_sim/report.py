@@ -15,7 +15,7 @@ from typing import Any
 
 from pjm_control.controller import PJMController
 from pjm_control.errors import ControlError
-from pjm_sim.analysis import NEVER, RunData, analyse, rms_window
+from pjm_sim.analysis import NEVER, RunData, analyse, peak_joint_velocity, rms_window
 from pjm_sim.figures import FigureStatus, scenario_figure_number, write_figures
 
 __all__ = ['NEVER', 'PAPER', 'PAPER_ESTIMATION', 'fmt_seconds', 'fmt_settling', 'markdown', 'write_report']
@@ -97,11 +97,11 @@ def _result_rows(report: Mapping[str, Any], data: RunData) -> list[str]:
         + f" | {paper['final']} |",
         f'| {_rms_window_text(report, data)} (x, y, z) | '
         + ', '.join(_fmt(report['rms_error_m'][a], ' m') for a in 'xyz') + f" | {paper['rms']} |",
-        f'| max abs joint velocity | {_fmt(max(omega.values()))} | {paper["omega"]} |',
+        f'| max abs joint velocity | {_fmt(peak_joint_velocity(report))} | {paper["omega"]} |',
     ]
     if 'revolute' in paper:
         revolute = [name for name, kind in zip(data.joint_names, data.config.controller.init_joint_types)
-                    if kind == 'revolute' and name in omega]
+                    if kind == 'revolute' and omega.get(name) is not None]
         if revolute:
             rows.append(f"| max abs revolute velocity ({', '.join(revolute)}) | "
                         f"{_fmt(max(omega[n] for n in revolute), ' rad/s')} | {paper['revolute']} |")
