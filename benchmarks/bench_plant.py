@@ -22,7 +22,6 @@ import argparse
 import platform
 import statistics
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -31,22 +30,11 @@ import pybullet as pb
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from _rows import Row, emit
+from _rows import Row, emit, median_time
 
 from pjm_sim.plant import SimConfig, Simulator
 
 __all__ = ['main', 'rows', 'run']
-
-
-def _median_time(fn: Any, calls: int, repeats: int) -> float:
-    """Median over ``repeats`` of the wall time of ``calls`` calls of ``fn``, per call [s]."""
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(calls):
-            fn()
-        times.append((time.perf_counter() - t0) / calls)
-    return statistics.median(times)
 
 
 def run(
@@ -82,9 +70,9 @@ def run(
         sim.reset()
         for _ in range(50):  # warm-up
             do_step()
-        t_step = _median_time(do_step, steps, repeats)
+        t_step = median_time(do_step, steps, repeats)
         sim.reset()
-        t_step_jac = _median_time(do_step_with_jacobian, steps, repeats)
+        t_step_jac = median_time(do_step_with_jacobian, steps, repeats)
 
         # Bare physics on the same world and motors: every joint moving at 0.05 (rad or m)/s,
         # the sign flipped between runs so that no joint reaches a limit while the wrapper's
@@ -108,9 +96,9 @@ def run(
                 forces=forces,
                 physicsClientId=cid,
             )
-            bare_times.append(_median_time(bare, steps // 2 if r == 0 else steps, 1))
+            bare_times.append(median_time(bare, steps // 2 if r == 0 else steps, 1))
         t_bare = statistics.median(bare_times[1:])  # run 0: warm-up (half length, stays centred)
-        t_reset = _median_time(sim.reset, max(steps // 20, 5), repeats)
+        t_reset = median_time(sim.reset, max(steps // 20, 5), repeats)
         n_joints = sim.n_joints
 
     return {

@@ -33,6 +33,13 @@ class Harness:
             self.executor.spin_once(timeout_sec=0.02)
         return True
 
+    def close(self) -> None:
+        """Shut the executor down, destroy every node (last added first) and the context."""
+        self.executor.shutdown()
+        for node in reversed(self.nodes):
+            node.destroy_node()
+        self.context.try_shutdown()
+
     def spin_for(self, seconds: float) -> None:
         """Spin for a while (only to show that something does NOT happen)."""
         end = time.monotonic() + seconds
@@ -52,7 +59,4 @@ def ros() -> Iterator[Harness]:
     try:
         yield harness
     finally:
-        harness.executor.shutdown()
-        for node in reversed(harness.nodes):
-            node.destroy_node()
-        context.try_shutdown()
+        harness.close()

@@ -6,7 +6,6 @@ from __future__ import annotations
 import os
 import socket
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -15,13 +14,14 @@ import rclpy
 from rclpy.context import Context
 from sensor_msgs.msg import JointState
 
+from executables import executable
 from pjm_sim.analysis import analyse
 from pjm_sim.engines.common import DomainLease, RunError, choose_domain, domains_in_use, local_dds_environment
 from pjm_sim.engines.core import run_core
 from pjm_sim.engines.ros import run_ros
 from pjm_sim.run_config import RunConfig
 
-PJM = Path(sys.executable).parent / 'pjm'
+PJM = executable('pjm')
 COMPARED = ('settling_time_s', 'final_abs_error_m', 'rms_error_m', 'max_abs_joint_velocity', 'estimation_error_final',
             'p_deviation_max', 'steps')
 

@@ -10,7 +10,6 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 import time
 import uuid
 from pathlib import Path
@@ -19,18 +18,18 @@ import pytest
 import rclpy
 from geometry_msgs.msg import Vector3Stamped
 
+from executables import executable
 from pjm_control.interface import QOS_PUBLISH
 from pjm_control.nodes._ros import qos_profile, stamp_msg
 from pjm_sim.recording import OPEN_METADATA_FILE, RecordingError, read_bag, recover_bag, recovered_path
 from ros_harness import Harness
 
-BIN = Path(sys.executable).parent
-
 
 def _start(ros: Harness, name: str, *ros_args: str) -> tuple[subprocess.Popen, rclpy.node.Node]:
     """Start ``name`` in a namespace of its own (no other node of that name can be mistaken for it)."""
     ns = f'/signals_{uuid.uuid4().hex[:12]}'
-    proc = subprocess.Popen([str(BIN / name), '--ros-args', '-r', f'__ns:={ns}', *ros_args], env=os.environ.copy(),
+    proc = subprocess.Popen([str(executable(name)), '--ros-args', '-r', f'__ns:={ns}', *ros_args],
+                            env=os.environ.copy(),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     probe = ros.add(rclpy.create_node('probe', namespace=ns, context=ros.context))
     if not ros.spin_until(lambda: (name, ns) in probe.get_node_names_and_namespaces() or proc.poll() is not None,

@@ -5,51 +5,37 @@ from __future__ import annotations
 
 import os
 import subprocess
-import sys
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from executables import executable
 from pjm_control.controller_params import YOUBOT_JOINT_NAMES
 from pjm_control.nodes._ros import stamp_ns
+from ros_harness import Harness
 
-SIM = Path(sys.executable).parent / 'pjm_sim'
+SIM = executable('pjm_sim')
 N = len(YOUBOT_JOINT_NAMES)
 TIMEOUT_S = 0.3
 
 
-class Observer:
-    """A node in a fresh context that spins with deadlines."""
+class Observer(Harness):
+    """The test's own node in a fresh context, spun with deadlines."""
 
     def __init__(self) -> None:
-        self.context = Context()
-        rclpy.init(context=self.context, args=[])
-        self.node: Node = rclpy.create_node('observer', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-
-    def spin_until(self, done: Callable[[], bool], timeout: float) -> bool:
-        deadline = time.monotonic() + timeout
-        while not done():
-            if time.monotonic() > deadline:
-                return False
-            self.executor.spin_once(timeout_sec=0.02)
-        return True
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.context.try_shutdown()
+        context = Context()
+        rclpy.init(context=context, args=[])
+        super().__init__(context)
+        self.node: Node = self.add(rclpy.create_node('observer', context=context))
 
 
 def _start(log: Path, *args: str) -> subprocess.Popen:
