@@ -18,7 +18,7 @@ $(STAMP): setup.py setup.cfg package.xml
 	@$(PYTHON) -m venv $(VENV) || { echo "python3 -m venv failed: on Debian/Ubuntu run 'sudo apt-get install python3-venv'"; exit 1; }
 	@touch $(VENV)/COLCON_IGNORE
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[ros,test]'
+	$(PY) -m pip install --quiet -e '.[ros,test,sweep]'
 	@touch $(STAMP)
 
 test: venv

@@ -39,6 +39,8 @@ setup(
             'ros-jazzy-rosgraph-msgs',
         ],
         'test': ['pytest>=7', 'hypothesis>=6', 'ruff>=0.6'],
+        # `pjm sweep`, `pjm init-study`, `pjm tune`: Dask executor, Optuna, parquet results.
+        'sweep': ['dask[distributed]>=2024.1', 'optuna>=3.5', 'pandas>=2.0', 'pyarrow>=14'],
     },
     zip_safe=True,
     maintainer='pjm_youbot maintainers',

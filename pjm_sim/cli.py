@@ -3,6 +3,9 @@
     pjm run {regulation,disturbance,circle} [--params FILE] [--out DIR] [--engine ros|core]
             [--init paper|paper_literal|zero|random|true] [--seed N] [--duration S] [--gui]
     pjm report PATH [--out DIR]
+    pjm sweep SPEC [--out DIR] [--workers N | --scheduler ADDRESS]
+    pjm init-study [--out DIR] [--size full|small|smoke] [--workers N | --scheduler ADDRESS]
+    pjm tune SPEC [--out DIR] [--trials N] [--workers N | --scheduler ADDRESS]
 """
 
 from __future__ import annotations
@@ -100,7 +103,58 @@ def _parser() -> argparse.ArgumentParser:
     report.add_argument('--out', type=Path, metavar='DIR', help='where to write (default: the run folder, '
                         'or <bag>-report beside a bare bag)')
     report.add_argument('--tolerance', type=float, default=0.01, metavar='M')
+    _add_sweep_parsers(sub)
     return parser
+
+
+# --- sweep, init-study, tune (pjm_sim.sweep; needs the `sweep` extra) -------------------------
+SWEEP_COMMANDS = ('sweep', 'init-study', 'tune')
+
+
+def _add_cluster_arguments(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument('--workers', type=int, metavar='N',
+                       help='local Dask cluster of N single-threaded worker processes (default: one per core)')
+    group.add_argument('--scheduler', metavar='ADDRESS',
+                       help='run on an existing Dask cluster, e.g. tcp://127.0.0.1:8786')
+
+
+def _add_sweep_parsers(sub: Any) -> None:
+    sweep = sub.add_parser('sweep', help='run a parameter sweep on a Dask cluster',
+                           description='Run every point of a sweep spec with the core engine and the '
+                                       'analysis of `pjm report`; resumable (rerun with the same --out).')
+    sweep.add_argument('spec', type=Path, help='sweep spec YAML (see config/sweeps/)')
+    sweep.add_argument('--out', type=Path, metavar='DIR', help='results folder (default: runs/sweep-<spec name>)')
+    _add_cluster_arguments(sweep)
+    study = sub.add_parser('init-study', help="the paper's initialization question as a ready sweep",
+                           description='J_hat(0) methods over goals and scenarios, a d0 domain map and the '
+                                       'tuning bounds tested; resumable (rerun with the same --out).')
+    study.add_argument('--out', type=Path, metavar='DIR', help='results folder (default: runs/init-study-<size>)')
+    study.add_argument('--size', choices=('full', 'small', 'smoke'), default='full',
+                       help='full: the study as documented; small: fewer goals, shorter runs; smoke: seconds')
+    _add_cluster_arguments(study)
+    tune = sub.add_parser('tune', help='tune eta, mu, beta, C1, C2 with Optuna on a Dask cluster',
+                          description='Seeded TPE search over the spec\'s parameters within the tuning '
+                                      'bounds; writes best_params.yaml, trials.parquet and figures/.')
+    tune.add_argument('spec', type=Path, help='tuning spec YAML (see config/sweeps/tune_youbot.yaml)')
+    tune.add_argument('--out', type=Path, metavar='DIR', help='results folder, new or empty (default: '
+                                                               'runs/tune-<spec name>-<time>)')
+    tune.add_argument('--trials', type=int, metavar='N', help='number of trials (default: the spec\'s)')
+    _add_cluster_arguments(tune)
+
+
+def _sweep_main(args: argparse.Namespace) -> int:
+    from pjm_sim.sweep.commands import COMMAND_ERRORS, init_study, sweep, tune
+
+    command = {'sweep': sweep, 'init-study': init_study, 'tune': tune}[args.command]
+    try:
+        return command(args)
+    except COMMAND_ERRORS as exc:
+        print(f'pjm: error: {exc}', file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print('pjm: interrupted', file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 def _config(args: argparse.Namespace) -> RunConfig:
@@ -188,6 +242,8 @@ def _report(args: argparse.Namespace) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``pjm`` console script."""
     args = _parser().parse_args(argv)
+    if args.command in SWEEP_COMMANDS:
+        return _sweep_main(args)
     try:
         return _run(args) if args.command == 'run' else _report(args)
     except (ParameterError, ControlError, RunError, RecordingError, AnalysisError, SimulatorError) as exc:

@@ -1,0 +1,62 @@
+"""The ``pjm sweep``, ``pjm init-study`` and ``pjm tune`` commands (argument parsing is in :mod:`pjm_sim.cli`)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from pjm_control.errors import ControlError, ParameterError
+from pjm_sim.engines.common import RunError
+from pjm_sim.sweep.driver import run_tasks
+from pjm_sim.sweep.executor import ExecutorError, dask_client
+from pjm_sim.sweep.results import ResultStore, StoreError
+from pjm_sim.sweep.spec import expand, load_spec
+from pjm_sim.sweep.summary import status_counts, write_summary
+
+__all__ = ['COMMAND_ERRORS', 'init_study', 'sweep', 'tune']
+
+COMMAND_ERRORS = (ParameterError, ControlError, RunError, ExecutorError, StoreError)
+EXIT_INTERRUPTED = 130
+
+
+def _report(counts: dict[str, int], out: Path) -> None:
+    print(f"{counts['runs']} runs: {counts['settled']} settled, {counts['unsettled']} unsettled, "
+          f"{counts['refused']} refused, {counts['failed']} failed; results: {out / 'results.parquet'}, "
+          f"summary: {out / 'summary.md'}")
+
+
+def sweep(args: argparse.Namespace) -> int:
+    """``pjm sweep SPEC``: every run of the spec, resumable in ``--out``."""
+    spec, _ = load_spec(args.spec)
+    tasks = expand(spec)
+    out = args.out or Path('runs') / f'sweep-{spec.name}'
+    store = ResultStore(out, identity=[t.id for t in tasks])
+    with dask_client(scheduler=args.scheduler, workers=args.workers) as client:
+        outcome = run_tasks(client, tasks, store, label=spec.name)
+    write_summary(outcome.table, out, name=spec.name, keys=spec.keys)
+    _report(status_counts(outcome.table), out)
+    if outcome.interrupted:
+        print(f'interrupted: {len(outcome.table)} of {len(tasks)} runs are kept; rerun the same command to '
+              f'finish', file=sys.stderr)
+        return EXIT_INTERRUPTED
+    return 0
+
+
+def init_study(args: argparse.Namespace) -> int:
+    """``pjm init-study``: :mod:`pjm_sim.sweep.study`."""
+    from pjm_sim.sweep.study import run_study
+
+    out = args.out or Path('runs') / f'init-study-{args.size}'
+    return EXIT_INTERRUPTED if run_study(out, size=args.size, scheduler=args.scheduler,
+                                         workers=args.workers) else 0
+
+
+def tune(args: argparse.Namespace) -> int:
+    """``pjm tune SPEC``: :mod:`pjm_sim.sweep.tune`."""
+    from pjm_sim.sweep.tune import run_tuning
+
+    out = args.out or Path('runs') / f'tune-{args.spec.stem}-{time.strftime("%Y%m%d-%H%M%S")}'
+    return EXIT_INTERRUPTED if run_tuning(args.spec, out, trials=args.trials, scheduler=args.scheduler,
+                                          workers=args.workers) else 0

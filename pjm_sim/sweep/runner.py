@@ -1,0 +1,143 @@
+"""One run of a sweep: a :class:`~pjm_sim.sweep.spec.RunTask` to one results row.
+
+The run is ``pjm run --engine core`` without the CLI: the RunConfig is the base parameters with the
+task's values applied (:func:`build_config`), the core engine records a bag into a temporary
+folder, and :func:`pjm_sim.analysis.analyse` computes the same metrics as ``pjm report``.
+:func:`run_task` never raises: a refused configuration (a tuning bound of the stability analysis,
+unless the spec sets ``allow_unsafe_tuning``) is a row with ``refused_by`` set, any other failure a
+row with ``error`` set. Columns: see README, "Sweeps".
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import socket
+import tarfile
+import tempfile
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pjm_control.controller_params import ControllerParams
+from pjm_control.errors import TuningError
+from pjm_control.initialization import initial_jacobian
+from pjm_sim.analysis import analyse
+from pjm_sim.engines.common import apply_init, metadata_for
+from pjm_sim.engines.core import run_core
+from pjm_sim.run_config import RunConfig
+from pjm_sim.sweep.spec import INIT_KEY, RunTask, resolve_key
+
+__all__ = ['BAG_FIELD', 'NONDETERMINISTIC', 'build_config', 'flatten', 'run_task']
+
+BAG_FIELD = '_bag_tar'
+"""Row field carrying the bag (a tar archive) back to the driver when the spec keeps bags."""
+NONDETERMINISTIC = ('wall_time_s', 'real_time_factor', 'run_wall_time_s', 'worker')
+"""Columns that differ between two executions of the same run; every other column is bit-identical."""
+
+
+def build_config(task: RunTask) -> tuple[RunConfig, str]:
+    """The run's configuration and its ``init`` label.
+
+    Raises:
+        TuningError: a tuning bound is violated and neither the spec nor the base allows it.
+        ParameterError, ControlError: any other invalid combination, naming the key.
+    """
+    sections = {k: dict(v) for k, v in task.base.items()}
+    ctrl = sections.setdefault(ControllerParams.node_name, {})
+    allowed = bool(ctrl.get('allow_unsafe_tuning', False)) or task.allow_unsafe_tuning
+    ctrl['allow_unsafe_tuning'] = True  # the bounds are checked once, on the final values
+    if task.duration is not None:
+        sections.setdefault('pjm_reference', {})['duration'] = task.duration
+    config = RunConfig.from_sections(sections, scenario=task.scenario)
+    changes: dict[str, dict[str, Any]] = {}
+    init = None
+    for key, value in task.assignments:
+        if key == INIT_KEY:
+            init = value
+            continue
+        for target in resolve_key(key, config):
+            part = changes.setdefault(target.attr, {})
+            if target.index is None:
+                part[target.name] = value
+            else:
+                current = list(part.get(target.name, getattr(getattr(config, target.attr), target.name)))
+                current[target.index] = value
+                part[target.name] = tuple(current)
+    config = RunConfig(**{attr: getattr(config, attr).replace(**changes.get(attr, {}))
+                          for attr in ('sim', 'controller', 'scenario', 'recorder')})
+    if init is not None:
+        config = apply_init(config, init)
+    controller = config.controller.replace(allow_unsafe_tuning=allowed)  # raises TuningError if refused
+    config = RunConfig(config.sim, controller, config.scenario, config.recorder)
+    return config, init if init is not None else controller.init_method
+
+
+def flatten(report: Mapping[str, Any]) -> dict[str, Any]:
+    """report.json as one flat row: ``settling_time_s.x``, ``max_abs_joint_velocity.base_x``..."""
+    row: dict[str, Any] = {}
+    for key, value in report.items():
+        if isinstance(value, Mapping):
+            row.update({f'{key}.{sub}': v for sub, v in value.items()})
+        elif isinstance(value, list):
+            row[key] = '; '.join(map(str, value))
+        else:
+            row[key] = value
+    return row
+
+
+def _violations(controller: ControllerParams) -> str | None:
+    found = controller.tuning_violations()
+    return '; '.join(dict.fromkeys(f'eq. {v.equation}' for v in found)) or None
+
+
+def _corollary1(controller: ControllerParams) -> dict[str, Any]:
+    """Which criteria of Corollary 1 J_hat(0) meets (the validator's verdict, per run)."""
+    _, report = initial_jacobian(controller.init_method, controller.init_spec(), seed=controller.init_seed,
+                                 matrix=controller.init_matrix_array())
+    row: dict[str, Any] = {f'cor1.{c.name}': c.holds for c in report.criteria}
+    row['cor1.all'] = report.all_hold
+    return row
+
+
+def _tar(path: Path) -> bytes:
+    buffer = io.BytesIO()
+    with tarfile.open(fileobj=buffer, mode='w:gz') as tar:
+        tar.add(path, arcname='bag')
+    return buffer.getvalue()
+
+
+def _run(task: RunTask, row: dict[str, Any]) -> None:
+    config, init = build_config(task)
+    row['tuning_violations'] = _violations(config.controller)
+    row.update(_corollary1(config.controller))
+    with tempfile.TemporaryDirectory(prefix='pjm-sweep-') as tmp:
+        bag = Path(tmp) / 'bag'
+        run_core(config, bag, metadata=metadata_for(config, engine='core', init=init))
+        data, report = analyse(bag, tolerance=task.tolerance)
+        if task.keep_bag:
+            row[BAG_FIELD] = _tar(bag)
+    row.update(flatten(report))
+    row['iae_m_s'] = float(np.sum(np.abs(data.error[1:]) * np.diff(data.t)[:, None])) if data.t.size > 1 else 0.0
+    settled = [row.get(f'settling_time_s.{a}') for a in 'xyz']
+    row['success'] = all(v is not None for v in settled) and not row['interrupted']
+
+
+def run_task(task: RunTask) -> dict[str, Any]:
+    """Run one task and return its row; never raises (see the module docstring)."""
+    t0 = time.perf_counter()
+    row: dict[str, Any] = {'id': task.id, 'index': task.index, 'scenario': task.scenario, 'case': task.case,
+                           **dict(task.tags), **dict(task.assignments),
+                           'success': False, 'error': None, 'refused_by': None}
+    try:
+        _run(task, row)
+    except TuningError as exc:
+        row.update(refused_by=f'eq. {exc.equation}', error=str(exc))
+    except Exception as exc:  # a failing or diverging run is a row, never a crashed sweep
+        row['error'] = ' '.join(f'{type(exc).__name__}: {exc}'.split())
+    row['run_wall_time_s'] = time.perf_counter() - t0
+    row['worker'] = f'{socket.gethostname()}:{os.getpid()}'
+    return row
