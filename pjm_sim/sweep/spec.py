@@ -38,6 +38,7 @@ __all__ = [
     'Target',
     'expand',
     'load_spec',
+    'parse_sample',
     'parse_spec',
     'resolve_key',
 ]
@@ -286,38 +287,43 @@ def _parse_cases(raw: Any) -> tuple[tuple[tuple[str, Any], ...], ...]:
     return tuple(cases)
 
 
-def _parse_sample(raw: Any) -> Sample | None:
+def parse_sample(raw: Any, *, where: str = 'sample') -> Sample | None:
+    """A ``sample`` section (``where`` names it in errors).
+
+    Raises:
+        SpecError: naming the key.
+    """
     if raw is None:
         return None
     if not isinstance(raw, Mapping):
-        raise SpecError('sample', 'expected {method: random|lhs, n: N, seed: S, axes: {key: [low, high]}}')
+        raise SpecError(where, 'expected {method: random|lhs, n: N, seed: S, axes: {key: [low, high]}}')
     extra = sorted(set(raw) - {'method', 'n', 'seed', 'axes'})
     if extra:
-        raise SpecError(f'sample.{extra[0]}', 'unknown key; use method, n, seed, axes')
+        raise SpecError(f'{where}.{extra[0]}', 'unknown key; use method, n, seed, axes')
     method = raw.get('method', 'lhs')
     if method not in SAMPLE_METHODS:
-        raise SpecError('sample.method', f'{method!r} is not one of {", ".join(SAMPLE_METHODS)}')
+        raise SpecError(f'{where}.method', f'{method!r} is not one of {", ".join(SAMPLE_METHODS)}')
     n, seed = raw.get('n'), raw.get('seed', 0)
     if not isinstance(n, int) or isinstance(n, bool) or n < 1:
-        raise SpecError('sample.n', f'expected an integer >= 1, got {n!r}')
+        raise SpecError(f'{where}.n', f'expected an integer >= 1, got {n!r}')
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        raise SpecError('sample.seed', f'expected an integer >= 0, got {seed!r}')
+        raise SpecError(f'{where}.seed', f'expected an integer >= 0, got {seed!r}')
     axes_raw = raw.get('axes')
     if not isinstance(axes_raw, Mapping) or not axes_raw:
-        raise SpecError('sample.axes', 'expected a non-empty mapping of key: [low, high]')
+        raise SpecError(f'{where}.axes', 'expected a non-empty mapping of key: [low, high]')
     axes = []
     for key, bounds in axes_raw.items():
-        key, where = str(key), f'sample.axes.{key}'
+        key, at = str(key), f'{where}.axes.{key}'
         if not (isinstance(bounds, list) and len(bounds) == 2 and all(map(_is_number, bounds))):
-            raise SpecError(where, f'expected [low, high], got {bounds!r}')
+            raise SpecError(at, f'expected [low, high], got {bounds!r}')
         low, high = bounds
         if not low < high:
-            raise SpecError(where, f'empty range [{low!r}, {high!r}]: need low < high')
+            raise SpecError(at, f'empty range [{low!r}, {high!r}]: need low < high')
         kind = _kind(key)
         if kind not in ('double', 'integer'):
-            raise SpecError(where, f'sampling needs a numeric parameter; {key} is {kind}: use grid or cases')
+            raise SpecError(at, f'sampling needs a numeric parameter; {key} is {kind}: use grid or cases')
         if kind == 'integer' and not (isinstance(low, int) and isinstance(high, int)):
-            raise SpecError(where, f'{key} is an integer: give integer bounds, got {bounds!r}')
+            raise SpecError(at, f'{key} is an integer: give integer bounds, got {bounds!r}')
         for v in bounds:
             check_value(key, float(v) if kind == 'double' else v)
         axes.append((key, low, high))
@@ -427,7 +433,7 @@ def parse_spec(doc: Any, *, name: str = 'sweep', where: Path | None = None,
         keep_bags=_flag(doc, 'keep_bags'),
         cases=_parse_cases(doc.get('cases')),
         grid=grid,
-        sample=_parse_sample(doc.get('sample')),
+        sample=parse_sample(doc.get('sample')),
     )
     _check_base(spec)
     return spec

@@ -26,7 +26,7 @@ from pjm_sim.run_config import RunConfig
 from pjm_sim.sweep.executor import dask_client, execute, worker_count
 from pjm_sim.sweep.results import ResultStore
 from pjm_sim.sweep.runner import build_config
-from pjm_sim.sweep.spec import SpecError, SweepSpec, _parse_sample, expand, parse_spec, resolve_key
+from pjm_sim.sweep.spec import SpecError, SweepSpec, expand, parse_sample, parse_spec, resolve_key
 
 __all__ = ['Dim', 'Objective', 'TuneSpec', 'load_tune_spec', 'run_tuning']
 
@@ -158,12 +158,13 @@ def load_tune_spec(path: str | Path) -> TuneSpec:
     except (OSError, yaml.YAMLError) as exc:
         raise SpecError(None, f'cannot read tuning spec {path}: {str(exc).splitlines()[0]}') from exc
     train = parse_spec(doc, name=path.stem, where=path.parent, extra_keys=TUNE_KEYS)
-    held = _parse_sample(doc.get('held_out'))
+    held = parse_sample(doc.get('held_out'), where='held_out')
     if held is None:
         raise SpecError('held_out', 'give held-out goals: {method, n, seed, axes} like sample')
     base = _base_config(train).controller
-    return TuneSpec(train, replace(train, sample=held), _dims(doc.get('search'), base), _objective(doc.get('objective')),
-                    _count(doc, 'trials', 20, 1), _count(doc, 'seed', 0, 0), _count(doc, 'startup_trials', 8, 1))
+    return TuneSpec(train, replace(train, sample=held), _dims(doc.get('search'), base),
+                    _objective(doc.get('objective')), _count(doc, 'trials', 20, 1), _count(doc, 'seed', 0, 0),
+                    _count(doc, 'startup_trials', 8, 1))
 
 
 def _base_config(spec: SweepSpec) -> RunConfig:
