@@ -48,7 +48,7 @@ class ResultStore:
         max_age_s: A part is also written when its oldest row is this old.
     """
 
-    def __init__(self, root: Path, *, identity: Sequence[str] | None, batch: int = 16,
+    def __init__(self, root: Path, *, identity: Sequence[str] | None, batch: int = 8,
                  max_age_s: float = 5.0) -> None:
         self.root = Path(root)
         self.parts = self.root / PARTS
