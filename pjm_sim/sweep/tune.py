@@ -12,6 +12,7 @@ The best configuration and the defaults are then both measured on held-out goals
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -317,6 +318,9 @@ def _search(spec: TuneSpec, study: Any, run: _Runner, base: ControllerParams, re
                             'runs': len(rows), 'settled': sum(bool(r.get('success')) for r in rows),
                             **_attrs(trial)})
         records.sort(key=lambda r: r['trial'])
+        values = [r['objective'] for r in records if r['state'] == 'complete']
+        print(f'tune: {len(records)}/{spec.trials} trials, best {min(values) if values else math.nan:.6g}',
+              file=sys.stderr, flush=True)
 
 
 def _best(study: Any) -> tuple[Any, tuple[tuple[str, Any], ...]] | None:
