@@ -97,7 +97,8 @@ def test_node_config_files_are_the_defaults() -> None:
     _check_against(RecorderParams, _section(CONFIG / 'pjm_recorder.yaml', 'pjm_recorder'), {'use_sim_time': True})
 
 
-@pytest.mark.parametrize('path', sorted(CONFIG.rglob('*.yaml')), ids=lambda p: str(p.relative_to(CONFIG)))
+@pytest.mark.parametrize('path', sorted(p for p in CONFIG.rglob('*.yaml') if p.parent.name != 'sweeps'),
+                         ids=lambda p: str(p.relative_to(CONFIG)))  # sweep specs: test/pjm_sim/test_sweep.py
 def test_every_config_file_loads_as_a_run_config(path: Path) -> None:
     RunConfig.load(path)
 

@@ -151,7 +151,7 @@ _BOUND_AT = {'eq. 24: eta': [('eq. 24', eta_bound(1.0, 0.6, 8))], 'A12: C2 (C1 =
 
 def _bounds_figure(table: pd.DataFrame, path: Path) -> list[str]:
     names = list(dict.fromkeys(table['bound']))
-    fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names), 3.4), squeeze=False)
+    fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names), 3.4), squeeze=False, layout='constrained')
     rows = ['| bound | bound says up to | largest tested value that converged | smallest tested value that did not |',
             '|---|---|---|---|']
     for ax, name in zip(axes[0], names):
@@ -175,7 +175,6 @@ def _bounds_figure(table: pd.DataFrame, path: Path) -> list[str]:
         largest = f'{good.max():.3g}' if len(good) else '-'
         smallest = f'{bad.min():.3g}' if len(bad) else '-'
         rows.append(f'| {name} | {says} | {largest} | {smallest} |')
-    fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return rows

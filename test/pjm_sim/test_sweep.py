@@ -50,6 +50,19 @@ def test_bad_specs_are_refused_naming_the_key(doc, words):
     assert words in str(info.value) and '\n' not in str(info.value)
 
 
+@pytest.mark.parametrize('path', sorted((Path(__file__).resolve().parents[2] / 'config' / 'sweeps').glob('*.yaml')),
+                         ids=lambda p: p.name)
+def test_example_specs_are_valid(path):
+    if path.name.startswith('tune'):
+        from pjm_sim.sweep.tune import load_tune_spec
+
+        assert load_tune_spec(path).dims
+    else:
+        from pjm_sim.sweep.spec import load_spec
+
+        assert expand(load_spec(path)[0])
+
+
 def test_bad_spec_exits_2_with_one_line_before_anything_runs(tmp_path, capsys):
     spec = _write(tmp_path / 'bad.yaml', {'grid': {'etta': [0.1]}})
     out = tmp_path / 'out'
