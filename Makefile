@@ -24,7 +24,7 @@ $(STAMP): setup.py setup.cfg package.xml
 	@touch $(VENV)/COLCON_IGNORE
 	$(PY) -m pip install --quiet --upgrade pip
 	@$(MAKE) --no-print-directory pybullet-note
-	$(PY) -m pip install --quiet -e '.[ros,test]'
+	$(PY) -m pip install --quiet -e '.[ros,test,sweep]'
 	@touch $(STAMP)
 
 pybullet-note:

@@ -21,6 +21,7 @@ setup(
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
         (f'share/{PACKAGE}/config/robots', glob('config/robots/*.yaml')),
+        (f'share/{PACKAGE}/config/sweeps', glob('config/sweeps/*.yaml')),
         (f'share/{PACKAGE}/launch', glob('launch/*.py')),
     ],
     install_requires=[
@@ -41,6 +42,8 @@ setup(
         ],
         # wheel: test_installed_wheel.py builds the wheel without build isolation (setuptools < 70.1)
         'test': ['pytest>=7', 'hypothesis>=6', 'ruff>=0.6', 'mypy>=1.8', 'wheel'],
+        # `pjm sweep`, `pjm init-study`, `pjm tune`: Dask executor, Optuna, parquet results.
+        'sweep': ['dask[distributed]>=2024.1', 'optuna>=3.5', 'pandas>=2.0', 'pyarrow>=14'],
     },
     zip_safe=False,
     maintainer='pjm_youbot maintainers',

@@ -27,11 +27,15 @@ PYTHON_KEYS = {
     'pytest': 'python3-pytest',
     'hypothesis': 'python3-hypothesis',
     'setuptools': 'python3-setuptools',
+    'dask': 'python3-distributed-pip',  # dask.distributed, the sweep executor
+    'optuna': 'python3-optuna-pip',
+    'pandas': 'python3-pandas',
 }
 
 # Declared although no code imports them: key -> why.
 NOT_IMPORTED = {
     'python3-wheel': 'test_installed_wheel.py builds the wheel with setuptools < 70.1',
+    'python3-pyarrow-pip': 'pandas writes the sweep results as parquet through pyarrow',
 }
 
 
