@@ -11,6 +11,7 @@ It imports rclpy, messages, numpy and :mod:`pjm_control`, never :mod:`pjm_sim`.
 from __future__ import annotations
 
 import array
+import signal
 import sys
 from collections.abc import Callable, Iterable
 from typing import Any, TypeVar
@@ -251,33 +252,53 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None,
     rclpy's signal handlers (SIGINT and SIGTERM) shut the context down, so ``spin`` returns
     between callbacks and the node is destroyed in order (the recorder closes its bag); exit code
     0, also when the signal lands while the node is being built (whatever rclpy call then fails is
-    a consequence of the shutdown). A construction error of type ``config_errors`` (a bad parameter
-    file, a bag that exists) is one line on stderr and exit code 1. (``with rclpy.init():`` is not
-    used: Jazzy's rclpy 7.1.6 returns None from ``init``.)
+    a consequence of the shutdown). rclpy chains SIGINT to Python's handler, whose
+    KeyboardInterrupt would land inside whatever runs -- in a message take it surfaces as a pybind
+    ``RuntimeError`` and kills the node with a traceback -- so while spinning the chained handler
+    does nothing. A construction error of type ``config_errors`` (a bad parameter file, a bag
+    that exists) is one line on stderr and exit code 1. (``with rclpy.init():`` is not used:
+    Jazzy's rclpy 7.1.6 returns None from ``init``.)
 
     Returns:
         The process exit code.
     """
-    rclpy.init(args=args)
+    spinning = False
+
+    def on_sigint(signum: int, frame: object) -> None:
+        if not spinning:
+            raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, on_sigint)  # before init: rclpy chains to it
     try:
-        node = factory()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        rclpy.try_shutdown()
-        return 0
-    except Exception as exc:
-        signalled = not rclpy.ok()  # the handler shut the context down mid-construction
-        rclpy.try_shutdown()
-        if signalled:
+        rclpy.init(args=args)
+        try:
+            node = factory()
+        except (KeyboardInterrupt, ExternalShutdownException):
+            rclpy.try_shutdown()
             return 0
-        if isinstance(exc, config_errors):
-            print(f'[FATAL] {exc}', file=sys.stderr, flush=True)
-            return 1
-        raise
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        except Exception as exc:
+            signalled = not rclpy.ok()  # the handler shut the context down mid-construction
+            rclpy.try_shutdown()
+            if signalled:
+                return 0
+            if isinstance(exc, config_errors):
+                print(f'[FATAL] {exc}', file=sys.stderr, flush=True)
+                return 1
+            raise
+        try:
+            spinning = True
+            rclpy.spin(node)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        except Exception:
+            # rclpy 7.1.6's executor can race a signal's shutdown ("failed to initialize wait set:
+            # the given context is not valid"): that is the shutdown; anything else is a real error.
+            if rclpy.ok():
+                raise
+        finally:
+            spinning = False
+            node.destroy_node()
+            rclpy.try_shutdown()
+        return 0
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+        signal.signal(signal.SIGINT, previous)

@@ -157,11 +157,18 @@ def _recipe(tmp_path: Path, bag: Path) -> dict[str, list[str]]:
     }
 
 
-def test_the_readme_recipe_reports_what_pjm_run_reports(tmp_path: Path, observer) -> None:
-    node, spin_until = observer
+def _wait_for_line(path: Path, text: str, timeout: float) -> bool:
+    """Poll a log file until it holds ``text`` or the deadline passes."""
+    deadline = time.monotonic() + timeout
+    while text not in path.read_text():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.05)
+    return True
+
+
+def test_the_readme_recipe_reports_what_pjm_run_reports(tmp_path: Path) -> None:
     bag = tmp_path / 'recipe' / 'bag'
-    errors: list[int] = []
-    node.create_subscription(Vector3Stamped, 'pjm/error', lambda m: errors.append(stamp_ns(m.header.stamp)), 100)
     procs: dict[str, subprocess.Popen] = {}
     logs: dict[str, Path] = {}
 
@@ -174,7 +181,9 @@ def test_the_readme_recipe_reports_what_pjm_run_reports(tmp_path: Path, observer
             with logs[name].open('w') as log:
                 procs[name] = subprocess.Popen([str(executable(name)), '--ros-args', *args], env=os.environ.copy(),
                                                stdout=log, stderr=subprocess.STDOUT)
-        assert spin_until(lambda: END_NS in errors, 90.0), report()
+        # The simulator logs this when the command answering its last state arrives: the
+        # controller has stepped on every state and published its outputs.
+        assert _wait_for_line(logs['pjm_sim'], 'duration reached', 90.0), report()
         for group in (('pjm_sim', 'pjm_controller', 'pjm_reference'), ('pjm_recorder',)):
             for name in group:
                 procs[name].send_signal(signal.SIGINT)
