@@ -116,7 +116,8 @@ def run_ros(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | Non
         nodes.append(sim)
         check_joint_names(config, sim.joint_names)
         # Last, so that a refused parameter of another node leaves no bag behind.
-        recorder = RecorderNode(context=context, parameter_overrides=overrides['recorder'])
+        recorder = RecorderNode(context=context, parameter_overrides=overrides['recorder'],
+                                announce_when_matched=False)
         nodes.append(recorder)
         for key, value in (metadata or {}).items():
             recorder.set_custom_metadata(key, value)

@@ -34,6 +34,8 @@ from pjm_sim.run_config import META_PARAMS, RECORDER_NODE, RecorderParams
 
 __all__ = ['META_PARAMS', 'RecorderNode', 'main']
 
+_ANNOUNCE_POLL_S = 0.05
+
 
 def _message_class(msgtype: str) -> type:
     package, _, name = msgtype.split('/')
@@ -44,6 +46,9 @@ class RecorderNode(Node):
     """The recorder node.
 
     Args:
+        announce_when_matched: Subscribe /pjm/true_jacobian (what a simulator with
+            ``wait_for_recorder`` waits for) only once every other recorded topic has a publisher
+            (:meth:`_announce`); the in-process graph, which checks every match itself, passes False.
         **kwargs: Passed to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``...).
 
     Raises:
@@ -51,7 +56,7 @@ class RecorderNode(Node):
         BagExistsError: ``bag_path`` exists.
     """
 
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(self, *, announce_when_matched: bool = True, **kwargs: Any) -> None:
         super().__init__(RECORDER_NODE, automatically_declare_parameters_from_overrides=True, **kwargs)
         self._params = declare_snapshot(self, RecorderParams, read_only=True)
         p = self._params
@@ -60,12 +65,15 @@ class RecorderNode(Node):
         topics = {name: itf.topic(name).msgtype for name in p.topic_names()}
         metadata = {META_PARAMS: _params_text(p.metadata_file)} if p.metadata_file else {}
         self._writer = BagWriter(p.bag_path, topics=topics, storage=p.storage, custom_metadata=metadata)
+        self._topics = topics
+        self._announce_timer: Any = None
+        deferred = itf.TRUE_JACOBIAN if announce_when_matched and itf.TRUE_JACOBIAN in topics else None
         try:
-            for topic, msgtype in topics.items():
-                best_effort = topic in itf.STATE_TOPICS and p.state_reliability == 'best_effort'
-                qos = qos_profile(itf.QOS_RECORD.best_effort() if best_effort else itf.QOS_RECORD)
-                self.create_subscription(_message_class(msgtype), topic.lstrip('/'),
-                                         lambda data, topic=topic: self._write(topic, data), qos, raw=True)
+            for topic in topics:
+                if topic != deferred:
+                    self._subscribe(topic)
+            if deferred is not None:
+                self._announce_timer = self.create_timer(_ANNOUNCE_POLL_S, self._announce, clock=steady_clock())
             # The writer flushes by bag time; this also bounds what a kill loses when messages stop.
             self.create_timer(FLUSH_PERIOD_NS / 1e9, self._writer.flush, clock=steady_clock())
         except BaseException:
@@ -97,6 +105,29 @@ class RecorderNode(Node):
             self.close()
         finally:
             super().destroy_node()
+
+    def _subscribe(self, topic: str) -> None:
+        p = self._params
+        best_effort = topic in itf.STATE_TOPICS and p.state_reliability == 'best_effort'
+        qos = qos_profile(itf.QOS_RECORD.best_effort() if best_effort else itf.QOS_RECORD)
+        self.create_subscription(_message_class(self._topics[topic]), topic.lstrip('/'),
+                                 lambda data, topic=topic: self._write(topic, data), qos, raw=True)
+
+    def _announce(self) -> None:
+        """Subscribe /pjm/true_jacobian once every other recorded topic has a matched publisher.
+
+        A simulator with ``wait_for_recorder`` starts only when /pjm/true_jacobian has a subscriber,
+        so it cannot start before this recorder has discovered the controller's and the reference's
+        publishers: the bag holds every topic from t = 0, however slow discovery is.
+        """
+        waiting = [s.topic_name for s in self.subscriptions if s.get_publisher_count() == 0]
+        if waiting:
+            self.get_logger().info(f'waiting for publishers on {", ".join(waiting)}', throttle_duration_sec=5.0)
+            return
+        self.destroy_timer(self._announce_timer)
+        self._announce_timer = None
+        self._subscribe(itf.TRUE_JACOBIAN)
+        self.get_logger().info(f'every recorded topic has a publisher: subscribed {itf.TRUE_JACOBIAN}')
 
     def _write(self, topic: str, data: bytes) -> None:
         self._writer.write_raw(topic, self.get_clock().now().nanoseconds, data)
