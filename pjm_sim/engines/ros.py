@@ -177,6 +177,8 @@ def run_ros(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | Non
                     and min(recorder.message_count.values()) < n + 1:
                 spin()
             _refuse_foreign(nodes)
+            if not (interrupted or timed_out):
+                _refuse_extra_messages(recorder.message_count, n + 1, context.get_domain_id())
         except (KeyboardInterrupt, ExternalShutdownException):
             interrupted = True
             wall = time.perf_counter() - t0
@@ -192,6 +194,21 @@ def run_ros(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | Non
     if progress is not None:
         progress(1.0)
     return RunResult(sim.steps, sim.sim_time, wall, interrupted, timed_out)
+
+
+def _refuse_extra_messages(counts: dict[str, int], expected: int, domain: int) -> None:
+    """Raise if a topic carried more messages than the run has states: another graph published
+    into this one before discovery could show its publishers (:func:`_refuse_foreign`).
+
+    Raises:
+        RunError: naming the topic, the counts and the fix.
+    """
+    extra = {topic: count for topic, count in counts.items() if count > expected}
+    if extra:
+        topic, count = sorted(extra.items())[0]
+        raise RunError(f'{topic} carried {count} messages for the run\'s {expected} states in DDS domain {domain}: '
+                       f'another run or node published into this one; unset ROS_DOMAIN_ID (pjm then picks a free '
+                       f'domain) or set one nobody uses')
 
 
 def _refuse_foreign(nodes: list[Node]) -> None:

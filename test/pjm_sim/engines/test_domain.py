@@ -18,7 +18,7 @@ from executables import executable
 from pjm_sim.analysis import analyse
 from pjm_sim.engines.common import DomainLease, RunError, choose_domain, domains_in_use, local_dds_environment
 from pjm_sim.engines.core import run_core
-from pjm_sim.engines.ros import run_ros
+from pjm_sim.engines.ros import _refuse_extra_messages, run_ros
 from pjm_sim.run_config import RunConfig
 
 PJM = executable('pjm')
@@ -102,3 +102,10 @@ def test_two_runs_forced_onto_one_domain_never_both_pass_with_wrong_numbers(tmp_
             lines = [line for line in err.splitlines() if line.startswith('pjm: error:')]
             assert len(lines) == 1 and 'foreign publisher' in lines[0], err
             assert 'Traceback' not in err
+
+
+def test_a_topic_with_more_messages_than_states_is_refused() -> None:
+    """Cross-talk that discovery did not show in time still cannot pass: the counts give it away."""
+    _refuse_extra_messages({'/pjm/error': 5, '/joint_states': 5}, 5, 7)
+    with pytest.raises(RunError, match=r'/pjm/error carried 6 messages .* 5 states in DDS domain 7'):
+        _refuse_extra_messages({'/pjm/error': 6, '/joint_states': 5}, 5, 7)
