@@ -33,7 +33,7 @@ from pjm_sim.sweep.driver import run_tasks
 from pjm_sim.sweep.executor import dask_client
 from pjm_sim.sweep.results import ResultStore
 from pjm_sim.sweep.spec import RunTask, Sample, SweepSpec, expand
-from pjm_sim.sweep.summary import group_table, settle_max, write_summary
+from pjm_sim.sweep.summary import group_table, save_figure, settle_max, write_summary
 
 __all__ = ['SIZES', 'StudySize', 'run_study', 'study_tasks']
 
@@ -140,9 +140,7 @@ def _d0_figure(table: pd.DataFrame, path: Path) -> dict[str, int]:
     ax.set_xlabel('d0 of arm_joint_2 (init_d0[4]) [m/rad]')
     ax.set_ylabel('d0 of arm_joint_3 (init_d0[5]) [m/rad]')
     ax.legend(fontsize=7, loc='lower left')
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save_figure(fig, path)
     return {'points': len(table), 'accepted': int(accepted.sum()), 'accepted_converged': int((accepted & ok).sum()),
             'rejected_converged': int((~accepted & ok).sum())}
 

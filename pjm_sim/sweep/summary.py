@@ -79,6 +79,11 @@ def _axis_figure(table: pd.DataFrame, key: str, path: Path) -> None:
     ax.set_ylabel('slowest-axis settling time [s]')
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
+    save_figure(fig, path)
+
+
+def save_figure(fig: plt.Figure, path: Path) -> None:
+    """Lay out, save (100 dpi) and close a figure of the sweep reports."""
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

@@ -16,6 +16,7 @@ import pandas as pd
 from pjm_sim.run_config import RunConfig
 from pjm_sim.sweep.runner import build_config
 from pjm_sim.sweep.spec import expand
+from pjm_sim.sweep.summary import save_figure
 
 __all__ = ['write_tuning']
 
@@ -32,9 +33,7 @@ def _history(frame: pd.DataFrame, defaults: float, path: Path) -> None:
     ax.set_yscale('log')
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def _per_scenario(objective: Any, rows: Sequence[Mapping[str, Any]]) -> dict[str, float]:
