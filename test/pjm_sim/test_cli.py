@@ -16,6 +16,7 @@ import time
 
 import pytest
 
+from cli_run import run_with_params
 from pjm_sim.cli import Progress, main
 from pjm_sim.recording import OPEN_METADATA_FILE
 from pjm_sim.run_config import RunConfig
@@ -207,11 +208,9 @@ def test_ros_and_core_engines_agree_and_report_reproduces(tmp_path):
 
 
 def test_unsafe_tuning_override_runs_with_a_warning(tmp_path, capsys):
-    params = tmp_path / 'p.yaml'
-    params.write_text('pjm_controller:\n  ros__parameters:\n    eta: [3.0, 0.5, 0.1]\n    allow_unsafe_tuning: true\n')
-    out = tmp_path / 'run'
-    assert main(['run', 'regulation', '--engine', 'core', '--duration', '1.0', '--params', str(params),
-                 '--out', str(out)]) == 0
+    code, out = run_with_params(tmp_path, 'pjm_controller:\n  ros__parameters:\n    eta: [3.0, 0.5, 0.1]\n'
+                                          '    allow_unsafe_tuning: true\n', '--duration', '1.0')
+    assert code == 0
     err = capsys.readouterr().err
     assert 'warning: allow_unsafe_tuning: eta[0]: value 3.0 violates' in err
     assert 'running anyway because allow_unsafe_tuning is true' in err and 'set allow_unsafe_tuning' not in err

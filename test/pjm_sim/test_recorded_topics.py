@@ -6,10 +6,10 @@ import json
 
 import pytest
 
+from cli_run import run_with_params
 from pjm_control.errors import ParameterError
 from pjm_sim import report as report_module
 from pjm_sim.analysis import REQUIRED
-from pjm_sim.cli import main
 from pjm_sim.recording import read_bag
 from pjm_sim.run_config import RecorderParams
 
@@ -28,11 +28,9 @@ def test_topics_are_interface_topics_given_once():
 @pytest.mark.parametrize('engine', ['core', 'ros'])
 def test_both_engines_record_only_the_listed_topics(tmp_path, monkeypatch, engine):
     monkeypatch.setattr(report_module, 'write_figures', lambda *args, **kwargs: {})
-    params = tmp_path / 'p.yaml'
-    params.write_text(f'pjm_recorder:\n  ros__parameters:\n    topics: {SUBSET}\n')
-    out = tmp_path / 'run'
-    assert main(['run', 'regulation', '--engine', engine, '--duration', '0.2', '--params', str(params),
-                 '--out', str(out)]) == 0
+    code, out = run_with_params(tmp_path, f'pjm_recorder:\n  ros__parameters:\n    topics: {SUBSET}\n',
+                                '--duration', '0.2', engine=engine)
+    assert code == 0
     bag = read_bag(out / 'bag')
     assert set(bag.topics) == {'/' + t.lstrip('/') for t in SUBSET}
     assert {len(s) for s in bag.topics.values()} == {21}
@@ -42,9 +40,7 @@ def test_both_engines_record_only_the_listed_topics(tmp_path, monkeypatch, engin
 
 
 def test_a_subset_without_what_the_report_needs_is_refused_first(tmp_path, capsys):
-    params = tmp_path / 'p.yaml'
-    params.write_text('pjm_recorder:\n  ros__parameters:\n    topics: [/pjm/error, /clock]\n')
-    out = tmp_path / 'run'
-    assert main(['run', 'regulation', '--engine', 'core', '--params', str(params), '--out', str(out)]) == 2
+    code, out = run_with_params(tmp_path, 'pjm_recorder:\n  ros__parameters:\n    topics: [/pjm/error, /clock]\n')
+    assert code == 2
     err = capsys.readouterr().err
     assert 'pjm_recorder.topics: the report needs' in err and REQUIRED[1] in err and not out.exists()

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from cli_run import run_with_params
 from pjm_sim import report as report_module
 from pjm_sim.cli import main
 from pjm_sim.engines import INIT_CHOICES
@@ -56,50 +57,42 @@ def test_params_yaml_reproduces_the_report(tmp_path, no_figures, scenario, init,
 
 
 def test_file_init_method_is_not_overridden_by_an_untyped_flag(tmp_path, no_figures):
-    params = tmp_path / 'p.yaml'
-    params.write_text('pjm_controller:\n  ros__parameters:\n    init_method: zero\n    init_seed: 4\n')
-    out = tmp_path / 'run'
-    assert main(['run', 'regulation', '--engine', 'core', '--duration', '0.1', '--params', str(params),
-                 '--out', str(out)]) == 0
+    text = 'pjm_controller:\n  ros__parameters:\n    init_method: zero\n    init_seed: 4\n'
+    code, out = run_with_params(tmp_path, text, '--duration', '0.1')
+    assert code == 0
     config = RunConfig.load(out / 'params.yaml')
     assert (config.controller.init_method, config.controller.init_seed) == ('zero', 4)
     assert _report(out)['init'] == 'zero'
-    typed = tmp_path / 'typed'
-    assert main(['run', 'regulation', '--engine', 'core', '--duration', '0.1', '--params', str(params),
-                 '--init', 'random', '--seed', '9', '--out', str(typed)]) == 0
+    code, typed = run_with_params(tmp_path, text, '--duration', '0.1', '--init', 'random', '--seed', '9',
+                                  out='typed')
+    assert code == 0
     config = RunConfig.load(typed / 'params.yaml')
     assert (config.controller.init_method, config.controller.init_seed) == ('random', 9)
 
 
 def test_init_method_matrix_from_a_file(tmp_path, no_figures):
     matrix = [1.0 if c == r else 0.01 for r in range(3) for c in range(8)]
-    params = tmp_path / 'p.yaml'
-    params.write_text('pjm_controller:\n  ros__parameters:\n    init_method: matrix\n'
-                      f'    init_matrix: {matrix}\n')
-    out = tmp_path / 'run'
-    assert main(['run', 'regulation', '--engine', 'core', '--duration', '0.1', '--params', str(params),
-                 '--out', str(out)]) == 0
+    code, out = run_with_params(tmp_path, 'pjm_controller:\n  ros__parameters:\n    init_method: matrix\n'
+                                          f'    init_matrix: {matrix}\n', '--duration', '0.1')
+    assert code == 0
     assert _report(out)['init'] == 'matrix'
     J_hat0 = read_bag(out / 'bag')['/pjm/jacobian'].arrays['data'][0]
     assert J_hat0.reshape(-1).tolist() == matrix
 
 
 def test_scenario_of_the_file_against_the_positional_one(tmp_path, capsys):
-    params = tmp_path / 'p.yaml'
-    params.write_text('pjm_reference:\n  ros__parameters:\n    scenario: regulation\n')
-    out = tmp_path / 'run'
-    assert main(['run', 'circle', '--engine', 'core', '--params', str(params), '--out', str(out)]) == 2
+    code, out = run_with_params(tmp_path, 'pjm_reference:\n  ros__parameters:\n    scenario: regulation\n',
+                                scenario='circle')
+    assert code == 2
     err = capsys.readouterr().err
     assert "'regulation'" in err and "'circle'" in err and err.count('\n') == 1 and not out.exists()
-    params.write_text('pjm_reference:\n  ros__parameters:\n    scenario: spiral\n')
-    assert main(['run', 'regulation', '--engine', 'core', '--params', str(params), '--out', str(out)]) == 2
+    code, out = run_with_params(tmp_path, 'pjm_reference:\n  ros__parameters:\n    scenario: spiral\n')
+    assert code == 2
     assert "scenario: 'spiral' is not one of regulation" in capsys.readouterr().err and not out.exists()
 
 
 def test_duration_flag_overrides_the_file(tmp_path, no_figures):
-    params = tmp_path / 'p.yaml'
-    params.write_text('pjm_reference:\n  ros__parameters:\n    duration: 0.5\n')
-    out = tmp_path / 'run'
-    assert main(['run', 'regulation', '--engine', 'core', '--duration', '0.2', '--params', str(params),
-                 '--out', str(out)]) == 0
+    code, out = run_with_params(tmp_path, 'pjm_reference:\n  ros__parameters:\n    duration: 0.5\n',
+                                '--duration', '0.2')
+    assert code == 0
     assert RunConfig.load(out / 'params.yaml').scenario.duration == 0.2
