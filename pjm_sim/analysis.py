@@ -275,7 +275,7 @@ def load_run(bag: BagContents | str | Path) -> RunData:
     ts = config.sim.sample_time if has_params else _median_step(stamps)
     last = None
     if has_params and not interrupted:
-        last = step_stamp_ns(int(round(config.scenario.duration / config.sim.sample_time)), config.sim.sample_time)
+        last = step_stamp_ns(config.step_count(), config.sim.sample_time)
     cov = coverage({itf.ERROR: stamps, itf.JOINT_STATES: list(q), itf.EE_POSE: list(ee), itf.REFERENCE: list(ref)},
                    sample_time=ts, last_step_ns=last, stop_ns=stamps[-1] if interrupted else None)
     notes.extend(cov.notes)

@@ -177,6 +177,10 @@ class RunConfig:
     scenario: ScenarioParams = ScenarioParams()
     recorder: RecorderParams = RecorderParams()
 
+    def step_count(self) -> int:
+        """N = round(duration / Ts): a run has states k = 0..N and N plant steps."""
+        return int(round(self.scenario.duration / self.sim.sample_time))
+
     @classmethod
     def load(cls, path: str | Path, *, scenario: str | None = None) -> RunConfig:
         """Read a parameter file with any of the sections ``pjm_sim``, ``pjm_controller``,

@@ -37,7 +37,6 @@ __all__ = [
     'local_dds_environment',
     'metadata_for',
     'preflight',
-    'step_count',
     'true_jacobian',
 ]
 
@@ -66,11 +65,6 @@ class RunResult:
     wall_time_s: float
     interrupted: bool
     timed_out: bool = False
-
-
-def step_count(config: RunConfig) -> int:
-    """N = round(duration / Ts): a run has states k = 0..N and N plant steps."""
-    return int(round(config.scenario.duration / config.sim.sample_time))
 
 
 def apply_init(config: RunConfig, init: str | None, *, seed: int | None = None) -> RunConfig:

@@ -1,6 +1,6 @@
 """The ROS-free engine of ``pjm run``: plant, reference and controller in one loop, recorded.
 
-For N = :func:`~pjm_sim.engines.common.step_count` and k = 0..N (states 0..N, N plant steps)::
+For N = :meth:`~pjm_sim.run_config.RunConfig.step_count` and k = 0..N (states 0..N, N plant steps)::
 
     state = sim.reset(); ref = make_reference(scenario, state.ee_position)
     chi_d, nu_d = ref(k Ts); out = controller.step(state.q, state.ee_position, chi_d, nu_d)
@@ -18,7 +18,7 @@ from pathlib import Path
 
 from pjm_control import interface as itf
 from pjm_control.controller import ControlOutput, PJMController
-from pjm_sim.engines.common import RunResult, check_joint_names, check_sample_times, step_count
+from pjm_sim.engines.common import RunResult, check_joint_names, check_sample_times
 from pjm_sim.plant import SimState, Simulator, sim_config
 from pjm_sim.recording import BagWriter, MessageFactory
 from pjm_sim.run_config import META_INTERRUPTED, META_STEPS, META_WALL, RunConfig
@@ -36,7 +36,7 @@ def run_core(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | No
     """
     check_sample_times(config)
     ts = config.sim.sample_time
-    n_steps = step_count(config)
+    n_steps = config.step_count()
     controller = PJMController(config.controller)
     record = _Recording(config)
     interrupted = False

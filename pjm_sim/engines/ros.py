@@ -42,7 +42,7 @@ from rclpy.node import Node
 from pjm_control.interface import ERROR, QOS_STATE, TOPICS
 from pjm_control.nodes._ros import overrides_of, qos_profile
 from pjm_control.nodes.controller import ControllerNode
-from pjm_sim.engines.common import RunError, RunResult, check_joint_names, check_sample_times, step_count
+from pjm_sim.engines.common import RunError, RunResult, check_joint_names, check_sample_times
 from pjm_sim.nodes.recorder import RecorderNode
 from pjm_sim.nodes.reference import ReferenceNode
 from pjm_sim.nodes.sim import SimNode
@@ -62,7 +62,7 @@ def graph_overrides(config: RunConfig, bag_path: Path) -> dict[str, list[rclpy.p
     """``parameter_overrides`` of each node of the graph (keys: 'sim', 'controller',
     'reference', 'recorder')."""
     ts = config.sim.sample_time
-    n = step_count(config)
+    n = config.step_count()
     return {
         'sim': overrides_of(config.sim.replace(mode='lockstep', duration=n * ts)),
         'controller': overrides_of(config.controller.replace(state_timeout=STATE_TIMEOUT_S, autostart=False),
@@ -94,7 +94,7 @@ def run_ros(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | Non
     check_sample_times(config)
     if bag_path.exists():
         raise BagExistsError(f'bag path {str(bag_path)!r} exists already; bags are never overwritten')
-    n = step_count(config)
+    n = config.step_count()
     overrides = graph_overrides(config, bag_path)
     deadline = math.inf if timeout_s is None else time.monotonic() + timeout_s
     context = Context()

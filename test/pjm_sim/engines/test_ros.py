@@ -54,7 +54,7 @@ def test_regulation_converges_over_topics(tmp_path: Path) -> None:
 def _core_loop(config: RunConfig) -> dict[str, np.ndarray]:
     """The reference loop of the ROS-free engine, written out."""
     ts = config.sim.sample_time
-    n = int(round(config.scenario.duration / ts))
+    n = config.step_count()
     controller = PJMController(config.controller)
     out: dict[str, list[np.ndarray]] = {'q': [], 'chi': [], 'chi_d': [], 'omega': [], 'J_hat': [], 'error': []}
     with Simulator(SimConfig(sample_time=ts, substeps=config.sim.substeps)) as sim:
