@@ -91,8 +91,9 @@ class ControllerParams(ParamSet):
         'string_array', 'prismatic or revolute, per joint', choices=('prismatic', 'revolute'),
         equation='Cor. 1 (i)'))
     init_joint_axes: tuple[str, ...] = param(('x', 'y', 'z', 'z', 'any', 'any', 'any', 'any'), ParamSpec(
-        'string_array', 'Prismatic: task axis it moves (x, -y, ...); revolute: z (vertical) or any',
-        choices=('x', 'y', 'z', '-x', '-y', '-z', 'any'), equation='6; Cor. 1 (i)'))
+        'string_array', 'Prismatic: task axis it moves (x, -y, ...); revolute: z (vertical) or any; either: none '
+                        '(does not move the end effector: zero column)',
+        choices=('x', 'y', 'z', '-x', '-y', '-z', 'any', 'none'), equation='6; Cor. 1 (i)'))
     init_b0: tuple[float, ...] = param((0.0,) * 8, ParamSpec(
         'double_array', 'J_hat(0) x-row entries of the revolute joints', 'm/rad', equation='7'))
     init_c0: tuple[float, ...] = param((0.0,) * 8, ParamSpec(

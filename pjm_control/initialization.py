@@ -7,7 +7,16 @@ column:
 
 * a prismatic joint along task axis a contributes the unit vector e_a (the holonomic
   constraint of the omnidirectional platform, a0 of eq. 6);
-* a revolute joint j contributes (b0_j, c0_j, d0_j).
+* a revolute joint j contributes (b0_j, c0_j, d0_j);
+* a joint of either type with axis ``none`` does not move the end effector (a passive joint, a
+  gripper finger, a joint beyond the end-effector link): its column is zero, the same kinematic
+  knowledge criterion (i) checks for a prismatic joint's unit column. A zero column leaves the
+  rank of J_hat(0) that of the other columns, so criterion (ii) asks them to span the task
+  space. In the PJM update (eq. 4) the column of joint j changes by
+  eta r omega_j / (mu + ||omega||^2), r the residual: while the joint does not move it stays zero,
+  and the damped pseudo-inverse (eq. 34) of a zero column commands it zero. Only omega_0 at k = 0
+  (Section 4, every joint) moves it, and the update at k = 1 writes that interval's residual into
+  its column; what follows is learned like any other column.
 
 Joint-order convention. Eq. (6) puts its ones off the diagonal: the x row of J_hat(0) is driven by
 the second joint and the y row by the first. That is the kinematics of a platform whose joints are
@@ -35,6 +44,7 @@ from pjm_control.errors import ParameterError, RankDeficientError
 
 __all__ = [
     'INIT_METHODS',
+    'NO_AXIS',
     'PAPER_D0',
     'Criterion',
     'InitReport',
@@ -53,8 +63,10 @@ PAPER_D0 = (-0.06, -0.05, -0.03, 0.02, 0.03)
 """d0 of eq. (9): z-row entries of the five arm joints."""
 
 INIT_METHODS = ('paper', 'paper_literal', 'zero', 'random', 'matrix')
-PRISMATIC_AXES = ('x', 'y', 'z', '-x', '-y', '-z')
-REVOLUTE_AXES = ('z', 'any')
+NO_AXIS = 'none'
+"""Axis of a joint that does not move the end effector (zero column), prismatic or revolute."""
+PRISMATIC_AXES = ('x', 'y', 'z', '-x', '-y', '-z', NO_AXIS)
+REVOLUTE_AXES = ('z', 'any', NO_AXIS)
 _EXACT = 1e-12
 
 
@@ -66,7 +78,9 @@ class InitSpec:
         joint_types: ``'prismatic'`` or ``'revolute'`` per joint.
         joint_axes: Prismatic: the task axis it moves (``'x'``, ``'-y'``...). Revolute: ``'z'`` if it
             turns about the vertical axis (it cannot change the end-effector height), else ``'any'``.
-        b0: x-row entries per joint (eq. 7); only revolute entries are used, prismatic ones must be 0.
+            Either type: ``'none'`` if it does not move the end effector (zero column).
+        b0: x-row entries per joint (eq. 7); only revolute entries are used, prismatic and ``none``
+            ones must be 0.
         c0: y-row entries per joint (eq. 8).
         d0: z-row entries per joint (eq. 9).
         domain: The box D_i = [low, high] the free (revolute) entries of J_hat(0) must lie in
@@ -102,12 +116,18 @@ class InitSpec:
             raise ParameterError(f'init_joint_types[{j}]', f'{kind!r}: use prismatic or revolute')
         if kind == 'revolute' and axis not in REVOLUTE_AXES:
             raise ParameterError(f'init_joint_axes[{j}]', f'{axis!r} for revolute joint {j + 1}: use z '
-                                                          f'(it turns about the vertical) or any')
+                                                          f'(it turns about the vertical), any, or none (it does '
+                                                          f'not move the end effector)')
         if kind == 'prismatic' and axis not in PRISMATIC_AXES:
+            moved = ', '.join(a for a in PRISMATIC_AXES if a != NO_AXIS)
             raise ParameterError(f'init_joint_axes[{j}]', f'{axis!r} for prismatic joint {j + 1}: give the task '
-                                                          f'axis it moves ({", ".join(PRISMATIC_AXES)})')
+                                                          f'axis it moves ({moved}), or none if it does not move '
+                                                          f'the end effector')
         for name in ('b0', 'c0', 'd0'):
             value = getattr(self, name)[j]
+            if axis == NO_AXIS and value != 0.0:
+                raise ParameterError(f'init_{name}[{j}]', f'{value!r} for joint {j + 1} with axis none: it does '
+                                                          f'not move the end effector, its column is zero, set 0.0')
             if kind == 'prismatic' and value != 0.0:
                 raise ParameterError(f'init_{name}[{j}]', f'{value!r} for prismatic joint {j + 1}: its column '
                                                           f'is its unit axis (eq. 6), set 0.0')
@@ -143,6 +163,8 @@ def build_initial_jacobian(spec: InitSpec) -> FloatArray:
     """Assemble J_hat(0) column by column from the joint description, eqs. (5)-(10)."""
     J = np.zeros((3, spec.n))
     for j, (kind, axis) in enumerate(zip(spec.joint_types, spec.joint_axes)):
+        if axis == NO_AXIS:
+            continue  # does not move the end effector: zero column
         J[:, j] = _unit(axis) if kind == 'prismatic' else (spec.b0[j], spec.c0[j], spec.d0[j])
     return J
 
@@ -206,6 +228,11 @@ def _check_constraints(J: FloatArray, spec: InitSpec) -> Criterion:
     problems = []
     for j, (kind, axis) in enumerate(zip(spec.joint_types, spec.joint_axes)):
         col = J[:, j]
+        if axis == NO_AXIS:
+            if not np.allclose(col, 0.0, rtol=0.0, atol=_EXACT):
+                problems.append(f'{kind} joint {j + 1} does not move the end effector (axis none), so its '
+                                f'column must be zero, got {col.tolist()}')
+            continue
         if kind == 'prismatic' and not np.allclose(col, _unit(axis), rtol=0.0, atol=_EXACT):
             problems.append(f'prismatic joint {j + 1} moves task axis {axis}, so its column must be '
                             f'{_unit(axis).tolist()}, got {col.tolist()}')
@@ -215,8 +242,10 @@ def _check_constraints(J: FloatArray, spec: InitSpec) -> Criterion:
     if problems:
         return Criterion('i', False, '; '.join(problems))
     held = []
-    if 'prismatic' in spec.joint_types:
+    if any(kind == 'prismatic' and axis != NO_AXIS for kind, axis in zip(spec.joint_types, spec.joint_axes)):
         held.append('prismatic columns are their unit axes')
+    if NO_AXIS in spec.joint_axes:
+        held.append('joints that do not move the end effector have zero columns')
     if any(kind == 'revolute' and axis == 'z' for kind, axis in zip(spec.joint_types, spec.joint_axes)):
         held.append('vertical-axis joints leave z unchanged')
     return Criterion('i', True, ', '.join(held) if held else
@@ -227,7 +256,9 @@ def validate_initial_jacobian(J: FloatArray, spec: InitSpec) -> InitReport:
     """Check J_hat(0) against criteria (i)-(iv) of Corollary 1.
 
     (i) kinematic constraints (see :func:`_check_constraints`); (ii) full row rank
-    sigma(J_hat(0)) = m; (iii) every revolute entry lies in the box D_i = ``spec.domain``;
+    sigma(J_hat(0)) = m (a zero column of an axis-``none`` joint adds nothing: the other columns
+    must span the task space); (iii) every revolute entry lies in the box D_i = ``spec.domain``
+    (the zero column of an axis-``none`` joint is fixed by (i), not free);
     (iv) D_i is inside D (``|low|, |high| <= jacobian_bound``) and J_hat(0) itself is in D.
     """
     m = J.shape[0]
@@ -237,7 +268,8 @@ def validate_initial_jacobian(J: FloatArray, spec: InitSpec) -> InitReport:
     rank_c = Criterion('ii', rank == m, f'rank {rank} of {m}, smallest singular value {sv[-1]:.3g}'
                        + ('' if rank == m else ': J_hat(0) must have full row rank'))
     lo, hi = spec.domain
-    rev = [j for j, kind in enumerate(spec.joint_types) if kind == 'revolute']
+    rev = [j for j, (kind, axis) in enumerate(zip(spec.joint_types, spec.joint_axes))
+           if kind == 'revolute' and axis != NO_AXIS]
     free = J[:, rev]
     outside = [(i, rev[c], float(free[i, c])) for i, c in zip(*np.nonzero((free < lo) | (free > hi)))]
     dom_c = Criterion('iii', not outside,
@@ -286,5 +318,6 @@ def initial_jacobian(method: str, spec: InitSpec, *, seed: int = 0,
     if not report.full_rank and method != 'zero':
         raise RankDeficientError(f'J_hat(0) from init_method {method!r} is rank deficient '
                                  f'(criterion ii): {report.criteria[1].reason}. Give the revolute '
-                                 f'joints non-zero d0 (eq. 9) or describe the prismatic axes.')
+                                 f'joints non-zero d0 (eq. 9) or describe the prismatic axes; joints with '
+                                 f'axis none add nothing to the rank.')
     return J, report

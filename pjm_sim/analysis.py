@@ -71,9 +71,11 @@ class RunData:
 
     Attributes:
         t: Step times, s. error, reference, reference_velocity, ee, gains, fren_input: (K, 3).
-        q, dq, omega: (K, n). J_hat: (K, 3, n). J_true: (K, 3, n) or None if not recorded.
-        joint_names: Joint order of q and omega. config: Effective parameters (defaults if
-        the bag carries none). metadata: The bag's custom metadata. notes: What was missing.
+        q, dq: (K, n_s), every joint /joint_states carries (commanded and held), in
+        ``state_joint_names`` order. omega: (K, n), J_hat: (K, 3, n), J_true: (K, 3, n) or None if
+        not recorded: over the controlled joints, in ``joint_names`` order. config: Effective
+        parameters (defaults if the bag carries none). metadata: The bag's custom metadata.
+        notes: What was missing. state_joint_names: The names of /joint_states.
     """
 
     t: FloatArray
@@ -94,6 +96,7 @@ class RunData:
     has_params: bool
     notes: list[str] = field(default_factory=list)
     coverage: Coverage = Coverage()
+    state_joint_names: tuple[str, ...] = ()
 
 
 def _keyed(series: TopicSeries, name: str) -> dict[int, np.ndarray]:
@@ -292,15 +295,28 @@ def load_run(bag: BagContents | str | Path) -> RunData:
     def stack(d: dict[int, np.ndarray], default: np.ndarray | None = None) -> FloatArray:
         return np.array([d.get(s, default) for s in stamps], dtype=np.float64)
 
+    omega_k = stack(omega)
     return RunData(
         t=np.array(stamps, dtype=np.float64) / 1e9,
         error=stack(error), reference=stack(ref), reference_velocity=stack(ref_v, np.zeros(3)),
         ee=stack(ee), gains=stack(gains, nan3), fren_input=stack(fren, nan3),
-        q=stack(q), dq=stack(dq), omega=stack(omega),
+        q=stack(q), dq=stack(dq), omega=omega_k,
         J_hat=stack(J_hat) if J_hat is not None else None,
         J_true=stack(J_true) if J_true is not None and all(s in J_true for s in stamps) else None,
-        joint_names=contents.joint_names, config=config, metadata=dict(contents.custom_metadata),
-        has_params=has_params, notes=notes, coverage=cov)
+        joint_names=_controlled_names(contents.joint_names, config, has_params, omega_k.shape[-1]),
+        config=config, metadata=dict(contents.custom_metadata), has_params=has_params, notes=notes,
+        coverage=cov, state_joint_names=contents.joint_names)
+
+
+def _controlled_names(state_names: tuple[str, ...], config: RunConfig, has_params: bool,
+                      n: int) -> tuple[str, ...]:
+    """The joints of the commands: the controller's joint_names (from the bag's parameters), else
+    the /joint_states names when as many (every joint commanded), else omega_1..omega_n."""
+    if has_params and len(config.controller.joint_names) == n:
+        return tuple(config.controller.joint_names)
+    if len(state_names) == n:
+        return state_names
+    return tuple(f'omega_{j + 1}' for j in range(n))
 
 
 def _median_step(stamps: list[int]) -> float | None:

@@ -146,7 +146,14 @@ class SimConfig:
         substeps: Physics steps per ``Ts`` (physics time step = ``Ts / substeps``).
         gui: Open the PyBullet GUI instead of the headless DIRECT mode.
         q0: Default initial configuration; ``None`` uses :data:`YOUBOT_Q0` for the bundled
-            youBot and zeros clipped into the joint limits for any other URDF.
+            youBot and zeros clipped into the joint limits for any other URDF. Every movable
+            joint in URDF order, or, with ``q0_joints``, the positions of those joints only.
+        q0_joints: Joints that ``q0`` names, in its order (empty: ``q0`` is the full vector);
+            the others keep the robot default (:data:`YOUBOT_Q0`, or zeros clipped into the
+            limits).
+        command_joints: Joints that :meth:`Simulator.step` commands, in the order of its
+            ``omega`` (ros2_control's ``joints`` of a JointGroupVelocityController); ``None``:
+            every movable joint in URDF order. The others are held by a zero-velocity motor.
         max_force_scale: Force bound of each velocity motor as a multiple of the URDF joint
             effort (why 10: ``docs/simulator.md``, "Physics settings").
         gravity: Magnitude of gravity along world -z [m/s^2].
@@ -162,6 +169,8 @@ class SimConfig:
     substeps: int = 4
     gui: bool = False
     q0: tuple[float, ...] | None = None
+    q0_joints: tuple[str, ...] = ()
+    command_joints: tuple[str, ...] | None = None
     max_force_scale: float = 10.0
     gravity: float = 9.81
     exact_solver: bool = True
@@ -198,6 +207,17 @@ class SimConfig:
             if bad:
                 raise InvalidConfigError('q0', f'entries {bad} are not finite: {q0!r}')
             object.__setattr__(self, 'q0', q0)
+        object.__setattr__(self, 'q0_joints', _names_field('q0_joints', self.q0_joints))
+        if self.q0_joints and (self.q0 is None or len(self.q0) != len(self.q0_joints)):
+            given = 0 if self.q0 is None else len(self.q0)
+            raise InvalidConfigError('q0_joints', f'names {len(self.q0_joints)} joints but q0 has {given} '
+                                                  f'values: give one q0 value per named joint')
+        if self.command_joints is not None:
+            names = _names_field('command_joints', self.command_joints)
+            if not names:
+                raise InvalidConfigError('command_joints', 'give at least one joint, or None for every movable '
+                                                           'joint')
+            object.__setattr__(self, 'command_joints', names)
         _check_positive_real('max_force_scale', self.max_force_scale)
         if isinstance(self.gravity, bool) or not isinstance(self.gravity, (int, float)):
             raise InvalidConfigError('gravity', f'must be a real number, got {self.gravity!r}')
@@ -217,7 +237,7 @@ class SimState:
 
     Attributes:
         time: Time since the last reset [s] (``steps * Ts``).
-        q: Joint positions, shape (n,) [m or rad].
+        q: Positions of every movable joint (commanded and held), URDF order, shape (n,) [m or rad].
         dq: Joint velocities measured by PyBullet (``getJointState``), shape (n,).
         ee_position: End-effector point in the world ("odom") frame, shape (3,) [m].
         ee_orientation: End-effector link orientation, quaternion (x, y, z, w), shape (4,).
@@ -233,7 +253,8 @@ class SimState:
 
     @property
     def jacobian(self) -> FloatArray:
-        """True position Jacobian d(ee_position)/dq at ``q``, world frame, shape (3, n).
+        """True position Jacobian d(ee_position)/dq_c at ``q``, world frame, over the commanded
+        joints q_c (:attr:`Simulator.command_joints`, in their order), shape (3, n_c).
 
         For diagnostics only (the controller must not use it). Computed on first access (it is
         a function of ``q`` alone, so when does not matter while the simulator is open): a
@@ -264,8 +285,10 @@ class Simulator:
 
     Attributes:
         config: The configuration.
-        joint_names: Movable joints in PyBullet index order.
+        joint_names: Movable joints in PyBullet index order (the order of :attr:`SimState.q`).
         n_joints: Number of movable joints ``n``.
+        command_joints: The joints :meth:`step` commands, in the order of its ``omega``.
+        command_index: Position of each commanded joint in :attr:`joint_names`.
         joint_indices: PyBullet joint index of each movable joint.
         sample_time: ``Ts`` [s].
         lower_limits: Lower position limits, shape (n,) (``-inf`` for an unlimited joint).
@@ -283,7 +306,8 @@ class Simulator:
 
         Raises:
             ModelError: The URDF cannot be loaded, has no movable joint or no ``ee_link``.
-            InvalidConfigError: ``config.q0`` has the wrong length or is outside the limits.
+            InvalidConfigError: ``config.q0`` has the wrong length or is outside the limits, or
+                ``q0_joints`` / ``command_joints`` names a joint that is not movable or one twice.
         """
         self.config = config if config is not None else SimConfig()
         self._urdf = self.config.urdf_path if self.config.urdf_path is not None else str(DEFAULT_URDF)
@@ -318,6 +342,11 @@ class Simulator:
         self._forces = [j.max_force for j in self._joints]
         self._zeros = [0.0] * self.n_joints
         try:
+            self.command_joints: tuple[str, ...] = self._resolve_command_joints()
+            self.command_index: tuple[int, ...] = tuple(self.joint_names.index(n) for n in self.command_joints)
+            # Every movable joint, in URDF order: commands and Jacobians need no reordering.
+            self._all_commanded = self.command_joints == self.joint_names
+            self._cmd_idx = np.array(self.command_index, dtype=np.intp)
             self._ee_local, self._ee_local_orn = self._ee_local_frame()
             self._default_q0 = self._resolve_default_q0()
         except BaseException:
@@ -340,8 +369,14 @@ class Simulator:
         return self._default_q0.copy()
 
     @property
+    def n_commands(self) -> int:
+        """Number of commanded joints ``n_c`` (the length of :meth:`step`'s ``omega``)."""
+        return len(self.command_joints)
+
+    @property
     def applied_command(self) -> FloatArray:
-        """The last command after velocity-limit clipping, shape (n,) (zeros after a reset).
+        """The last command after velocity-limit clipping, over every movable joint in URDF order
+        (held joints 0), shape (n,) (zeros after a reset).
 
         The position-limit stop may reduce it further within a sub-step.
         """
@@ -389,10 +424,12 @@ class Simulator:
         """Hold the joint velocity command ``omega`` for one sample time.
 
         Each entry is clipped to its velocity limit, then applied with ``substeps`` physics
-        steps; a joint that would leave its position range stops at the limit.
+        steps; a joint that would leave its position range stops at the limit. Joints not in
+        :attr:`command_joints` get zero velocity (held).
 
         Args:
-            omega: Joint velocity commands, shape (n,) [m/s or rad/s].
+            omega: Velocity commands of :attr:`command_joints`, in their order, shape (n_c,)
+                [m/s or rad/s].
 
         Returns:
             The state at the end of the sample time.
@@ -607,11 +644,31 @@ class Simulator:
         return -_quat_rotate(inv, np.array(info[3], dtype=float)), inv
 
     def _resolve_default_q0(self) -> FloatArray:
-        if self.config.q0 is not None:
+        if self.config.q0 is not None and not self.config.q0_joints:
             return self._validate_q0(self.config.q0, 'SimConfig.q0')
         if self._is_default_model and self.joint_names == YOUBOT_JOINT_NAMES:
-            return self._validate_q0(YOUBOT_Q0, 'YOUBOT_Q0')
-        return np.clip(np.zeros(self.n_joints), self.lower_limits, self.upper_limits)
+            q = self._validate_q0(YOUBOT_Q0, 'YOUBOT_Q0')
+        else:
+            q = np.clip(np.zeros(self.n_joints), self.lower_limits, self.upper_limits)
+        if self.config.q0 is None:
+            return q
+        q = q.copy()
+        for name, value in zip(self._known('q0_joints', self.config.q0_joints), self.config.q0):
+            q[self.joint_names.index(name)] = value
+        return self._validate_q0(q, 'SimConfig.q0')
+
+    def _resolve_command_joints(self) -> tuple[str, ...]:
+        names = self.config.command_joints
+        return self.joint_names if names is None else self._known('command_joints', names)
+
+    def _known(self, what: str, names: tuple[str, ...]) -> tuple[str, ...]:
+        """``names``, each a movable joint of the robot (the field checked that none repeats)."""
+        for i, name in enumerate(names):
+            if name not in self.joint_names:
+                raise InvalidConfigError(f'{what}[{i}]', f'{name!r} is not a movable joint of '
+                                                         f'{Path(self._urdf).name}; its movable joints: '
+                                                         f'{list(self.joint_names)}')
+        return names
 
     def _validate_q0(self, q0: ArrayLike, what: str) -> FloatArray:
         try:
@@ -631,21 +688,27 @@ class Simulator:
         return q
 
     def _validate_command(self, omega: ArrayLike) -> FloatArray:
+        """The command over every movable joint (held joints 0) of one over :attr:`command_joints`."""
+        n_c = len(self.command_joints)
         try:
             cmd = np.array(omega, dtype=float)
         except (TypeError, ValueError) as exc:
-            raise InvalidCommandError(f'omega must be {self.n_joints} numbers, got {omega!r}') from exc
-        if cmd.shape != (self.n_joints,):
+            raise InvalidCommandError(f'omega must be {n_c} numbers, got {omega!r}') from exc
+        if cmd.shape != (n_c,):
             raise InvalidCommandError(
-                f'omega must have shape ({self.n_joints},) for joints {list(self.joint_names)}, '
+                f'omega must have shape ({n_c},) for command_joints {list(self.command_joints)}, '
                 f'got shape {cmd.shape}'
             )
         bad = np.flatnonzero(~np.isfinite(cmd))
         if bad.size:
-            joints = [(int(i), self.joint_names[i], float(cmd[i])) for i in bad]
+            joints = [(int(i), self.command_joints[i], float(cmd[i])) for i in bad]
             text = ', '.join(f'joint {name!r} (index {i}) = {v!r}' for i, name, v in joints)
             raise InvalidCommandError(f'omega has non-finite entries: {text}', joints)
-        return cmd
+        if self._all_commanded:
+            return cmd
+        full = np.zeros(self.n_joints)
+        full[self._cmd_idx] = cmd
+        return full
 
     def _reset_joints(self, q: FloatArray) -> SimState:
         for j, v in zip(self._indices, q):
@@ -698,7 +761,8 @@ class Simulator:
         self._check_open()
         jac_t, _ = pb.calculateJacobian(self._body, self._ee_index, _ORIGIN, q.tolist(), self._zeros,
                                         self._zeros, physicsClientId=self._cid)
-        return _readonly(np.array(jac_t))
+        J = np.array(jac_t)
+        return _readonly(J if self._all_commanded else J[:, self._cmd_idx])
 
 
 def _quat_conj(q: _Vector) -> FloatArray:
@@ -753,6 +817,19 @@ def _check_positive_int(name: str, value: Any) -> None:
         raise InvalidConfigError(name, f'must be >= 1, got {value!r}')
 
 
+def _names_field(name: str, value: Any) -> tuple[str, ...]:
+    """A tuple of distinct, non-empty joint names (the field ``name``)."""
+    if isinstance(value, str) or not isinstance(value, (tuple, list)):
+        raise InvalidConfigError(name, f'must be a sequence of joint names, got {value!r}')
+    names = tuple(value)
+    for i, v in enumerate(names):
+        if not isinstance(v, str) or not v:
+            raise InvalidConfigError(f'{name}[{i}]', f'must be a non-empty joint name, got {v!r}')
+        if v in names[:i]:
+            raise InvalidConfigError(f'{name}[{i}]', f'{v!r} is given twice')
+    return names
+
+
 def sim_config(params: SimParams) -> SimConfig:
     """The plant configuration of the ``pjm_sim`` parameters."""
     kwargs: dict[str, object] = {'sample_time': params.sample_time, 'substeps': params.substeps,
@@ -763,6 +840,10 @@ def sim_config(params: SimParams) -> SimConfig:
         kwargs['ee_link'] = params.ee_link
     if params.q0:
         kwargs['q0'] = tuple(params.q0)
+    if params.q0_joints:
+        kwargs['q0_joints'] = tuple(params.q0_joints)
+    if params.command_joints:
+        kwargs['command_joints'] = tuple(params.command_joints)
     return SimConfig(**kwargs)  # type: ignore[arg-type]
 
 

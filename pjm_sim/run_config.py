@@ -79,7 +79,15 @@ class SimParams(ParamSet):
     command_timeout: float = param(0.5, ParamSpec(
         'double', 'realtime mode: hold the last command this long, then apply zero', 's', low=0.0, low_open=True))
     q0: tuple[float, ...] = param((), ParamSpec(
-        'double_array', 'Initial joint positions (empty: the robot default)', 'm or rad'))
+        'double_array', 'Initial joint positions: every movable joint in URDF order, or those q0_joints names '
+                        '(empty: the robot default)', 'm or rad'))
+    q0_joints: tuple[str, ...] = param((), ParamSpec(
+        'string_array', 'Joints q0 sets, in its order; the others keep the robot default (empty: q0 is the full '
+                        'vector)'))
+    command_joints: tuple[str, ...] = param((), ParamSpec(
+        'string_array', 'Joints the command sets, in the order of its Float64MultiArray (like a '
+                        'JointGroupVelocityController\'s joints); the others hold their position (empty: every '
+                        'movable joint, URDF order)'))
     urdf_path: str = param('', ParamSpec(
         'string', 'URDF of the robot (empty: the bundled youBot)', max_length=MAX_PATH))
     ee_link: str = param('', ParamSpec('string', 'End-effector link (empty: the robot default)'))
@@ -91,6 +99,20 @@ class SimParams(ParamSet):
     wait_for_recorder: bool = param(False, ParamSpec(
         'bool', 'pjm_sim node, lockstep: publish t = 0 only once a recorder (a subscriber of '
                 '/pjm/true_jacobian) and every discovered subscriber of the state topics have matched'))
+
+    def validate(self) -> None:
+        """``q0_joints`` pairs with ``q0``; joint names are distinct and non-empty. Whether they are
+        joints of the robot is checked when the URDF is loaded (:class:`pjm_sim.plant.Simulator`)."""
+        for key in ('q0_joints', 'command_joints'):
+            names = getattr(self, key)
+            for i, name in enumerate(names):
+                if not name:
+                    raise ParameterError(f'{key}[{i}]', 'is empty: give a joint name')
+                if name in names[:i]:
+                    raise ParameterError(f'{key}[{i}]', f'{quote(name)} is given twice')
+        if self.q0_joints and len(self.q0) != len(self.q0_joints):
+            raise ParameterError('q0_joints', f'names {len(self.q0_joints)} joints but q0 has {len(self.q0)} values: '
+                                              f'give one q0 value per named joint')
 
 
 @dataclass(frozen=True)

@@ -17,6 +17,12 @@ last step (the simulator was reset) restarts at J_hat(0). A wall-time watchdog c
 velocity once when no step happened for ``state_timeout``; a non-finite state commands zero.
 Parameter changes are validated as one snapshot; a refused change keeps the old value.
 ``~/reset`` (std_srvs/Trigger) restarts at J_hat(0). It never subscribes /pjm/true_jacobian.
+
+Joints: q is taken from /joint_states by name, in ``joint_names`` order (the message may carry more
+joints, e.g. held gripper fingers), and the command carries exactly ``joint_names``. A joint of
+joint_names that /joint_states lacks is refused (an error naming both lists, no step). That the
+simulator commands the same joints in the same order cannot be seen from the topics (the command
+names no joints); ``pjm run`` checks it before anything runs.
 """
 
 from __future__ import annotations
@@ -263,7 +269,9 @@ class ControllerNode(LifecycleNode):
         index = {n: i for i, n in enumerate(key)}
         missing = [n for n in self._params.joint_names if n not in index]
         if missing:
-            self.get_logger().error(f'/joint_states lacks joints {missing}: no step',
+            self.get_logger().error(f'joint_names {list(self._params.joint_names)} differ from the joints '
+                                    f'/joint_states carries {list(key)}: {missing} missing, no step; set '
+                                    f'joint_names to the joints the simulator commands (pjm_sim command_joints)',
                                     throttle_duration_sec=_THROTTLE_S)
             return None
         order = np.array([index[n] for n in self._params.joint_names], dtype=np.intp)

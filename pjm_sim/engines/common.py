@@ -87,7 +87,7 @@ def apply_init(config: RunConfig, init: str | None, *, seed: int | None = None) 
 
 
 def true_jacobian(config: RunConfig) -> tuple[float, ...]:
-    """The plant's Jacobian at q0, row-major, as ``init_matrix`` takes it."""
+    """The plant's Jacobian at q0 over the commanded joints, row-major, as ``init_matrix`` takes it."""
     with Simulator(sim_config(config.sim.replace(gui=False))) as sim:
         J = np.asarray(sim.reset().jacobian)
     return tuple(float(v) for v in J.reshape(-1))
@@ -129,20 +129,27 @@ def check_sample_times(config: RunConfig) -> None:
 
 
 def check_joint_names(config: RunConfig, names: Sequence[str]) -> None:
-    """The controller must drive the simulated robot's joints, in its order.
+    """The controller must command exactly the simulator's ``command_joints``, in their order (the
+    Float64MultiArray carries no names, so only ``pjm run`` can compare the two lists).
+
+    Args:
+        config: The run's parameters.
+        names: The simulator's commanded joints (:attr:`pjm_sim.plant.Simulator.command_joints`).
 
     Raises:
-        RunError: they differ.
+        RunError: they differ, naming both lists.
     """
     if tuple(names) != tuple(config.controller.joint_names):
-        raise RunError(f'pjm_controller joint_names {list(config.controller.joint_names)} differ from the '
-                       f'simulated robot\'s joints {list(names)}: set joint_names (and the J_hat(0) '
-                       f'description) for this robot')
+        chosen = 'pjm_sim command_joints' if config.sim.command_joints else \
+            "the simulated robot's movable joints (pjm_sim command_joints empty)"
+        raise RunError(f'pjm_controller joint_names {list(config.controller.joint_names)} differ from {chosen} '
+                       f'{list(names)}: make them the same list in the same order (and the J_hat(0) '
+                       f'description match joint_names)')
 
 
 def preflight(config: RunConfig) -> None:
     """Check what can fail before a run writes anything: sample times, the robot model (URDF,
-    end-effector link, q0), joint names against the controller's, J_hat(0) (rank) and the
+    end-effector link, q0, command_joints), the commanded joints against the controller's, J_hat(0) (rank) and the
     recorded topics (:func:`check_topics`).
 
     Raises:
@@ -152,7 +159,7 @@ def preflight(config: RunConfig) -> None:
     check_topics(config)
     with Simulator(sim_config(config.sim.replace(gui=False))) as sim:
         sim.reset()
-        names = tuple(sim.joint_names)
+        names = tuple(sim.command_joints)
     check_joint_names(config, names)
     PJMController(config.controller)
 

@@ -3,7 +3,7 @@
 For N = :meth:`~pjm_sim.run_config.RunConfig.step_count` and k = 0..N (states 0..N, N plant steps)::
 
     state = sim.reset(); ref = make_reference(scenario, state.ee_position)
-    chi_d, nu_d = ref(k Ts); out = controller.step(state.q, state.ee_position, chi_d, nu_d)
+    chi_d, nu_d = ref(k Ts); out = controller.step(q_c(state.q), state.ee_position, chi_d, nu_d)
     record everything at stamp k Ts; if k < N: state = sim.step(out.omega)
 
 The same trajectory as the node graph (:mod:`pjm_sim.engines.ros`), bit for bit.
@@ -16,6 +16,9 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+import numpy as np
+from numpy.typing import NDArray
+
 from pjm_control import interface as itf
 from pjm_control.controller import ControlOutput, PJMController
 from pjm_sim.engines.common import RunResult, check_joint_names, check_sample_times
@@ -25,6 +28,8 @@ from pjm_sim.run_config import META_INTERRUPTED, META_STEPS, META_WALL, RunConfi
 from pjm_sim.scenarios import make_reference
 
 __all__ = ['run_core']
+
+FloatArray = NDArray[np.float64]
 
 
 def run_core(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | None = None,
@@ -43,7 +48,8 @@ def run_core(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | No
     k = 0
     t0 = time.perf_counter()
     with Simulator(sim_config(config.sim)) as sim:
-        check_joint_names(config, sim.joint_names)  # before the bag exists: a refusal leaves nothing behind
+        check_joint_names(config, sim.command_joints)  # before the bag exists: a refusal leaves nothing behind
+        q_c = _commanded_positions(sim)
         state = sim.reset()
         reference = make_reference(config.scenario, state.ee_position, sample_time=ts)
         with BagWriter(bag_path, topics=record.topics, storage=config.recorder.storage,
@@ -51,7 +57,7 @@ def run_core(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | No
             try:
                 for k in range(n_steps + 1):
                     chi_d, nu_d = reference(k * ts)
-                    out = controller.step(state.q, state.ee_position, chi_d, nu_d)
+                    out = controller.step(q_c(state.q), state.ee_position, chi_d, nu_d)
                     record(bag, itf.step_stamp_ns(k, ts), sim.joint_names, state, chi_d, nu_d, out)
                     if stop is not None and stop.is_set():
                         interrupted = True
@@ -69,6 +75,15 @@ def run_core(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | No
     if progress is not None:
         progress(1.0)
     return RunResult(k, k * ts, wall, interrupted)
+
+
+def _commanded_positions(sim: Simulator) -> Callable[[FloatArray], FloatArray]:
+    """q of the commanded joints (the controller's joint_names, checked equal) from every joint's q,
+    as the controller node maps /joint_states by name."""
+    if sim.command_joints == sim.joint_names:
+        return lambda q: q
+    index = np.array(sim.command_index, dtype=np.intp)
+    return lambda q: q[index]
 
 
 class _Recording:

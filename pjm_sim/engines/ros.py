@@ -87,7 +87,8 @@ def run_ros(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | Non
 
     Raises:
         BagExistsError: ``bag_path`` exists.
-        RunError: sample times or joint names of simulator and controller disagree.
+        RunError: sample times, or the controller's joint names and the simulator's commanded
+            joints, disagree.
         ParameterError: a parameter is refused by a node.
     """
     bag_path = Path(bag_path)
@@ -114,7 +115,7 @@ def run_ros(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | Non
         sim = SimNode(context=context, parameter_overrides=overrides['sim'], autostart=False,
                       republish_period=None)
         nodes.append(sim)
-        check_joint_names(config, sim.joint_names)
+        check_joint_names(config, sim.command_joints)
         # Last, so that a refused parameter of another node leaves no bag behind.
         recorder = RecorderNode(context=context, parameter_overrides=overrides['recorder'],
                                 announce_when_matched=False)

@@ -1,7 +1,8 @@
 """``pjm_sim``: the PyBullet plant as an rclpy node, and the graph's clock source.
 
-Publishes, for every state, /clock, /joint_states (position, velocity of the simulated joints),
-/ee_pose (frame ``frame_id``) and /pjm/true_jacobian (3 x n, diagnostics only), all with the
+Publishes, for every state, /clock, /joint_states (position, velocity of every movable joint,
+commanded or held), /ee_pose (frame ``frame_id``) and /pjm/true_jacobian (3 x n_c over the
+``command_joints``, in their order; diagnostics only), all with the
 same stamp: the sim time of the state. State k is stamped ``round(k * Ts * 1e9)`` ns exactly
 (:func:`pjm_control.interface.step_stamp_ns`), the same stamps the ROS-free engine records; the node itself runs on its
 own sim time and ignores ``use_sim_time``.
@@ -23,11 +24,15 @@ Modes:
   must also have held for ``SETTLE_S`` of wall time, so the other nodes have discovered the
   recorder too and it records their outputs from t = 0.
 
-A command with NaN/inf or the wrong length is logged (throttled) and replaced by zero velocity
-(in lockstep it still steps); an entry beyond a joint's velocity limit is clipped by the plant
-and logged (throttled). A command publisher whose QoS cannot match the reliable subscription
-(e.g. best effort) is logged through rclpy's incompatible-QoS event. ``~/reset``
-(std_srvs/Trigger) rebuilds the plant and publishes t = 0 again.
+The command carries one value per ``command_joints`` entry, in that order (empty: every movable
+joint, URDF order); the other joints are held. A Float64MultiArray names no joints, so this node
+can check the command's length only; ``pjm run`` compares the controller's joint_names with
+command_joints before anything runs. A command with NaN/inf or the wrong length is logged
+(throttled) and replaced by zero velocity (in lockstep it still steps); an entry beyond a joint's
+velocity limit is clipped by the plant and logged (throttled). A command publisher whose QoS
+cannot match the reliable subscription (e.g. best effort) is logged through rclpy's
+incompatible-QoS event. ``~/reset`` (std_srvs/Trigger) rebuilds the plant and publishes t = 0
+again.
 """
 
 from __future__ import annotations
@@ -100,7 +105,9 @@ class SimNode(Node):
         self._republish = republish_period
         self._sim = Simulator(sim_config(p))
         self._names = list(self._sim.joint_names)
-        self._n = self._sim.n_joints
+        self._commanded_names = list(self._sim.command_joints)
+        self._n = self._sim.n_commands
+        self._cmd_limits = self._sim.velocity_limits[list(self._sim.command_index)]
         self._zero = np.zeros(self._n)
         self._state: SimState = self._sim.reset()
         self._k = 0
@@ -129,7 +136,9 @@ class SimNode(Node):
             self._timer = self.create_timer(_SUPERVISE_S, self._supervise, clock=steady_clock())
         else:
             self._timer = self.create_timer(self._ts / p.real_time_factor, self._tick, clock=steady_clock())
-        self.get_logger().info(f'{self._n} joints {self._names}, Ts = {self._ts:g} s, {p.mode}'
+        held = [n for n in self._names if n not in self._commanded_names]
+        self.get_logger().info(f'{self._n} commanded joints {self._commanded_names}'
+                               + (f', held {held}' if held else '') + f', Ts = {self._ts:g} s, {p.mode}'
                                + (f', duration {p.duration:g} s' if self._max_steps is not None else ''))
 
     # ------------------------------------------------------------------ API
@@ -156,8 +165,13 @@ class SimNode(Node):
 
     @property
     def joint_names(self) -> list[str]:
-        """The simulated joints, in command order."""
+        """Every movable joint of the simulated robot, the order of /joint_states."""
         return list(self._names)
+
+    @property
+    def command_joints(self) -> list[str]:
+        """The commanded joints, in the order of the command's values (``command_joints``)."""
+        return list(self._commanded_names)
 
     def start(self) -> None:
         """Publish the current state now (idempotent start of the loop)."""
@@ -282,19 +296,19 @@ class SimNode(Node):
         omega = np.asarray(data, dtype=np.float64)
         if omega.shape != (self._n,):
             self.get_logger().error(f'command has {omega.size} values, expected {self._n} '
-                                    f'({self._names}): applying zero velocity',
+                                    f'(command_joints {self._commanded_names}): applying zero velocity',
                                     throttle_duration_sec=_THROTTLE_S)
             return self._zero
         if not np.isfinite(omega).all():
             self.get_logger().error(f'command {omega.tolist()} is not finite: applying zero velocity',
                                     throttle_duration_sec=_THROTTLE_S)
             return self._zero
-        limits = self._sim.velocity_limits
+        limits = self._cmd_limits
         over = np.flatnonzero(np.abs(omega) > limits)
         if over.size:
             self.get_logger().warn(
                 'command beyond the velocity limit, clipped: ' + ', '.join(
-                    f'{self._names[i]} {omega[i]:.6g} -> +-{limits[i]:g}' for i in over[:3])
+                    f'{self._commanded_names[i]} {omega[i]:.6g} -> +-{limits[i]:g}' for i in over[:3])
                 + (f' (+{over.size - 3} more)' if over.size > 3 else ''), throttle_duration_sec=_THROTTLE_S)
         return omega
 
