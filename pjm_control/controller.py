@@ -8,7 +8,10 @@ the same sample interval: at step k it measures chi(k), q(k) and updates
 
 so ``J_hat(k)`` is the estimate after the update at step k, computed from the latest interval,
 then commands omega(k) = sat(-J_hat_dagger(k) (K_s e(k) - nu_d(k))). At k = 0 nothing has
-been measured yet: J_hat(0) stands and omega(0) = omega_0 on every joint (Section 4: 0.2).
+been measured yet: J_hat(0) stands and omega(0) = omega_0 on every joint (Section 4: 0.2) but
+those described as not moving the end effector (``init_joint_axes`` none), which get 0: their
+zero column is then a fixed point of the update (eq. 4 changes column j by a multiple of
+omega_j) and of the law (eq. 34 commands J_hat^T y), so they are never commanded.
 
 The omega fed to the update is the measured one unless ``omega_source`` is ``'commanded'`` (why:
 README, "Choices the paper leaves open").
@@ -26,7 +29,7 @@ from numpy.typing import NDArray
 from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import InvalidInputError, ParameterError
 from pjm_control.estimator import pjm_update
-from pjm_control.initialization import initial_jacobian, validate_initial_jacobian
+from pjm_control.initialization import NO_AXIS, initial_jacobian, validate_initial_jacobian
 from pjm_control.law import saturate
 
 __all__ = ['ControlOutput', 'PJMController']
@@ -87,7 +90,8 @@ class PJMController:
         self._J0 = np.array(J0, dtype=np.float64)
         self._frens = params.frens()
         self._eta = np.array(params.eta)
-        self._omega0 = np.full(params.n_joints, params.omega_0)
+        passive = np.array([axis == NO_AXIS for axis in params.init_joint_axes])
+        self._omega0 = np.where(passive, 0.0, params.omega_0)
         self._inv_ts = 1.0 / params.sample_time
         self._measured = params.omega_source == 'measured'
 

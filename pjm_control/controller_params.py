@@ -80,7 +80,8 @@ class ControllerParams(ParamSet):
     omega_sat: float = param(0.6, ParamSpec(
         'double', 'Per-joint velocity saturation', 'm/s or rad/s', low=0.0, low_open=True, equation='24; Sec. 2.2'))
     omega_0: float = param(0.2, ParamSpec(
-        'double', 'First command omega(0), every joint', 'm/s or rad/s', equation='Sec. 4'))
+        'double', 'First command omega(0), every joint but those with init_joint_axes none (0)', 'm/s or rad/s',
+        equation='Sec. 4'))
     omega_source: str = param('measured', ParamSpec(
         'string', 'omega(k) fed to the PJM update: measured (q(k)-q(k-1))/Ts or the command',
         choices=('measured', 'commanded'), equation='1, 4'))

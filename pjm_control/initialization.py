@@ -14,9 +14,12 @@ column:
   rank of J_hat(0) that of the other columns, so criterion (ii) asks them to span the task
   space. In the PJM update (eq. 4) the column of joint j changes by
   eta r omega_j / (mu + ||omega||^2), r the residual: while the joint does not move it stays zero,
-  and the damped pseudo-inverse (eq. 34) of a zero column commands it zero. Only omega_0 at k = 0
-  (Section 4, every joint) moves it, and the update at k = 1 writes that interval's residual into
-  its column; what follows is learned like any other column.
+  and the damped pseudo-inverse (eq. 34) of a zero column commands it zero. The controller
+  therefore starts such a joint at omega(0) = 0 instead of omega_0 (:mod:`pjm_control.controller`):
+  it is never commanded and its column stays zero (up to the ~1e-16 m or rad
+  a joint commanded zero velocity moves in the plant). (With omega_0 it would move for one
+  step, the update at k = 1 would write that interval's residual into its column, and from then
+  on it would be commanded like any other joint.)
 
 Joint-order convention. Eq. (6) puts its ones off the diagonal: the x row of J_hat(0) is driven by
 the second joint and the y row by the first. That is the kinematics of a platform whose joints are
