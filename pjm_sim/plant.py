@@ -683,7 +683,8 @@ class Simulator:
                 raise InvalidConfigError(what, f'joint {name!r} (index {i}) is {v!r}')
             if not lo <= v <= hi:
                 raise InvalidConfigError(
-                    what, f'joint {name!r} (index {i}) = {v!r} is outside its limits [{lo!r}, {hi!r}]'
+                    what, f'joint {name!r} (index {i}) = {float(v)!r} is outside its limits '
+                          f'[{float(lo)!r}, {float(hi)!r}]'
                 )
         return q
 

@@ -161,3 +161,26 @@ def test_every_non_finite_input_is_refused(field, at_step, bad, source):
         c.step(**args)
     assert c.k == at_step
     np.testing.assert_array_equal(c.J_hat, J)
+
+
+def test_axis_none_joint_starts_at_zero_and_is_never_commanded():
+    """A 9th joint that does not move the end effector (axis none): its zero column is a fixed point
+    of eq. (4) and eq. (34) once omega(0) leaves it still; the other joints regulate as before."""
+    base = ControllerParams()
+    p = base.replace(joint_names=base.joint_names + ('finger',),
+                     init_joint_types=base.init_joint_types + ('prismatic',),
+                     init_joint_axes=base.init_joint_axes + ('none',), init_b0=base.init_b0 + (0.0,),
+                     init_c0=base.init_c0 + (0.0,), init_d0=base.init_d0 + (0.0,))
+    c = PJMController(p)
+    q = np.append(Q0, 0.01)
+    goal = forward(Q0) + GOAL_OFFSET
+    omegas = []
+    for _ in range(int(round(10.0 / p.sample_time))):
+        out = c.step(q, forward(q[:8]), goal)
+        omegas.append(out.omega)
+        q = q + out.omega * p.sample_time
+    omegas_a = np.array(omegas)
+    np.testing.assert_array_equal(omegas_a[0], [0.2] * 8 + [0.0])
+    np.testing.assert_array_equal(omegas_a[:, 8], 0.0)
+    np.testing.assert_array_equal(c.J_hat[:, 8], 0.0)
+    assert q[8] == 0.01 and np.abs(out.error).max() < 0.01

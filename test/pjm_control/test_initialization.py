@@ -116,3 +116,46 @@ def test_description_errors_name_the_controller_parameter(changes, key):
     with pytest.raises(ParameterError) as info:
         dataclasses.replace(youbot_init_spec(), **changes)
     assert info.value.key == key
+
+
+# A passive joint (axis none): the youBot with a gripper finger appended as a 9th joint (and no z
+# entry on arm_joint_1, so that criterion (i) holds for the first eight).
+YOUBOT_I = dataclasses.replace(youbot_init_spec(), d0=(0.0,) * 4 + PAPER_D0[1:])
+PASSIVE = dataclasses.replace(YOUBOT_I, joint_types=YOUBOT_I.joint_types + ('prismatic',),
+                              joint_axes=YOUBOT_I.joint_axes + ('none',),
+                              b0=(0.0,) * 9, c0=(0.0,) * 9, d0=YOUBOT_I.d0 + (0.0,))
+
+
+@pytest.mark.parametrize('kind', ['prismatic', 'revolute'])
+def test_axis_none_is_a_zero_column_checked_by_criterion_i(kind):
+    spec = dataclasses.replace(PASSIVE, joint_types=PASSIVE.joint_types[:8] + (kind,))
+    J, report = initial_jacobian('paper', spec)
+    np.testing.assert_array_equal(J[:, 8], 0.0)
+    np.testing.assert_array_equal(J[:, :8], build_initial_jacobian(YOUBOT_I))
+    assert report.all_hold and 'do not move the end effector have zero columns' in report.criteria[0].reason
+    # The zero column adds nothing to the rank: the other columns span the task space.
+    assert report.rank == 3
+    moved = J.copy()
+    moved[2, 8] = 0.01
+    bad = validate_initial_jacobian(moved, spec).criteria[0]
+    assert not bad.holds and f'{kind} joint 9 does not move the end effector (axis none)' in bad.reason
+
+
+def test_axis_none_joint_cannot_carry_entries_and_cannot_lift_the_rank():
+    with pytest.raises(ParameterError, match='with axis none: it does not move the end effector') as info:
+        dataclasses.replace(PASSIVE, d0=PASSIVE.d0[:8] + (0.05,))
+    assert info.value.key == 'init_d0[8]'
+    only_base = dataclasses.replace(PASSIVE, d0=(0.0,) * 9)  # x, y from the base, nothing moves z
+    with pytest.raises(RankDeficientError, match='axis none add nothing to the rank'):
+        initial_jacobian('paper', only_base)
+
+
+@pytest.mark.parametrize('kind, axis, words', [
+    ('prismatic', 'w', 'give the task axis it moves (x, y, z, -x, -y, -z), or none if it does not move'),
+    ('revolute', 'x', 'use z (it turns about the vertical), any, or none (it does not move the end effector)'),
+])
+def test_axis_errors_mention_none(kind, axis, words):
+    with pytest.raises(ParameterError, match='init_joint_axes\\[8\\]') as info:
+        dataclasses.replace(PASSIVE, joint_types=PASSIVE.joint_types[:8] + (kind,),
+                            joint_axes=PASSIVE.joint_axes[:8] + (axis,))
+    assert words in str(info.value)

@@ -72,6 +72,47 @@ def test_bad_params_exit_before_anything_runs(tmp_path, capsys, text, words):
     assert not out.exists()
 
 
+PANDA_SIM = ('pjm_sim:\n  ros__parameters:\n    urdf_path: franka_panda/panda.urdf\n'
+             '    ee_link: panda_grasptarget\n')
+PANDA_ARM = '[' + ', '.join(f'panda_joint{i}' for i in range(1, 8)) + ']'
+
+
+def _panda_controller(joint_names: str) -> str:
+    seven = ', '.join(['0.0'] * 7)
+    return (f'pjm_controller:\n  ros__parameters:\n    joint_names: {joint_names}\n'
+            f'    init_joint_types: [{", ".join(["revolute"] * 7)}]\n'
+            f'    init_joint_axes: [z, any, any, any, any, any, none]\n'
+            f'    init_b0: [{seven}]\n    init_c0: [{seven}]\n    init_d0: [{seven}]\n')
+
+
+@pytest.mark.parametrize('text, words', [
+    # The controller's joint_names against the sim's command_joints (here: every movable joint).
+    (PANDA_SIM + _panda_controller(PANDA_ARM),
+     "pjm_controller joint_names ['panda_joint1', 'panda_joint2', 'panda_joint3', 'panda_joint4', 'panda_joint5', "
+     "'panda_joint6', 'panda_joint7'] differ from the simulated robot's movable joints (pjm_sim command_joints "
+     "empty) ['panda_joint1', 'panda_joint2', 'panda_joint3', 'panda_joint4', 'panda_joint5', 'panda_joint6', "
+     "'panda_joint7', 'panda_finger_joint1', 'panda_finger_joint2']"),
+    # The same joints in another order are refused too: the command carries no names.
+    (PANDA_SIM + f'    command_joints: {PANDA_ARM}\n' + _panda_controller(
+        '[panda_joint2, panda_joint1, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7]'),
+     "differ from pjm_sim command_joints ['panda_joint1', 'panda_joint2'"),
+    (PANDA_SIM + '    command_joints: [panda_joint1, gripper]\n',
+     "command_joints[1]: 'gripper' is not a movable joint of panda.urdf"),
+    ('pjm_sim:\n  ros__parameters:\n    q0_joints: [base_x]\n    q0: [0.1, 0.2]\n',
+     'q0_joints: names 1 joints but q0 has 2 values'),
+    ('pjm_sim:\n  ros__parameters:\n    command_joints: [base_x, base_x]\n',
+     "command_joints[1]: 'base_x' is given twice"),
+])
+def test_joint_lists_are_checked_before_anything_runs(tmp_path, capsys, text, words):
+    params = tmp_path / 'p.yaml'
+    params.write_text(text)
+    out = tmp_path / 'run'
+    assert main(['run', 'regulation', '--engine', 'core', '--params', str(params), '--out', str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith('pjm: error: ') and words in err[0], err
+    assert not out.exists()
+
+
 def test_unknown_scenario_and_busy_folder_refused(tmp_path, capsys):
     with pytest.raises(SystemExit) as info:
         main(['run', 'spiral'])

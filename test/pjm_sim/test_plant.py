@@ -403,3 +403,80 @@ def test_kuka_iiwa_works(iiwa: Simulator) -> None:
     for _ in range(3):
         st = iiwa.step(cmd)
     np.testing.assert_allclose(st.dq, cmd, atol=1e-9)
+
+
+# ----------------------------------------------------------------- commanded and held joints
+
+PANDA_URDF = os.path.join(pybullet_data.getDataPath(), 'franka_panda', 'panda.urdf')
+PANDA_ARM = tuple(f'panda_joint{i}' for i in range(1, 8))
+PANDA_FINGERS = ('panda_finger_joint1', 'panda_finger_joint2')
+
+
+@pytest.fixture(scope='module')
+def panda() -> Iterator[Simulator]:
+    """The Panda commanding its 7 arm joints, fingers held half open, q0 by name."""
+    s = Simulator(SimConfig(urdf_path=PANDA_URDF, ee_link='panda_grasptarget', command_joints=PANDA_ARM,
+                            q0_joints=('panda_joint2', 'panda_joint4') + PANDA_FINGERS,
+                            q0=(-0.785, -2.356, 0.02, 0.02)))
+    yield s
+    s.close()
+
+
+def test_q0_by_name_sets_only_the_named_joints(panda: Simulator) -> None:
+    assert panda.joint_names == PANDA_ARM + PANDA_FINGERS
+    assert panda.command_joints == PANDA_ARM and panda.n_commands == 7
+    q = panda.reset().q
+    expected = np.zeros(9)
+    expected[[1, 3, 7, 8]] = (-0.785, -2.356, 0.02, 0.02)  # unnamed: 0, inside every Panda range
+    np.testing.assert_array_equal(q, expected)
+
+
+def test_held_joints_stay_put_while_the_commanded_ones_move(panda: Simulator) -> None:
+    st = panda.reset()
+    q0 = st.q.copy()
+    for k in range(200):  # 2 s of large, changing arm motion (gravity, coupling on the fingers)
+        st = panda.step(0.4 * np.sin(np.arange(7) + 0.05 * k))
+    assert np.abs(st.q[:7] - q0[:7]).max() > 0.1  # the arm moved
+    np.testing.assert_allclose(st.q[7:], q0[7:], rtol=0.0, atol=1e-12)
+    np.testing.assert_allclose(st.dq[7:], 0.0, atol=1e-12)
+    np.testing.assert_array_equal(panda.applied_command[7:], 0.0)
+
+
+def test_command_order_is_command_joints_not_urdf_order() -> None:
+    reversed_arm = tuple(reversed(PANDA_ARM))
+    with Simulator(SimConfig(urdf_path=PANDA_URDF, ee_link='panda_grasptarget', command_joints=reversed_arm,
+                             q0_joints=('panda_joint4',) + PANDA_FINGERS, q0=(-1.0, 0.02, 0.02))) as s:
+        s.reset()
+        cmd = np.zeros(7)
+        cmd[0] = 0.3  # panda_joint7
+        st = s.step(cmd)
+        assert st.q[6] == pytest.approx(0.003, abs=1e-9)
+        np.testing.assert_allclose(st.q[:6], s.default_q0[:6], atol=1e-12)
+        # The true Jacobian has one column per commanded joint, in command order; the finger's
+        # true column (held, not commanded) is not in it.
+        full = fd_jacobian(s, np.array(st.q))
+        np.testing.assert_allclose(s.reset(q0=st.q).jacobian, full[:, [6, 5, 4, 3, 2, 1, 0]], atol=1e-4)
+        assert s.reset().jacobian.shape == (3, 7)
+
+
+def test_wrong_length_command_is_refused_naming_command_joints(panda: Simulator) -> None:
+    panda.reset()
+    with pytest.raises(InvalidCommandError, match=r"shape \(7,\) for command_joints \['panda_joint1'"):
+        panda.step(np.zeros(9))
+    with pytest.raises(InvalidCommandError, match="'panda_joint3' \\(index 2\\) = nan"):
+        panda.step([0.0, 0.0, math.nan, 0.0, 0.0, 0.0, 0.0])
+
+
+@pytest.mark.parametrize(('kwargs', 'match'), [
+    ({'command_joints': ('panda_joint1', 'nope')}, r"^command_joints\[1\]: 'nope' is not a movable joint of panda\.urdf; "
+                                                   r"its movable joints: \['panda_joint1'"),
+    ({'command_joints': ('panda_joint1', 'panda_joint1')}, r"^command_joints\[1\]: 'panda_joint1' is given twice"),
+    ({'command_joints': ()}, r'^command_joints: give at least one joint'),
+    ({'q0_joints': ('panda_hand_joint',), 'q0': (0.0,)}, r"^q0_joints\[0\]: 'panda_hand_joint' is not a movable"),
+    ({'q0_joints': ('panda_joint1',), 'q0': (0.0, 1.0)}, r'^q0_joints: names 1 joints but q0 has 2 values'),
+    ({'q0_joints': ('panda_joint4',), 'q0': (1.0,)}, r"joint 'panda_joint4' \(index 3\) = 1\.0 is outside its limits"),
+])
+def test_bad_joint_lists_are_refused_in_one_line(kwargs: dict[str, object], match: str) -> None:
+    with pytest.raises(InvalidConfigError, match=match) as info:
+        Simulator(SimConfig(urdf_path=PANDA_URDF, ee_link='panda_grasptarget', **kwargs))  # type: ignore[arg-type]
+    assert '\n' not in str(info.value)

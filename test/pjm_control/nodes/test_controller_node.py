@@ -305,3 +305,47 @@ def test_configure_fails_on_a_rank_deficient_initial_jacobian(ros: Harness) -> N
     assert node.trigger_configure() != Transition.TRANSITION_CALLBACK_SUCCESS and node.controller is None
     with pytest.raises(ControlError, match='configure failed'):
         _controller(ros, init_method='matrix', init_matrix=zeros)
+
+
+PANDA_ARM = tuple(f'panda_joint{i}' for i in range(1, 8))
+PANDA_STATE = PANDA_ARM + ('panda_finger_joint1', 'panda_finger_joint2')
+
+
+def _arm_controller(ros: Harness) -> ControllerNode:
+    return _controller(ros, joint_names=list(PANDA_ARM), init_joint_types=['revolute'] * 7,
+                       init_joint_axes=['z', 'any', 'any', 'any', 'any', 'any', 'none'],
+                       init_b0=[0.0, 0.05, 0.0, 0.03, 0.0, 0.02, 0.0], init_c0=[0.05, 0.0, 0.03, 0.0, 0.02, 0.0, 0.0],
+                       init_d0=[0.0, -0.05, 0.0, 0.05, 0.0, -0.01, 0.0])
+
+
+def test_joint_states_with_held_joints_are_mapped_by_name(ros: Harness) -> None:
+    """/joint_states carries two held fingers beyond the 7 commanded joints: the command has 7 values."""
+    graph = FakeGraph(ros)
+    node = _arm_controller(ros)
+    graph.wait_matched()
+    q = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    graph.send(0, np.append(q, [0.02, 0.02]), CHI0, GOAL, names=PANDA_STATE)
+    graph.send(1, np.append(q + 0.001, [0.02, 0.02]), CHI0 + 0.001, GOAL, names=PANDA_STATE)
+    assert ros.spin_until(lambda: len(graph.commands) == 2)
+    core = PJMController(node.params)
+    expected = [core.step(q, CHI0, GOAL).omega, core.step(q + 0.001, CHI0 + 0.001, GOAL).omega]
+    np.testing.assert_array_equal(graph.commands[0], expected[0])
+    np.testing.assert_array_equal(graph.commands[1], expected[1])
+    assert graph.commands[0][6] == 0.0  # panda_joint7 has axis none: omega(0) = 0
+
+
+def test_joint_names_the_state_lacks_are_refused_naming_both_lists(ros: Harness, capfd) -> None:
+    """All a node can check: its joint_names against the names /joint_states carries (the command
+    names no joints; pjm run compares joint_names with the simulator's command_joints)."""
+    graph = FakeGraph(ros)
+    _arm_controller(ros)
+    graph.wait_matched()
+    graph.send(0, Q0, CHI0, GOAL)  # a youBot's /joint_states
+    seen: list[str] = []
+    assert ros.spin_until(lambda: seen.append(capfd.readouterr().err) or 'no step' in ''.join(seen), timeout=5.0)
+    line = next(x for x in ''.join(seen).splitlines() if 'no step' in x)
+    assert f"joint_names {list(PANDA_ARM)} differ from the joints /joint_states carries {list(YOUBOT_JOINT_NAMES)}" \
+        in line and 'pjm_sim command_joints' in line
+    graph.send(1, Q0, CHI0, GOAL)
+    ros.spin_for(0.2)
+    assert graph.commands == []

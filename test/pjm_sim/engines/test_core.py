@@ -90,6 +90,26 @@ def test_worked_example_kuka_iiwa_regulates(tmp_path):
     assert max(report['final_abs_error_m'].values()) < 0.01
 
 
+def test_worked_example_franka_panda_regulates_with_the_fingers_held(tmp_path):
+    """config/robots/franka_panda.yaml: 7 arm joints commanded, 2 fingers held (6 s of sim, ~1 s)."""
+    from pathlib import Path
+
+    params = Path(__file__).resolve().parents[3] / 'config' / 'robots' / 'franka_panda.yaml'
+    config = apply_init(RunConfig.load(params, scenario='regulation'), 'paper')
+    config = RunConfig(config.sim, config.controller, config.scenario.replace(duration=6.0), config.recorder)
+    bag = tmp_path / 'panda'
+    run_core(config, bag, metadata=metadata_for(config, engine='core', init='paper'))
+    data, report = analyse(bag)
+    arm = tuple(f'panda_joint{i}' for i in range(1, 8))
+    assert data.joint_names == arm and data.state_joint_names == arm + ('panda_finger_joint1', 'panda_finger_joint2')
+    assert data.omega.shape[1] == 7 and data.J_true.shape[1:] == (3, 7) and data.q.shape[1] == 9
+    assert tuple(report['max_abs_joint_velocity']) == arm
+    assert all(report['settling_time_s'][a] is not None for a in 'xyz')
+    assert max(report['final_abs_error_m'].values()) < 0.01
+    np.testing.assert_allclose(data.q[:, 7:], 0.02, rtol=0.0, atol=1e-12)  # fingers held half open
+    np.testing.assert_allclose(data.dq[:, 7:], 0.0, atol=1e-12)
+
+
 def test_node_parameter_files_load_as_run_config():
     from pathlib import Path
 

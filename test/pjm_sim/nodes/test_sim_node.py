@@ -172,3 +172,24 @@ def test_late_first_command_does_not_leave_the_loop_one_behind(ros: Harness):
         slow.shutdown()
         controller.destroy_node()
         reference.destroy_node()
+
+
+PANDA_ARM = [f'panda_joint{i}' for i in range(1, 8)]
+PANDA_FINGERS = ['panda_finger_joint1', 'panda_finger_joint2']
+
+
+def test_command_joints_set_the_command_and_the_others_are_held(ros: Harness) -> None:
+    driver = Driver(ros)
+    sim = _sim(ros, urdf_path='franka_panda/panda.urdf', ee_link='panda_grasptarget', command_joints=PANDA_ARM,
+               q0_joints=['panda_joint4'] + PANDA_FINGERS, q0=[-2.0, 0.02, 0.02])
+    assert sim.command_joints == PANDA_ARM and sim.joint_names == PANDA_ARM + PANDA_FINGERS
+    assert ros.spin_until(lambda: bool(driver.states))
+    assert list(driver.states[0].name) == PANDA_ARM + PANDA_FINGERS  # held joints are published too
+    np.testing.assert_array_equal(driver.states[0].position, [0, 0, 0, -2.0, 0, 0, 0, 0.02, 0.02])
+    for _ in range(3):
+        state = driver.step([0.3] * 7)
+    np.testing.assert_allclose(state.position[:7], np.array([0, 0, 0, -2.0, 0, 0, 0]) + 0.009, atol=1e-6)
+    np.testing.assert_allclose(state.position[7:], [0.02, 0.02], atol=1e-12)
+    state = driver.step([0.3] * 9)  # every movable joint: the wrong length, refused (zero velocity)
+    np.testing.assert_allclose(state.velocity, 0.0, atol=1e-9)
+    assert sim.state.jacobian.shape == (3, 7)
