@@ -126,13 +126,15 @@ REFERENCE_VELOCITY = '/pjm/reference_velocity'
 TOPICS: tuple[Topic, ...] = (
     Topic(CLOCK, 'rosgraph_msgs/msg/Clock', _SIM, 'sim time', stamped=False),
     Topic(JOINT_STATES, 'sensor_msgs/msg/JointState', _SIM,
-          'every movable joint of the robot (youBot: `base_x, base_y, base_yaw, arm_joint_1..5`): position, '
-          'velocity'),
+          'every movable joint of the robot, commanded or held (youBot: `base_x, base_y, base_yaw, '
+          'arm_joint_1..5`): position, velocity'),
     Topic(EE_POSE, 'geometry_msgs/msg/PoseStamped', _SIM, 'end-effector pose, frame `odom`'),
     Topic(TRUE_JACOBIAN, 'std_msgs/msg/Float64MultiArray', _SIM,
-          'ground-truth 3 x n Jacobian, dims rows(3) x cols(n), row-major; diagnostics only', stamped=False),
+          'ground-truth 3 x n Jacobian over the commanded joints (`command_joints` order), dims rows(3) x '
+          'cols(n), row-major; diagnostics only', stamped=False),
     Topic(COMMANDS, 'std_msgs/msg/Float64MultiArray', _CTRL,
-          'n joint velocities in `joint_names` order (ros2_control JointGroupVelocityController)',
+          'n joint velocities in `joint_names` order = the simulator\'s `command_joints` (ros2_control '
+          'JointGroupVelocityController)',
           stamped=False),
     Topic(JACOBIAN, 'std_msgs/msg/Float64MultiArray', _CTRL, 'J_hat(k) after the update at step k, same layout',
           stamped=False),
