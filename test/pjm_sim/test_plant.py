@@ -468,8 +468,8 @@ def test_wrong_length_command_is_refused_naming_command_joints(panda: Simulator)
 
 
 @pytest.mark.parametrize(('kwargs', 'match'), [
-    ({'command_joints': ('panda_joint1', 'nope')}, r"^command_joints\[1\]: 'nope' is not a movable joint of panda\.urdf; "
-                                                   r"its movable joints: \['panda_joint1'"),
+    ({'command_joints': ('panda_joint1', 'nope')},
+     r"^command_joints\[1\]: 'nope' is not a movable joint of panda\.urdf; its movable joints: \['panda_joint1'"),
     ({'command_joints': ('panda_joint1', 'panda_joint1')}, r"^command_joints\[1\]: 'panda_joint1' is given twice"),
     ({'command_joints': ()}, r'^command_joints: give at least one joint'),
     ({'q0_joints': ('panda_hand_joint',), 'q0': (0.0,)}, r"^q0_joints\[0\]: 'panda_hand_joint' is not a movable"),
