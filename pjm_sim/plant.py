@@ -72,6 +72,7 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 _Vector = Sequence[float] | FloatArray  # what PyBullet returns (tuples) or numpy
+_Quat = tuple[float, float, float, float]
 
 DEFAULT_URDF: Path = Path(__file__).resolve().parent / 'models' / 'youbot.urdf'
 """The bundled youBot model (primitive shapes, 8 movable joints)."""
@@ -340,6 +341,9 @@ class Simulator:
         self.velocity_limits: FloatArray = _readonly(np.array([j.velocity_limit for j in self._joints]))
         self.max_forces: FloatArray = _readonly(np.array([j.max_force for j in self._joints]))
         self._forces = [j.max_force for j in self._joints]
+        self._lower = self.lower_limits.tolist()  # plain-float copies for the hot path
+        self._upper = self.upper_limits.tolist()
+        self._vel_limits = self.velocity_limits.tolist()
         self._zeros = [0.0] * self.n_joints
         try:
             self.command_joints: tuple[str, ...] = self._resolve_command_joints()
@@ -353,7 +357,7 @@ class Simulator:
             self.close()
             raise
         self._steps = 0
-        self._applied = np.zeros(self.n_joints)
+        self._applied: list[float] = [0.0] * self.n_joints
         self._state = self._reset_joints(self._default_q0)
 
     # ------------------------------------------------------------------ public API
@@ -380,7 +384,7 @@ class Simulator:
 
         The position-limit stop may reduce it further within a sub-step.
         """
-        return self._applied.copy()
+        return np.array(self._applied)
 
     @property
     def physics_client(self) -> int:
@@ -416,7 +420,7 @@ class Simulator:
         self._body = self._load_world()
         self._configure_body()
         self._steps = 0
-        self._applied = np.zeros(self.n_joints)
+        self._applied = [0.0] * self.n_joints
         self._state = self._reset_joints(q)
         return self._state
 
@@ -439,16 +443,17 @@ class Simulator:
                 joint, its index and the value).
         """
         self._check_open()
-        cmd = self._validate_command(omega)
-        cmd = np.clip(cmd, -self.velocity_limits, self.velocity_limits)
-        self._applied = cmd
-        cid, body, idx, dt = self._cid, self._body, self._indices, self._dt
-        lower, upper = self.lower_limits, self.upper_limits
-        if self._far_from_limits(self._state.q, cmd):
-            self._step_free(cmd)
+        # Plain floats on the hot path: clip, the limit test and the motor call take lists.
+        values = [min(max(v, -lim), lim) for v, lim in zip(self._validate_command(omega), self._vel_limits)]
+        self._applied = values
+        if self._far_from_limits(values):
+            self._step_free(values)
             self._steps += 1
             self._state = self._read_state()
             return self._state
+        cmd = np.array(values)
+        cid, body, idx, dt = self._cid, self._body, self._indices, self._dt
+        lower, upper = self.lower_limits, self.upper_limits
         states = pb.getJointStates(body, idx, physicsClientId=cid)
         for _ in range(self.config.substeps):
             q = np.array([s[0] for s in states])
@@ -473,7 +478,7 @@ class Simulator:
         self._state = self._read_state(states)
         return self._state
 
-    def _far_from_limits(self, q: FloatArray, cmd: FloatArray) -> bool:
+    def _far_from_limits(self, cmd: list[float]) -> bool:
         """Whether no joint can reach a position limit within this sample time.
 
         With a margin of twice the commanded travel, the per-sub-step limit logic of
@@ -481,12 +486,16 @@ class Simulator:
         once and the sub-steps run bare: the same physics inputs, bit for bit, at the cost of
         the physics alone.
         """
-        travel = 2.0 * np.abs(cmd) * self.sample_time
-        return bool(np.all(q + travel < self.upper_limits) and np.all(q - travel > self.lower_limits))
+        ts = self.sample_time
+        for q, c, lo, hi in zip(self._state.q.tolist(), cmd, self._lower, self._upper):
+            travel = 2.0 * abs(c) * ts
+            if not (q + travel < hi and q - travel > lo):
+                return False
+        return True
 
-    def _step_free(self, cmd: FloatArray) -> None:
+    def _step_free(self, cmd: list[float]) -> None:
         cid, body = self._cid, self._body
-        pb.setJointMotorControlArray(body, self._indices, pb.VELOCITY_CONTROL, targetVelocities=cmd.tolist(),
+        pb.setJointMotorControlArray(body, self._indices, pb.VELOCITY_CONTROL, targetVelocities=cmd,
                                      forces=self._forces, physicsClientId=cid)
         for _ in range(self.config.substeps):
             pb.stepSimulation(physicsClientId=cid)
@@ -624,7 +633,7 @@ class Simulator:
             links.append(link)
         raise ModelError(f'ee_link {name!r} is not a (non-root) link of {self._urdf}; links: {links}')
 
-    def _ee_local_frame(self) -> tuple[FloatArray, FloatArray]:
+    def _ee_local_frame(self) -> tuple[tuple[float, float, float], _Quat]:
         """Pose of the ee link's URDF frame in its inertial (centre-of-mass) frame.
 
         PyBullet reports a link's centre-of-mass frame in double precision, but its URDF link
@@ -640,8 +649,9 @@ class Simulator:
             inertial frame (quaternion x, y, z, w).
         """
         info = pb.getDynamicsInfo(self._body, self._ee_index, physicsClientId=self._cid)
-        inv = _quat_conj(np.array(info[4], dtype=float))  # inertial frame -> link frame
-        return -_quat_rotate(inv, np.array(info[3], dtype=float)), inv
+        inv = _quat_conj(info[4])  # inertial frame -> link frame
+        x, y, z = _quat_rotate(inv, info[3])
+        return (-x, -y, -z), inv
 
     def _resolve_default_q0(self) -> FloatArray:
         if self.config.q0 is not None and not self.config.q0_joints:
@@ -688,7 +698,7 @@ class Simulator:
                 )
         return q
 
-    def _validate_command(self, omega: ArrayLike) -> FloatArray:
+    def _validate_command(self, omega: ArrayLike) -> list[float]:
         """The command over every movable joint (held joints 0) of one over :attr:`command_joints`."""
         n_c = len(self.command_joints)
         try:
@@ -700,16 +710,22 @@ class Simulator:
                 f'omega must have shape ({n_c},) for command_joints {list(self.command_joints)}, '
                 f'got shape {cmd.shape}'
             )
+        values: list[float] = cmd.tolist()
+        if not math.isfinite(sum(values)):  # one cheap test; the names only when it fails
+            self._refuse_non_finite(cmd)
+        if self._all_commanded:
+            return values
+        full = [0.0] * self.n_joints
+        for i, v in zip(self.command_index, values):
+            full[i] = v
+        return full
+
+    def _refuse_non_finite(self, cmd: FloatArray) -> None:
         bad = np.flatnonzero(~np.isfinite(cmd))
         if bad.size:
             joints = [(int(i), self.command_joints[i], float(cmd[i])) for i in bad]
             text = ', '.join(f'joint {name!r} (index {i}) = {v!r}' for i, name, v in joints)
             raise InvalidCommandError(f'omega has non-finite entries: {text}', joints)
-        if self._all_commanded:
-            return cmd
-        full = np.zeros(self.n_joints)
-        full[self._cmd_idx] = cmd
-        return full
 
     def _reset_joints(self, q: FloatArray) -> SimState:
         for j, v in zip(self._indices, q):
@@ -744,15 +760,14 @@ class Simulator:
         cid, body = self._cid, self._body
         if states is None:
             states = pb.getJointStates(body, self._indices, physicsClientId=cid)
-        q = [s[0] for s in states]
-        dq = [s[1] for s in states]
         link = pb.getLinkState(body, self._ee_index, computeForwardKinematics=True, physicsClientId=cid)
-        com_pos, com_orn = link[0], link[1]
+        (px, py, pz), com_orn = link[0], link[1]
+        rx, ry, rz = _quat_rotate(com_orn, self._ee_local)
         return SimState(
             time=self._steps * self.sample_time,
-            q=_readonly(np.array(q)),
-            dq=_readonly(np.array(dq)),
-            ee_position=_readonly(np.array(com_pos) + _quat_rotate(com_orn, self._ee_local)),
+            q=_readonly([s[0] for s in states]),
+            dq=_readonly([s[1] for s in states]),
+            ee_position=_readonly([px + rx, py + ry, pz + rz]),
             ee_orientation=_readonly(_quat_mul(com_orn, self._ee_local_orn)),
             _jacobian_of=self._jacobian_at,
         )
@@ -766,39 +781,35 @@ class Simulator:
         return _readonly(J if self._all_commanded else J[:, self._cmd_idx])
 
 
-def _quat_conj(q: _Vector) -> FloatArray:
-    return np.array([-q[0], -q[1], -q[2], q[3]], dtype=float)
+def _quat_conj(q: _Vector) -> _Quat:
+    return (-float(q[0]), -float(q[1]), -float(q[2]), float(q[3]))
 
 
-def _quat_mul(a: _Vector, b: _Vector) -> FloatArray:
-    """Hamilton product ``a * b`` of (x, y, z, w) quaternions (plain floats: no np.cross cost)."""
-    ax, ay, az, aw = (float(v) for v in a)
-    bx, by, bz, bw = (float(v) for v in b)
-    return np.array(
-        [
-            aw * bx + bw * ax + ay * bz - az * by,
-            aw * by + bw * ay + az * bx - ax * bz,
-            aw * bz + bw * az + ax * by - ay * bx,
-            aw * bw - ax * bx - ay * by - az * bz,
-        ]
+def _quat_mul(a: _Vector, b: _Vector) -> _Quat:
+    """Hamilton product ``a * b`` of (x, y, z, w) quaternions (plain floats: no numpy cost)."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (
+        aw * bx + bw * ax + ay * bz - az * by,
+        aw * by + bw * ay + az * bx - ax * bz,
+        aw * bz + bw * az + ax * by - ay * bx,
+        aw * bw - ax * bx - ay * by - az * bz,
     )
 
 
-def _quat_rotate(q: _Vector, v: _Vector) -> FloatArray:
+def _quat_rotate(q: _Vector, v: _Vector) -> tuple[float, float, float]:
     """Rotate ``v`` by the unit (x, y, z, w) quaternion ``q``: ``v + w t + u x t``, ``t = 2 u x v``."""
-    x, y, z, w = (float(c) for c in q)
-    vx, vy, vz = (float(c) for c in v)
+    x, y, z, w = q
+    vx, vy, vz = v
     tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
-    return np.array(
-        [
-            vx + w * tx + (y * tz - z * ty),
-            vy + w * ty + (z * tx - x * tz),
-            vz + w * tz + (x * ty - y * tx),
-        ]
+    return (
+        vx + w * tx + (y * tz - z * ty),
+        vy + w * ty + (z * tx - x * tz),
+        vz + w * tz + (x * ty - y * tx),
     )
 
 
-def _readonly(a: FloatArray) -> FloatArray:
+def _readonly(a: FloatArray | Sequence[float]) -> FloatArray:
     a = np.asarray(a, dtype=float)
     a.setflags(write=False)
     return a
