@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import InvalidInputError, ParameterError
 from pjm_control.estimator import pjm_update
+from pjm_control.excitation import NullspaceExcitation
 from pjm_control.initialization import initial_jacobian, validate_initial_jacobian
 from pjm_control.law import saturate
 
@@ -45,6 +46,8 @@ class ControlOutput:
         error: e(k) = chi(k) - chi_d(k), eq. (26).
         gains: Diagonal of K_s(k), eq. (29), 1/s.
         fren_input: s(k) = C1 e(k) + C2 e(k-1), eq. (27) realised causally.
+        excitation: The excitation part s N d of ``omega`` (:mod:`pjm_control.excitation`), shape
+            (n,); None when ``excitation`` is none.
     """
 
     k: int
@@ -53,6 +56,7 @@ class ControlOutput:
     error: FloatArray
     gains: FloatArray
     fren_input: FloatArray
+    excitation: FloatArray | None = None
 
 
 class _Sample(NamedTuple):
@@ -90,12 +94,13 @@ class PJMController:
         self._omega0 = np.full(params.n_joints, params.omega_0)
         self._inv_ts = 1.0 / params.sample_time
         self._measured = params.omega_source == 'measured'
+        self._excitation = params.excitation_term()
 
     def set_params(self, params: ControllerParams) -> None:
         """Switch to a new validated snapshot, keeping J_hat(k) and the step history.
 
-        A changed J_hat(0) description takes effect at the next :meth:`reset`. The number of
-        joints cannot change while running.
+        A changed J_hat(0) description takes effect at the next :meth:`reset`; the excitation
+        is rebuilt (its adaptive state restarts). The number of joints cannot change while running.
 
         Raises:
             ParameterError: ``joint_names`` differs in length from the running controller's.
@@ -127,6 +132,8 @@ class PJMController:
         self._J.flags.writeable = False
         self._k = 0
         self._prev: _Sample | None = None
+        if self._excitation is not None:
+            self._excitation.reset()
 
     def step(self, q: FloatArray, chi: FloatArray, chi_d: FloatArray,
              nu_d: FloatArray | None = None) -> ControlOutput:
@@ -152,7 +159,8 @@ class PJMController:
         if prev is not None:
             inv_ts = self._inv_ts
             omega_m = (q - prev.q) * inv_ts if self._measured else prev.omega
-            J = pjm_update(J, omega_m, (chi - prev.chi) * inv_ts, eta=self._eta, mu=p.mu)
+            nu = (chi - prev.chi) * inv_ts
+            J = pjm_update(J, omega_m, nu, eta=self._eta, mu=p.mu)
         error = chi - chi_d
         s = p.c1 * error + p.c2 * (error if prev is None else prev.error)
         sx, sy, sz = s.tolist()
@@ -172,12 +180,26 @@ class PJMController:
             # commanded): refuse it before any state changes.
             if not math.isfinite(sx + sy + sz + y0 + y1 + y2 + float(q.sum())):
                 _raise_non_finite(q=q, chi=chi, chi_d=chi_d, nu_d=nu_d)
-            omega = saturate(np.array((y0, y1, y2)) @ J, p.omega_sat)
+            omega_task = np.array((y0, y1, y2)) @ J
+            exc = self._excitation
+            if exc is None:
+                omega = saturate(omega_task, p.omega_sat)
+            else:
+                omega, part = self._excite(exc, J, omega_task, omega_m, nu)
         J.flags.writeable = False
         self._J = J
         self._prev = _Sample(q, chi, error, omega)
         self._k += 1
-        return ControlOutput(self._k - 1, omega, J, error, gains, s)
+        if self._excitation is None:
+            return ControlOutput(self._k - 1, omega, J, error, gains, s)
+        return ControlOutput(self._k - 1, omega, J, error, gains, s, np.zeros(p.n_joints) if first else part)
+
+    def _excite(self, exc: NullspaceExcitation, J: FloatArray, omega_task: FloatArray, omega_m: FloatArray,
+                nu: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The command with null-space excitation; feeds the adaptive rule the residual of J_hat(k-1)."""
+        residual = nu - self._J @ omega_m  # the prediction of J_hat(k-1), before this step's update
+        exc.observe(self._k, float(np.linalg.norm(residual)), float(np.linalg.norm(omega_m)))
+        return exc.command(self._k, J, omega_task)
 
 
 _ZERO3 = np.zeros(3)

@@ -12,6 +12,7 @@ import numpy as np
 
 from pjm_control import tuning
 from pjm_control.errors import ParameterError, TuningError
+from pjm_control.excitation import EXCITATIONS, NullspaceExcitation
 from pjm_control.fren import SHAPES, Fren, MembershipFunctions, centres_problem
 from pjm_control.initialization import INIT_METHODS, PAPER_D0, InitSpec
 from pjm_control.param_spec import MIN_SAMPLE_TIME_S, ParamSet, ParamSpec, param
@@ -109,6 +110,34 @@ class ControllerParams(ParamSet):
         'integer', 'Seed of the random baseline J_hat(0)', low=0))
     init_matrix: tuple[float, ...] = param((), ParamSpec(
         'double_array', 'J_hat(0) for init_method matrix, 3 x n row-major', 'm/rad'))
+    excitation: str = param('none', ParamSpec(
+        'string', 'Extra joint motion for identification: none (the paper) or nullspace, '
+                  'omega = sat(omega_task + s N d) with N = I - J_hat_dagger J_hat', choices=EXCITATIONS,
+        equation='4, 12'))
+    excitation_amplitude: tuple[float, ...] = param((0.4,), ParamSpec(
+        'double_array', 'Peak a_j of the multisine d_j before projection: one value for every joint, or one '
+                        'per joint', 'm/s or rad/s', low=0.0))
+    excitation_band: tuple[float, ...] = param((2.0, 8.0), ParamSpec(
+        'double_array', 'Frequency band [low, high] of the multisine, high below the Nyquist 1 / (2 Ts)',
+        'Hz', length=2, low=0.0, low_open=True))
+    excitation_components: int = param(2, ParamSpec(
+        'integer', 'Sines per joint; every frequency of every joint is distinct', low=1, high=16))
+    excitation_seed: int = param(0, ParamSpec(
+        'integer', 'Seed of the multisine frequencies and phases', low=0))
+    excitation_duration: float = param(20.0, ParamSpec(
+        'double', 'Sim time at which the excitation has faded out (0: never ends)', 's', low=0.0))
+    excitation_fade: float = param(5.0, ParamSpec(
+        'double', 'Length of the cosine fade-out that ends at excitation_duration (or starts at the '
+                  'adaptive stop)', 's', low=0.0))
+    excitation_task_share: float = param(0.3, ParamSpec(
+        'double', 'Share rho of d kept outside the null space, omega_exc = s (N + rho (I - N)) d: it moves '
+                  'the end effector a little, which the null space alone cannot do', '', low=0.0, high=1.0))
+    excitation_stop_residual: float = param(0.0, ParamSpec(
+        'double', 'Adaptive fade: start the fade-out once the low-passed ||nu - J_hat omega|| / ||omega|| '
+                  'falls below this (0: off)', 'm/rad', low=0.0))
+    excitation_residual_window: float = param(1.0, ParamSpec(
+        'double', 'Time constant of the low-pass filter of the relative residual (adaptive fade)', 's',
+        low=0.0, low_open=True))
     allow_unsafe_tuning: bool = param(False, ParamSpec(
         'bool', 'Run even when a tuning bound of the stability analysis is violated (warns)'))
     state_timeout: float = param(0.5, ParamSpec(
@@ -134,9 +163,23 @@ class ControllerParams(ParamSet):
             if problem:
                 raise ParameterError(f'fren_small[{i}]', f'{problem}; large is fren_large[{i}] (axis {axis})')
         self.init_spec()  # validates the description
+        self._validate_excitation(n)
         violations = self.tuning_violations()
         if violations and not self.allow_unsafe_tuning:
             raise violations[0]
+
+    def _validate_excitation(self, n: int) -> None:
+        if len(self.excitation_amplitude) not in (1, n):
+            raise ParameterError('excitation_amplitude', f'expected 1 value (every joint) or {n} (one per joint '
+                                                         f'in joint_names), got {len(self.excitation_amplitude)}')
+        low, high = self.excitation_band
+        nyquist = 0.5 / self.sample_time
+        if not low < high < nyquist:
+            raise ParameterError('excitation_band', f'{[low, high]} must satisfy 0 < low < high < '
+                                                    f'1 / (2 sample_time) = {nyquist:g} Hz')
+        if self.excitation_duration > 0.0 and self.excitation_fade > self.excitation_duration:
+            raise ParameterError('excitation_fade', f'{self.excitation_fade!r} must be at most '
+                                                    f'excitation_duration = {self.excitation_duration!r}')
 
     # --- derived views -------------------------------------------------------------------
     @property
@@ -165,6 +208,19 @@ class ControllerParams(ParamSet):
     def init_matrix_array(self) -> np.ndarray | None:
         """init_matrix as a 3 x n array (or None)."""
         return np.array(self.init_matrix).reshape(3, self.n_joints) if self.init_matrix else None
+
+    def excitation_term(self) -> NullspaceExcitation | None:
+        """The excitation of the command (None for ``excitation: none``)."""
+        if self.excitation == 'none':
+            return None
+        amp = self.excitation_amplitude * (self.n_joints if len(self.excitation_amplitude) == 1 else 1)
+        band = (self.excitation_band[0], self.excitation_band[1])
+        return NullspaceExcitation(
+            amplitude=np.array(amp), components=self.excitation_components, band=band,
+            seed=self.excitation_seed, sample_time=self.sample_time, duration=self.excitation_duration,
+            fade=self.excitation_fade, stop_residual=self.excitation_stop_residual,
+            residual_window=self.excitation_residual_window, omega_sat=self.omega_sat, xi=self.xi,
+            task_share=self.excitation_task_share)
 
     def tuning_violations(self) -> list[TuningError]:
         """Every violated tuning bound, :func:`pjm_control.tuning.check`."""

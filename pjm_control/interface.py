@@ -21,6 +21,7 @@ __all__ = [
     'COMMANDS',
     'EE_POSE',
     'ERROR',
+    'EXCITATION',
     'FREN_INPUT',
     'GAINS',
     'JACOBIAN',
@@ -120,6 +121,7 @@ JACOBIAN = '/pjm/jacobian'
 ERROR = '/pjm/error'
 GAINS = '/pjm/gains'
 FREN_INPUT = '/pjm/fren_input'
+EXCITATION = '/pjm/excitation'
 REFERENCE = '/pjm/reference'
 REFERENCE_VELOCITY = '/pjm/reference_velocity'
 
@@ -139,6 +141,9 @@ TOPICS: tuple[Topic, ...] = (
     Topic(ERROR, 'geometry_msgs/msg/Vector3Stamped', _CTRL, 'e(k) = chi(k) - chi_d(k)'),
     Topic(GAINS, 'geometry_msgs/msg/Vector3Stamped', _CTRL, 'K_sx, K_sy, K_sz'),
     Topic(FREN_INPUT, 'geometry_msgs/msg/Vector3Stamped', _CTRL, 's_x, s_y, s_z'),
+    Topic(EXCITATION, 'std_msgs/msg/Float64MultiArray', _CTRL,
+          'the excitation part s N d of each command, same layout as the commands; published only when '
+          '`excitation` is not none', stamped=False),
     Topic(REFERENCE, 'geometry_msgs/msg/PointStamped', _REF, 'chi_d(k)'),
     Topic(REFERENCE_VELOCITY, 'geometry_msgs/msg/Vector3Stamped', _REF, 'nu_d(k), same stamp as chi_d'),
 )

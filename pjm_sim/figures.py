@@ -35,7 +35,7 @@ __all__ = [
 ]
 
 AXES = ('x', 'y', 'z')
-SCENARIO_FIGURE = {'regulation': '5', 'disturbance': '6', 'circle': '7'}
+SCENARIO_FIGURE = {'regulation': '5', 'disturbance': '6', 'circle': '7', 'identify': '5'}
 FIGURE_KINDS = ('estimation', 'memberships', 'position', 'errors', 'prismatic', 'revolute', 'path_xy',
                 'path_3d', 'gains', 'fren_input')
 """The figures of a run, in report order."""

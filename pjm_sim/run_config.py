@@ -38,6 +38,7 @@ __all__ = [
     'META_WALL',
     'RECORDER_NODE',
     'REFERENCE_NODE',
+    'PAPER_SCENARIOS',
     'SCENARIOS',
     'SIM_NODE',
     'RecorderParams',
@@ -49,7 +50,12 @@ __all__ = [
 SIM_NODE = 'pjm_sim'
 REFERENCE_NODE = 'pjm_reference'
 RECORDER_NODE = 'pjm_recorder'
-SCENARIOS = ('regulation', 'disturbance', 'circle')
+PAPER_SCENARIOS = ('regulation', 'disturbance', 'circle')
+"""The paper's three scenarios (Section 4)."""
+SCENARIOS = (*PAPER_SCENARIOS, 'identify')
+"""Every scenario: the paper's three and ``identify`` (hold chi(0) while exciting, issue 11)."""
+DEFAULT_DURATION_S = {'circle': 40.0, 'identify': 20.0}
+"""Scenario durations other than ScenarioParams.duration's default, when no file gives one."""
 # Custom-metadata keys of a recorded run: what the analysis needs beyond the topics.
 META_PARAMS = 'pjm/params.yaml'
 """The effective parameters (all four node sections)."""
@@ -99,7 +105,8 @@ class ScenarioParams(ParamSet):
 
     node_name: ClassVar[str] = REFERENCE_NODE
 
-    scenario: str = param('regulation', ParamSpec('string', 'Reference scenario', choices=SCENARIOS))
+    scenario: str = param('regulation', ParamSpec(
+        'string', 'Reference scenario (identify: hold chi(0), goal_offset unused)', choices=SCENARIOS))
     duration: float = param(30.0, ParamSpec(
         'double', 'Length of the run', 's', low=0.0, low_open=True, high=MAX_DURATION_S))
     goal_offset: tuple[float, ...] = param((0.4, 0.3, -0.1), ParamSpec(
@@ -202,7 +209,9 @@ class RunConfig:
             sections: Node name (or ``'**'``) -> parameters.
             scenario: The scenario asked for besides the sections (``pjm run``'s positional
                 argument); the sections' own ``scenario``, if any, must be the same. Without one
-                in the sections it is set, with its default duration (40 s for the circle).
+                in the sections it is set, with its default duration (40 s for the circle,
+                20 s for identify). ``identify`` turns the controller's ``excitation`` to
+                ``nullspace`` unless the sections set it.
 
         Raises:
             ParameterError: a key no node declares, a bad value, or the two scenarios differ.
@@ -222,10 +231,13 @@ class RunConfig:
             if given != scenario:
                 raise ParameterError(f'{REFERENCE_NODE}.scenario', f'the file says {given!r} but the command '
                                                                    f'asks for {scenario!r}: make them agree')
-        if ref.get('scenario') == 'circle' and 'duration' not in ref:
-            ref['duration'] = 40.0
+        if ref.get('scenario') in DEFAULT_DURATION_S and 'duration' not in ref:
+            ref['duration'] = DEFAULT_DURATION_S[ref['scenario']]
         sim = {'mode': 'lockstep', **part(SimParams)}  # a run is an experiment: lockstep unless a file says so
-        return cls(SimParams.from_dict(sim), ControllerParams.from_dict(part(ControllerParams)),
+        ctrl = part(ControllerParams)
+        if ref.get('scenario') == 'identify':  # identification is excitation: on unless a file says otherwise
+            ctrl.setdefault('excitation', 'nullspace')
+        return cls(SimParams.from_dict(sim), ControllerParams.from_dict(ctrl),
                    ScenarioParams.from_dict(ref), RecorderParams.from_dict(part(RecorderParams)))
 
     def dump(self) -> str:

@@ -1,4 +1,4 @@
-"""The paper's three reference scenarios (Section 4) as functions of sim time.
+"""The paper's three reference scenarios (Section 4), and ``identify``, as functions of sim time.
 
 A :class:`Reference` gives chi_d(t) and the feed-forward nu_d of eq. (33). Goals are offsets
 from the initial end-effector position chi(0); the values are :class:`~pjm_sim.run_config.ScenarioParams`'
@@ -9,6 +9,9 @@ loop: Delta chi_d(k+1) = chi_d(k+1) - chi_d(k). With a sample time, nu_d at step
 forward difference (chi_d(t + Ts) - chi_d(t)) / Ts of the smooth reference, not its derivative at
 t (which lags by half a sample on the circle). A setpoint jump (the disturbance) gets no
 feed-forward: nu_d = 0 for piecewise-constant references.
+
+``identify`` (not in the paper; issue 11) regulates to chi(0) itself, so that the end effector
+holds still while the controller's null-space excitation teaches J_hat the robot's Jacobian.
 """
 
 from __future__ import annotations
@@ -50,6 +53,8 @@ class Reference:
             r = p.circle_radius
             return pos, np.array([-r * w * math.sin(w * t), r * w * math.cos(w * t), 0.0])
         chi0 = np.array(self.chi0)
+        if p.scenario == 'identify':
+            return chi0, np.zeros(3)
         goal = chi0 + np.array(p.goal_offset)
         if p.scenario == 'disturbance' and t >= p.disturbance_time:
             goal = goal + np.array(p.disturbance_offset)

@@ -28,7 +28,7 @@ import pandas as pd
 from pjm_control.controller_params import ControllerParams
 from pjm_control.initialization import PAPER_D0
 from pjm_control.tuning import eta_bound
-from pjm_sim.run_config import SCENARIOS
+from pjm_sim.run_config import PAPER_SCENARIOS
 from pjm_sim.sweep.driver import run_tasks
 from pjm_sim.sweep.executor import dask_client
 from pjm_sim.sweep.results import ResultStore
@@ -83,8 +83,8 @@ def study_tasks(size: StudySize) -> dict[str, list[RunTask]]:
         (('label', 'paper'), ('init', 'paper')), (('label', 'zero'), ('init', 'zero')),
         (('label', 'true J(q0)'), ('init', 'true'))]
     cases += [(('label', f'random seed {s}'), ('init', 'random'), ('init_seed', s)) for s in range(1, size.seeds + 1)]
-    methods = SweepSpec('init-methods', base=base, scenarios=SCENARIOS, duration=size.duration, cases=tuple(cases),
-                        sample=Sample('lhs', size.goals, 0, GOAL_AXES))
+    methods = SweepSpec('init-methods', base=base, scenarios=PAPER_SCENARIOS, duration=size.duration,
+                        cases=tuple(cases), sample=Sample('lhs', size.goals, 0, GOAL_AXES))
     side = tuple(float(v) for v in np.linspace(*D0_RANGE, size.d0_side))
     d0_map = SweepSpec('d0-map', base=base, duration=size.map_duration, grid=tuple((k, side) for k in D0_KEYS))
     bounds: list[RunTask] = []
