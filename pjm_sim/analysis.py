@@ -37,13 +37,18 @@ from pjm_control.param_spec import parse_ros_yaml
 from pjm_sim.recording import META_RECOVERED_FROM, BagContents, TopicSeries, read_bag
 from pjm_sim.run_config import META_ENGINE, META_INIT, META_INTERRUPTED, META_PARAMS, META_WALL, RunConfig
 
-__all__ = ['NEVER', 'AnalysisError', 'Coverage', 'RunData', 'analyse', 'coverage', 'load_run', 'metrics',
-           'peak_joint_velocity', 'reference_step_times', 'rms_window']
+__all__ = ['EPSILON_LIMIT', 'EPSILON_THRESHOLD', 'NEVER', 'AnalysisError', 'Coverage', 'RunData', 'analyse',
+           'coverage', 'estimation_metrics', 'excitation_metrics', 'load_run', 'metrics', 'peak_joint_velocity',
+           'prediction_residual', 'reference_step_times', 'rms_window']
 
 FloatArray = NDArray[np.float64]
 NEVER = 'never settled'
 """How every text renders an axis whose settling time is null in report.json."""
 REQUIRED = (itf.ERROR, itf.COMMANDS, itf.JOINT_STATES, itf.EE_POSE, itf.REFERENCE)
+EPSILON_LIMIT = 0.143
+"""lim ||epsilon(k)|| of the paper's eq. (41), the level marked in Fig. 1."""
+EPSILON_THRESHOLD = 0.16
+"""The ||epsilon|| the paper says its initialization guarantees (text after eq. 10, Fig. 1)."""
 
 
 class AnalysisError(Exception):
@@ -74,6 +79,8 @@ class RunData:
         q, dq, omega: (K, n). J_hat: (K, 3, n). J_true: (K, 3, n) or None if not recorded.
         joint_names: Joint order of q and omega. config: Effective parameters (defaults if
         the bag carries none). metadata: The bag's custom metadata. notes: What was missing.
+        excitation: (K, n), the excitation part of each command (/pjm/excitation), or None when
+        the bag has none (excitation off).
     """
 
     t: FloatArray
@@ -94,6 +101,7 @@ class RunData:
     has_params: bool
     notes: list[str] = field(default_factory=list)
     coverage: Coverage = Coverage()
+    excitation: FloatArray | None = None
 
 
 def _keyed(series: TopicSeries, name: str) -> dict[int, np.ndarray]:
@@ -260,6 +268,10 @@ def load_run(bag: BagContents | str | Path) -> RunData:
             f'controller watchdog sent zero commands on stale input')
     J_hat = _paired(err_s, jac_s, 'data', from_end=notes if cut_start else None) if jac_s is not None else None
     J_true = _paired(js, tj_s, 'data', from_end=notes if cut_start else None) if tj_s is not None else None
+    exc_s = contents[itf.EXCITATION] if itf.EXCITATION in contents and len(contents[itf.EXCITATION]) else None
+    if interrupted and exc_s is not None:
+        exc_s = _head(notes, exc_s, len(err_s))
+    excitation = _paired(err_s, exc_s, 'data', from_end=notes if cut_start else None) if exc_s is not None else None
     if J_hat is None:
         notes.append('no /pjm/jacobian paired with /pjm/error: estimation figures and metrics are missing')
     if J_true is None:
@@ -300,7 +312,8 @@ def load_run(bag: BagContents | str | Path) -> RunData:
         J_hat=stack(J_hat) if J_hat is not None else None,
         J_true=stack(J_true) if J_true is not None and all(s in J_true for s in stamps) else None,
         joint_names=contents.joint_names, config=config, metadata=dict(contents.custom_metadata),
-        has_params=has_params, notes=notes, coverage=cov)
+        has_params=has_params, notes=notes, coverage=cov,
+        excitation=stack(excitation) if excitation is not None and all(s in excitation for s in stamps) else None)
 
 
 def _median_step(stamps: list[int]) -> float | None:
@@ -343,6 +356,57 @@ def estimation_series(data: RunData) -> tuple[FloatArray, FloatArray] | None:
     xi = data.config.controller.xi
     dev = np.array([p_deviation(Jt, damped_pinv(Jh, xi)) for Jt, Jh in zip(data.J_true, data.J_hat)])
     return eps, dev
+
+
+def prediction_residual(data: RunData) -> FloatArray | None:
+    """||nu(k) - J_hat(k-1) omega(k)|| for k = 1..K-1 (m/s), as the PJM update sees it (eq. 4).
+
+    omega(k) = (q(k) - q(k-1)) / dt from /joint_states and nu(k) = (chi(k) - chi(k-1)) / dt from
+    /ee_pose (the measured omega of ``omega_source: measured``), J_hat(k-1) from /pjm/jacobian.
+    """
+    if data.J_hat is None or data.t.size < 2:
+        return None
+    dt = np.diff(data.t)[:, None]
+    omega = np.diff(data.q, axis=0) / dt
+    nu = np.diff(data.ee, axis=0) / dt
+    predicted = np.einsum('kij,kj->ki', data.J_hat[:-1], omega)
+    return np.asarray(np.linalg.norm(nu - predicted, axis=1), dtype=np.float64)
+
+
+def estimation_metrics(data: RunData, est: tuple[FloatArray, FloatArray] | None) -> dict[str, Any]:
+    """The model-quality keys of report.json (issue 11): min ||epsilon||, when it first falls
+    below the paper's 0.16, per-column ||J*[:, j] - J_hat[:, j]|| at the end, the prediction
+    residual RMS. Null where the bag cannot tell (:class:`Coverage`)."""
+    whole, final = data.coverage.whole, data.coverage.final
+    out: dict[str, Any] = {'estimation_error_min': None, 'estimation_error_first_below_0_16_s': None,
+                           'estimation_error_columns_final': None, 'prediction_residual_rms_m_s': None}
+    if est is not None and whole:
+        below = np.flatnonzero(est[0] < EPSILON_THRESHOLD)
+        out['estimation_error_min'] = float(est[0].min())
+        out['estimation_error_first_below_0_16_s'] = float(data.t[below[0]]) if below.size else None
+    if est is not None and final and data.J_true is not None and data.J_hat is not None:
+        cols = np.linalg.norm(data.J_true[-1] - data.J_hat[-1], axis=0)
+        out['estimation_error_columns_final'] = {n: float(v) for n, v in zip(data.joint_names, cols)}
+    residual = prediction_residual(data)
+    if residual is not None and residual.size and whole:
+        out['prediction_residual_rms_m_s'] = float(np.sqrt(np.mean(residual ** 2)))
+    return out
+
+
+def excitation_metrics(data: RunData) -> dict[str, Any]:
+    """When the excitation acted (first and last step with a non-zero part, s) and the RMS error per
+    axis over those steps (m): what exciting costs the task. Null without /pjm/excitation."""
+    out: dict[str, Any] = {'excitation_window_s': None, 'rms_error_while_exciting_m': _axes([None] * 3)}
+    if data.excitation is None or not data.coverage.whole:
+        return out
+    active = np.flatnonzero(np.any(data.excitation != 0.0, axis=1))
+    if active.size == 0:
+        return out
+    lo, hi = int(active[0]), int(active[-1])
+    rms = np.sqrt(np.mean(data.error[lo:hi + 1] ** 2, axis=0))
+    out['excitation_window_s'] = [float(data.t[lo]), float(data.t[hi])]
+    out['rms_error_while_exciting_m'] = _axes([float(v) for v in rms])
+    return out
 
 
 def rms_window(t: FloatArray, t_step: float) -> tuple[float, float]:
@@ -395,6 +459,8 @@ def metrics(data: RunData, *, tolerance: float = 0.01) -> dict[str, Any]:
         'estimation_error_final': last(float(est[0][-1])) if est else None,
         'estimation_error_max': run_wide(float(est[0].max())) if est else None,
         'p_deviation_max': run_wide(float(est[1].max())) if est else None,
+        **estimation_metrics(data, est),
+        **excitation_metrics(data),
         'wall_time_s': wall,
         'real_time_factor': duration / wall if wall else None,
         'reference_step_time_s': t_step,

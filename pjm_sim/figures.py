@@ -21,7 +21,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
 
-from pjm_sim.analysis import RunData, estimation_series, reference_step_times
+from pjm_sim.analysis import EPSILON_LIMIT, RunData, estimation_series, reference_step_times
 
 __all__ = [
     'FIGURE_KINDS',
@@ -219,6 +219,8 @@ def _estimation_figure(t: np.ndarray, est: tuple[np.ndarray, np.ndarray], report
     fig, ax = plt.subplots(figsize=(8, 4))
     ax.plot(t, est[1], label='||I - P_k||_2')
     ax.plot(t, est[0], label='||epsilon(k)||_F = ||J* - J_hat||_F')
+    ax.axhline(EPSILON_LIMIT, color='k', linestyle='--', linewidth=0.8,
+               label=f'paper: lim ||epsilon|| = {EPSILON_LIMIT:g} (eq. 41)')
     ax.set_xlabel('time [s]')
     ax.set_ylabel('norm [-] / [m/rad]')
     ax.set_title(f'Fig. 1 analogue: estimation quality ({_tag(report)})')

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from pjm_control.controller import PJMController
+from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import ControlError
 from pjm_sim.analysis import NEVER, RunData, analyse, peak_joint_velocity, rms_window
 from pjm_sim.figures import FigureStatus, scenario_figure_number, write_figures
@@ -110,9 +111,31 @@ def _result_rows(report: Mapping[str, Any], data: RunData) -> list[str]:
         f"| ‖epsilon‖_F final / max | {_fmt(report['estimation_error_final'])} / "
         f"{_fmt(report['estimation_error_max'])} | {PAPER_ESTIMATION['epsilon']} |",
         f"| max ‖I - P_k‖_2 | {_fmt(report['p_deviation_max'])} | {PAPER_ESTIMATION['p_dev']} |",
+        *_model_rows(report),
         f"| wall time, real-time factor | {_fmt(report['wall_time_s'], ' s')}, "
         f"{_fmt(report['real_time_factor'])} | - |",
     ]
+    return rows
+
+
+def _model_rows(report: Mapping[str, Any]) -> list[str]:
+    """How good J_hat became (issue 11): min ||epsilon||, when it fell below 0.16, the columns, the
+    prediction residual, and what the excitation (if any) cost the task."""
+    below = report.get('estimation_error_first_below_0_16_s')
+    cols = report.get('estimation_error_columns_final')
+    window = report.get('excitation_window_s')
+    rows = [
+        f"| ‖epsilon‖_F min; first below 0.16 at | {_fmt(report.get('estimation_error_min'))}; "
+        f"{'never' if below is None else fmt_seconds(below)} | {PAPER_ESTIMATION['epsilon']} |",
+        '| ‖J*[:, j] - J_hat[:, j]‖ at the end, per joint | '
+        + (', '.join(f'{n} {v:.3g}' for n, v in cols.items()) if cols else 'n/a') + ' | - |',
+        f"| prediction residual RMS ‖nu - J_hat(k-1) omega‖ | {_fmt(report.get('prediction_residual_rms_m_s'), ' m/s')}"
+        ' | - |',
+    ]
+    if window is not None:
+        rms = report['rms_error_while_exciting_m']
+        rows.append(f'| excitation active over t in [{window[0]:.4g}, {window[1]:.4g}] s: RMS error (x, y, z) | '
+                    + ', '.join(_fmt(rms[a], ' m') for a in 'xyz') + ' | - (not in the paper) |')
     return rows
 
 
@@ -131,6 +154,7 @@ def markdown(report: dict[str, Any], data: RunData, figures: Mapping[str, Figure
         f'| C1, C2 | {c.c1}, {c.c2} |',
         f'| beta_x, beta_y, beta_z (NL..PL) | {list(c.beta_x)}, {list(c.beta_y)}, {list(c.beta_z)} |',
         f'| omega_sat, omega_0 | {c.omega_sat}, {c.omega_0} |',
+        f'| excitation | {_excitation_text(c)} |',
         f'| J_hat(0) | {c.init_method} |',
         f"| duration | {_fmt(report['duration_s'], ' s')} |",
         '',
@@ -163,6 +187,15 @@ def markdown(report: dict[str, Any], data: RunData, figures: Mapping[str, Figure
     elif report.get('interrupted'):
         lines += ['', '**The run was interrupted; the report covers what was run.**']
     return '\n'.join(lines) + '\n'
+
+
+def _excitation_text(c: ControllerParams) -> str:
+    if c.excitation == 'none':
+        return 'none'
+    return (f'{c.excitation}: amplitude {list(c.excitation_amplitude)}, band {list(c.excitation_band)} Hz, '
+            f'{c.excitation_components} sines per joint, seed {c.excitation_seed}, task share '
+            f'{c.excitation_task_share}, fades out over {c.excitation_fade} s until {c.excitation_duration} s'
+            + (f', or once the residual ratio < {c.excitation_stop_residual}' if c.excitation_stop_residual else ''))
 
 
 def _init_lines(data: RunData) -> list[str]:
