@@ -23,7 +23,7 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 PACKAGE = 'pjm_youbot'
-SCENARIOS = ('regulation', 'disturbance', 'circle')
+SCENARIOS = ('regulation', 'disturbance', 'circle', 'identify')  # pjm_sim.run_config.SCENARIOS
 
 
 def _simulator_and_recorder(context, config):
@@ -33,6 +33,7 @@ def _simulator_and_recorder(context, config):
     with open(scenario_file) as f:
         duration = float(yaml.safe_load(f)['pjm_reference']['ros__parameters']['duration'])
     files = [os.path.join(config, f'{name}.yaml') for name in ('pjm_sim', 'pjm_controller', 'pjm_reference')]
+    # identify.yaml also has a pjm_controller section (excitation on): the controller gets the file too.
     return [
         Node(package='pjm_youbot', executable='pjm_sim', name='pjm_sim', output='screen',
              parameters=[os.path.join(config, 'pjm_sim.yaml'),
@@ -60,7 +61,7 @@ def generate_launch_description():
                               description='Bag directory to create (must not exist)'),
         OpaqueFunction(function=_simulator_and_recorder, args=[config]),
         Node(package='pjm_youbot', executable='pjm_controller', name='pjm_controller', output='screen',
-             parameters=[os.path.join(config, 'pjm_controller.yaml'),
+             parameters=[os.path.join(config, 'pjm_controller.yaml'), scenario_file,
                          {'use_sim_time': True, 'autostart': True, 'state_timeout': 30.0}]),
         Node(package='pjm_youbot', executable='pjm_reference', name='pjm_reference', output='screen',
              parameters=[os.path.join(config, 'pjm_reference.yaml'), scenario_file,

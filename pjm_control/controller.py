@@ -47,7 +47,7 @@ class ControlOutput:
         gains: Diagonal of K_s(k), eq. (29), 1/s.
         fren_input: s(k) = C1 e(k) + C2 e(k-1), eq. (27) realised causally.
         excitation: The excitation part s N d of ``omega`` (:mod:`pjm_control.excitation`), shape
-            (n,); None when ``excitation`` is none.
+            (n,); zero (one read-only array) when ``excitation`` is none, and at k = 0.
     """
 
     k: int
@@ -56,7 +56,7 @@ class ControlOutput:
     error: FloatArray
     gains: FloatArray
     fren_input: FloatArray
-    excitation: FloatArray | None = None
+    excitation: FloatArray
 
 
 class _Sample(NamedTuple):
@@ -95,6 +95,8 @@ class PJMController:
         self._inv_ts = 1.0 / params.sample_time
         self._measured = params.omega_source == 'measured'
         self._excitation = params.excitation_term()
+        self._no_excitation = np.zeros(params.n_joints)
+        self._no_excitation.flags.writeable = False
 
     def set_params(self, params: ControllerParams) -> None:
         """Switch to a new validated snapshot, keeping J_hat(k) and the step history.
@@ -190,9 +192,9 @@ class PJMController:
         self._J = J
         self._prev = _Sample(q, chi, error, omega)
         self._k += 1
-        if self._excitation is None:
-            return ControlOutput(self._k - 1, omega, J, error, gains, s)
-        return ControlOutput(self._k - 1, omega, J, error, gains, s, np.zeros(p.n_joints) if first else part)
+        if self._excitation is None or first:
+            return ControlOutput(self._k - 1, omega, J, error, gains, s, self._no_excitation)
+        return ControlOutput(self._k - 1, omega, J, error, gains, s, part)
 
     def _excite(self, exc: NullspaceExcitation, J: FloatArray, omega_task: FloatArray, omega_m: FloatArray,
                 nu: FloatArray) -> tuple[FloatArray, FloatArray]:

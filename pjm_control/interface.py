@@ -142,8 +142,8 @@ TOPICS: tuple[Topic, ...] = (
     Topic(GAINS, 'geometry_msgs/msg/Vector3Stamped', _CTRL, 'K_sx, K_sy, K_sz'),
     Topic(FREN_INPUT, 'geometry_msgs/msg/Vector3Stamped', _CTRL, 's_x, s_y, s_z'),
     Topic(EXCITATION, 'std_msgs/msg/Float64MultiArray', _CTRL,
-          'the excitation part s N d of each command, same layout as the commands; published only when '
-          '`excitation` is not none', stamped=False),
+          'the excitation part s N d of each command, same layout; zero when `excitation` is none',
+          stamped=False),
     Topic(REFERENCE, 'geometry_msgs/msg/PointStamped', _REF, 'chi_d(k)'),
     Topic(REFERENCE_VELOCITY, 'geometry_msgs/msg/Vector3Stamped', _REF, 'nu_d(k), same stamp as chi_d'),
 )

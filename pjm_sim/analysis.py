@@ -79,8 +79,8 @@ class RunData:
         q, dq, omega: (K, n). J_hat: (K, 3, n). J_true: (K, 3, n) or None if not recorded.
         joint_names: Joint order of q and omega. config: Effective parameters (defaults if
         the bag carries none). metadata: The bag's custom metadata. notes: What was missing.
-        excitation: (K, n), the excitation part of each command (/pjm/excitation), or None when
-        the bag has none (excitation off).
+        excitation: (K, n), the excitation part of each command (/pjm/excitation; zero with
+        excitation off), or None when the bag has none (recorded before issue 11, or left out).
     """
 
     t: FloatArray
@@ -395,7 +395,7 @@ def estimation_metrics(data: RunData, est: tuple[FloatArray, FloatArray] | None)
 
 def excitation_metrics(data: RunData) -> dict[str, Any]:
     """When the excitation acted (first and last step with a non-zero part, s) and the RMS error per
-    axis over those steps (m): what exciting costs the task. Null without /pjm/excitation."""
+    axis over those steps (m): what exciting costs the task. Null when it never acted."""
     out: dict[str, Any] = {'excitation_window_s': None, 'rms_error_while_exciting_m': _axes([None] * 3)}
     if data.excitation is None or not data.coverage.whole:
         return out

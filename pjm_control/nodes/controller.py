@@ -88,7 +88,6 @@ class ControllerNode(LifecycleNode):
         self._err_pub = self.create_lifecycle_publisher(Vector3Stamped, itf.topic(itf.ERROR).relative, pub)
         self._gain_pub = self.create_lifecycle_publisher(Vector3Stamped, itf.topic(itf.GAINS).relative, pub)
         self._fren_pub = self.create_lifecycle_publisher(Vector3Stamped, itf.topic(itf.FREN_INPUT).relative, pub)
-        # Always created (a recorder waits for a publisher of every topic it records); used only with excitation.
         self._exc_pub = self.create_lifecycle_publisher(Float64MultiArray, itf.topic(itf.EXCITATION).relative, pub)
         sq = state_qos or qos_profile(itf.QOS_STATE)
         cq = qos_profile(itf.QOS_COMMAND)
@@ -306,8 +305,7 @@ class ControllerNode(LifecycleNode):
         self._err_pub.publish(Vector3Stamped(header=header, vector=vector3(out.error)))
         self._gain_pub.publish(Vector3Stamped(header=header, vector=vector3(out.gains)))
         self._fren_pub.publish(Vector3Stamped(header=header, vector=vector3(out.fren_input)))
-        if out.excitation is not None:
-            self._exc_pub.publish(vector_msg(out.excitation))
+        self._exc_pub.publish(vector_msg(out.excitation))
 
     def _warn_tuning(self, params: ControllerParams) -> None:
         if params.allow_unsafe_tuning:

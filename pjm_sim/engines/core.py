@@ -96,9 +96,8 @@ class _Recording:
             itf.ERROR: f.vector3_stamped(stamp, frame, out.error),
             itf.GAINS: f.vector3_stamped(stamp, frame, out.gains),
             itf.FREN_INPUT: f.vector3_stamped(stamp, frame, out.fren_input),
+            itf.EXCITATION: f.vector_msg(out.excitation),
         }
-        if out.excitation is not None:  # as the controller node: only when excitation is on
-            messages[itf.EXCITATION] = f.vector_msg(out.excitation)
         for topic, msg in messages.items():
             if self.every or topic in self.topics:
                 bag.write(topic, stamp, msg)

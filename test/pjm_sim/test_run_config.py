@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from pjm_control.controller_params import CONTROLLER_NODE
@@ -46,3 +48,13 @@ def test_errors_name_the_key(cls, changes, key):
     with pytest.raises(ParameterError) as info:
         cls(**changes)
     assert info.value.key == key
+
+
+def test_identify_excites_by_default_for_20_s_unless_a_file_says_otherwise():
+    config = RunConfig.from_sections({}, scenario='identify')
+    assert config.scenario.duration == 20.0 and config.controller.excitation == 'nullspace'
+    off = RunConfig.from_sections({'pjm_controller': {'excitation': 'none'}}, scenario='identify')
+    assert off.controller.excitation == 'none'
+    assert RunConfig.from_sections({}, scenario='regulation').controller.excitation == 'none'
+    shipped = RunConfig.load(Path(__file__).resolve().parents[2] / 'config' / 'identify.yaml')
+    assert shipped == config

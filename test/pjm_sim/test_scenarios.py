@@ -42,3 +42,12 @@ def test_circle_without_sample_time_uses_the_derivative():
     ref = make_reference(ScenarioParams(scenario='circle'), CHI0)
     _, nu_d = ref(0.0)
     np.testing.assert_allclose(nu_d, [0.0, 0.2 * 2 * np.pi / 20.0, 0.0], atol=1e-15)
+
+
+def test_identify_holds_chi0_whatever_the_goal_offset():
+    ref = make_reference(ScenarioParams(scenario='identify', goal_offset=(0.4, 0.3, -0.1)), CHI0, sample_time=0.01)
+    for t in (0.0, 3.7, 19.99):
+        chi_d, nu_d = ref(t)
+        np.testing.assert_array_equal(chi_d, CHI0)
+        assert not nu_d.any()
+    assert ref.step_times() == (0.0,)

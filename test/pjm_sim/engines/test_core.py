@@ -135,3 +135,42 @@ def test_paper_literal_init_converges_and_only_its_p_deviation_differs(tmp_path)
     assert all(literal['settling_time_s'][a] is not None for a in 'xyz')
     assert max(literal['final_abs_error_m'].values()) < 2e-3  # still shrinking at 10 s
     assert literal['p_deviation_max'] == pytest.approx(4.239, abs=1e-3)
+
+
+@pytest.mark.parametrize('excitation', ['none', 'nullspace'])
+def test_the_bag_satisfies_eq_4_step_by_step(tmp_path, excitation):
+    """Only omega changes with excitation: J_hat(k) is still eq. (4) of the recorded J_hat(k-1),
+    the measured joint and end-effector displacements, exactly."""
+    from pjm_control.estimator import pjm_update
+
+    config = RunConfig.from_sections({'pjm_controller': {'excitation': excitation}}, scenario='identify')
+    config = RunConfig(config.sim, config.controller, config.scenario.replace(duration=1.0), config.recorder)
+    run_core(config, tmp_path / 'bag', metadata=metadata_for(config, engine='core', init='paper'))
+    data, report = analyse(tmp_path / 'bag')
+    p, ts = config.controller, config.sim.sample_time
+    for k in range(1, data.t.size):
+        J = pjm_update(data.J_hat[k - 1], (data.q[k] - data.q[k - 1]) / ts, (data.ee[k] - data.ee[k - 1]) / ts,
+                       eta=np.array(p.eta), mu=p.mu)
+        np.testing.assert_allclose(data.J_hat[k], J, rtol=0.0, atol=1e-15, err_msg=f'k = {k}')
+    assert data.excitation is not None and data.excitation.shape == data.omega.shape
+    assert np.abs(data.omega).max() <= p.omega_sat
+    if excitation == 'none':
+        assert not data.excitation.any() and report['excitation_window_s'] is None
+    else:
+        assert data.excitation[1:].any() and not data.excitation[0].any()
+        start, end = report['excitation_window_s']
+        assert 0.0 < start < end <= 1.0
+        assert all(v is not None and v < 0.01 for v in report['rms_error_while_exciting_m'].values())
+    assert report['estimation_error_min'] <= report['estimation_error_final']
+    assert set(report['estimation_error_columns_final']) == set(data.joint_names)
+    assert report['prediction_residual_rms_m_s'] >= 0.0
+
+
+def test_identify_reaches_the_papers_level(tmp_path):
+    """Issue 11's done-means: identify brings ||epsilon|| to eq. (41)'s 0.143 within 20 s of sim time."""
+    config = RunConfig.from_sections({}, scenario='identify')
+    run_core(config, tmp_path / 'bag', metadata=metadata_for(config, engine='core', init='paper'))
+    data, report = analyse(tmp_path / 'bag')
+    assert report['estimation_error_min'] <= 0.143 and report['estimation_error_final'] <= 0.143
+    assert report['estimation_error_first_below_0_16_s'] < 20.0
+    assert max(report['final_abs_error_m'].values()) < 1e-3
