@@ -37,6 +37,16 @@ pjm_controller:
     init_domain: [-0.1, 0.1]
     jacobian_bound: 2.0
     init_seed: 0
+    excitation: none
+    excitation_amplitude: [0.4]
+    excitation_band: [2.0, 8.0]
+    excitation_components: 2
+    excitation_seed: 0
+    excitation_duration: 20.0
+    excitation_fade: 5.0
+    excitation_task_share: 0.3
+    excitation_stop_residual: 0.0
+    excitation_residual_window: 1.0
     allow_unsafe_tuning: false
     state_timeout: 0.5
     autostart: false

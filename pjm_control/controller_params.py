@@ -174,7 +174,7 @@ class ControllerParams(ParamSet):
                                                          f'in joint_names), got {len(self.excitation_amplitude)}')
         low, high = self.excitation_band
         nyquist = 0.5 / self.sample_time
-        if not low < high < nyquist:
+        if self.excitation != 'none' and not low < high < nyquist:
             raise ParameterError('excitation_band', f'{[low, high]} must satisfy 0 < low < high < '
                                                     f'1 / (2 sample_time) = {nyquist:g} Hz')
         if self.excitation_duration > 0.0 and self.excitation_fade > self.excitation_duration:

@@ -166,8 +166,8 @@ def test_excitation_is_deterministic_for_a_seed() -> None:
 
 @pytest.mark.parametrize('change, key', [
     ({'excitation_amplitude': (0.1, 0.2)}, 'excitation_amplitude'),
-    ({'excitation_band': (2.0, 60.0)}, 'excitation_band'),
-    ({'excitation_band': (3.0, 2.0)}, 'excitation_band'),
+    ({'excitation': 'nullspace', 'excitation_band': (2.0, 60.0)}, 'excitation_band'),
+    ({'excitation': 'nullspace', 'excitation_band': (3.0, 2.0)}, 'excitation_band'),
     ({'excitation_fade': 30.0}, 'excitation_fade'),
     ({'excitation_task_share': 1.5}, 'excitation_task_share'),
     ({'excitation': 'random'}, 'excitation'),

@@ -52,6 +52,9 @@ def test_a_bag_recorded_before_issue_8_gives_the_same_report() -> None:
     _, report = analyse(BEFORE / 'bag')
     report = json.loads(json.dumps(report))
     assert report.pop('recovered') is False and report.pop('recovered_until_s') is None  # keys added later
+    for key in ('estimation_error_min', 'estimation_error_first_below_0_16_s', 'estimation_error_columns_final',
+                'prediction_residual_rms_m_s', 'excitation_window_s', 'rms_error_while_exciting_m'):
+        report.pop(key)  # issue 11's keys
     assert report == json.loads((BEFORE / 'report.json').read_text())
     meta = yaml.safe_load((BEFORE / 'bag' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     counts = {t['topic_metadata']['name']: t['message_count'] for t in meta['topics_with_message_count']}

@@ -68,6 +68,7 @@ def _build_all(k: int, stamp: int) -> dict[str, tuple[Any, dict[str, np.ndarray]
     pos, vel, ee = rng.normal(size=len(JOINTS)), rng.normal(size=len(JOINTS)), rng.normal(size=3)
     quat = rng.normal(size=4)
     jac_true, jac, cmd = rng.normal(size=(3, N)), rng.normal(size=(3, N)), rng.normal(size=N)
+    exc = rng.normal(size=N)
     v = {name: rng.normal(size=3) for name in ('error', 'gains', 'fren', 'ref', 'refvel')}
     return {
         '/clock': (F.clock(stamp), {}),
@@ -79,6 +80,7 @@ def _build_all(k: int, stamp: int) -> dict[str, tuple[Any, dict[str, np.ndarray]
         '/pjm/error': (F.vector3_stamped(stamp, 'odom', v['error']), {'xyz': v['error']}),
         '/pjm/gains': (F.vector3_stamped(stamp, '', v['gains']), {'xyz': v['gains']}),
         '/pjm/fren_input': (F.vector3_stamped(stamp, 'base_link', v['fren']), {'xyz': v['fren']}),
+        '/pjm/excitation': (F.vector_msg(exc), {'data': exc}),
         '/pjm/reference': (F.point_stamped(stamp, 'odom', v['ref']), {'xyz': v['ref']}),
         '/pjm/reference_velocity': (F.vector3_stamped(stamp, 'odom', v['refvel']), {'xyz': v['refvel']}),
     }

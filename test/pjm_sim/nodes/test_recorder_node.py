@@ -47,6 +47,7 @@ def _messages(k: int) -> dict[str, object]:
         '/pjm/error': Vector3Stamped(header=header, vector=v),
         '/pjm/gains': Vector3Stamped(header=header, vector=v),
         '/pjm/fren_input': Vector3Stamped(header=header, vector=v),
+        '/pjm/excitation': vector_msg(rng.normal(size=8)),
         '/pjm/reference': PointStamped(header=header, point=Point(x=1.0, y=2.0, z=float(k))),
         '/pjm/reference_velocity': Vector3Stamped(header=header, vector=v),
     }
