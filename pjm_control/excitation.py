@@ -4,12 +4,15 @@ The youBot is redundant (n = 8 joints, m = 3 task axes): joint motion in the nul
 does not move the end effector to first order, so any end-effector motion it causes is model
 error, exactly what eq. (4) corrects. The command becomes
 
-    omega(k) = sat(omega_task(k) + s(k) N(k) d(k)),   omega_task = -J_hat_dagger (K_s e - nu_d)
+    omega(k) = sat(omega_task(k) + s(k) (N(k) + rho (I - N(k))) d(k))
+    omega_task = -J_hat_dagger (K_s e - nu_d)
 
 with N = I - J_hat_dagger J_hat built from the damped pseudo-inverse of eq. (12)/(34)
-(J_hat N = xi (J_hat J_hat^T + xi I)^-1 J_hat, i.e. ~0 up to xi), d(k) a seeded multisine and
-s(k) in [0, 1] the task-priority scale: the largest s for which no joint leaves
-[-omega_sat, omega_sat] that the task alone keeps inside; s = 0 while the task alone saturates.
+(J_hat N = xi (J_hat J_hat^T + xi I)^-1 J_hat, i.e. ~0 up to xi), d(k) a seeded multisine,
+rho the ``task_share`` of d kept outside the null space (null-space motion alone cannot reveal
+errors of the form J* = A J_hat: docs/excitation.md) and s(k) in [0, 1] the task-priority
+scale: the largest s for which no joint leaves [-omega_sat, omega_sat] that the task alone
+keeps inside; s = 0 while the task alone saturates.
 
 d_j(t) = g(t) a_j (1/M) sum_m sin(2 pi f_jm t + phi_jm): M components per joint, every frequency
 of every joint distinct (stratified over the band, so distinct by construction), phases uniform,
