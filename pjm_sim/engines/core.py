@@ -111,6 +111,7 @@ class _Recording:
             itf.ERROR: f.vector3_stamped(stamp, frame, out.error),
             itf.GAINS: f.vector3_stamped(stamp, frame, out.gains),
             itf.FREN_INPUT: f.vector3_stamped(stamp, frame, out.fren_input),
+            itf.EXCITATION: f.vector_msg(out.excitation),
         }
         for topic, msg in messages.items():
             if self.every or topic in self.topics:
