@@ -25,18 +25,24 @@ __all__ = [
     'GAINS',
     'JACOBIAN',
     'JOINT_STATES',
+    'MARKERS',
     'MATRIX_DIM_LABELS',
     'NS_PER_S',
     'QOS_COMMAND',
+    'QOS_LATCHED',
     'QOS_PUBLISH',
     'QOS_RECORD',
     'QOS_STATE',
     'REFERENCE',
     'REFERENCE_VELOCITY',
+    'ROBOT_DESCRIPTION',
     'STATE_TOPICS',
+    'TF',
+    'TF_STATIC',
     'TOPICS',
     'TRUE_JACOBIAN',
     'VECTOR_DIM_LABEL',
+    'VIEW_TOPICS',
     'ArrayDim',
     'QosSpec',
     'Topic',
@@ -56,23 +62,26 @@ NS_PER_S = 1_000_000_000
 
 @dataclass(frozen=True)
 class QosSpec:
-    """A QoS profile as data (keep-last history, volatile durability).
+    """A QoS profile as data (keep-last history).
 
     Attributes:
         depth: History depth.
         reliable: Reliable (True) or best effort (False).
+        transient_local: Transient-local durability (a late subscriber gets the last ``depth``
+            messages, as ``robot_state_publisher`` offers /robot_description); volatile if False.
     """
 
     depth: int
     reliable: bool
+    transient_local: bool = False
 
     def best_effort(self) -> QosSpec:
-        """The same depth, best effort."""
-        return QosSpec(self.depth, reliable=False)
+        """The same depth and durability, best effort."""
+        return QosSpec(self.depth, reliable=False, transient_local=self.transient_local)
 
     def reliable_copy(self) -> QosSpec:
-        """The same depth, reliable (where nothing may be lost, e.g. the in-process graph)."""
-        return QosSpec(self.depth, reliable=True)
+        """The same depth and durability, reliable (where nothing may be lost, e.g. the in-process graph)."""
+        return QosSpec(self.depth, reliable=True, transient_local=self.transient_local)
 
 
 QOS_PUBLISH = QosSpec(100, reliable=True)
@@ -83,6 +92,8 @@ QOS_COMMAND = QosSpec(100, reliable=True)
 """Command and reference subscriptions."""
 QOS_RECORD = QosSpec(1000, reliable=True)
 """Recorder subscriptions (deep, so a busy recorder loses nothing)."""
+QOS_LATCHED = QosSpec(1, reliable=True, transient_local=True)
+"""/robot_description and /tf_static, publisher and subscriptions: the last message reaches late joiners."""
 
 
 @dataclass(frozen=True)
@@ -95,6 +106,7 @@ class Topic:
         publisher: The pjm node that publishes it.
         meaning: One line for users.
         stamped: The message has a header stamped with the state's stamp.
+        latched: Published once, transient local (:data:`QOS_LATCHED`).
     """
 
     name: str
@@ -102,6 +114,12 @@ class Topic:
     publisher: str
     meaning: str
     stamped: bool = True
+    latched: bool = False
+
+    @property
+    def qos(self) -> QosSpec:
+        """The QoS its publisher offers."""
+        return QOS_LATCHED if self.latched else QOS_PUBLISH
 
     @property
     def relative(self) -> str:
@@ -122,6 +140,10 @@ GAINS = '/pjm/gains'
 FREN_INPUT = '/pjm/fren_input'
 REFERENCE = '/pjm/reference'
 REFERENCE_VELOCITY = '/pjm/reference_velocity'
+ROBOT_DESCRIPTION = '/robot_description'
+TF = '/tf'
+TF_STATIC = '/tf_static'
+MARKERS = '/pjm/markers'
 
 TOPICS: tuple[Topic, ...] = (
     Topic(CLOCK, 'rosgraph_msgs/msg/Clock', _SIM, 'sim time', stamped=False),
@@ -142,12 +164,27 @@ TOPICS: tuple[Topic, ...] = (
     Topic(REFERENCE, 'geometry_msgs/msg/PointStamped', _REF, 'chi_d(k)'),
     Topic(REFERENCE_VELOCITY, 'geometry_msgs/msg/Vector3Stamped', _REF, 'nu_d(k), same stamp as chi_d'),
 )
-"""The topics of the experiment, in the order the README lists them."""
+"""The topics of the experiment (one message per state each), in the order the README lists them."""
+
+VIEW_TOPICS: tuple[Topic, ...] = (
+    Topic(ROBOT_DESCRIPTION, 'std_msgs/msg/String', _SIM,
+          'the simulated URDF (mesh paths as `file://` URIs, virtual base links cut: rooted at `base_link`); '
+          'once, transient local', stamped=False, latched=True),
+    Topic(TF_STATIC, 'tf2_msgs/msg/TFMessage', _SIM, 'fixed joints of the URDF; once, transient local',
+          stamped=False, latched=True),
+    Topic(TF, 'tf2_msgs/msg/TFMessage', _SIM,
+          '`odom -> base_link` (the base joints) and every moving joint, one message per state', stamped=False),
+    Topic(MARKERS, 'visualization_msgs/msg/MarkerArray', _REF,
+          'goal chi_d, planned reference path, end-effector trace; every `marker_period`', stamped=False),
+)
+"""What a viewer needs (RViz, Foxglove): in every bag, computed by :mod:`pjm_sim.visualization`. A ROS
+install without ``tf2_msgs`` in Python cannot publish /tf live: the recorder then derives /tf and /tf_static
+from /joint_states and /robot_description (README, "Watch a run")."""
 
 STATE_TOPICS = (JOINT_STATES, EE_POSE)
 """The driver's state topics (what a best-effort robot driver publishes)."""
 
-_BY_NAME = {t.name: t for t in TOPICS}
+_BY_NAME = {t.name: t for t in (*TOPICS, *VIEW_TOPICS)}
 
 
 def topic(name: str) -> Topic:
@@ -244,5 +281,5 @@ def ns_to_time(ns: int) -> tuple[int, int]:
 def interface_table() -> str:
     """The README's interface table (Markdown)."""
     rows = ['| topic | type | from | meaning |', '|---|---|---|---|']
-    rows += [f'| {t.name} | {t.msgtype} | {t.publisher} | {t.meaning} |' for t in TOPICS]
+    rows += [f'| {t.name} | {t.msgtype} | {t.publisher} | {t.meaning} |' for t in (*TOPICS, *VIEW_TOPICS)]
     return '\n'.join(rows)

@@ -55,11 +55,22 @@ from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__Float64MultiArray a
 from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__Header as Header
 from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__MultiArrayDimension as MultiArrayDimension
 from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__MultiArrayLayout as MultiArrayLayout
+from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__String as String
+from rosbags.typesys.stores.ros2_jazzy import builtin_interfaces__msg__Duration as Duration
+from rosbags.typesys.stores.ros2_jazzy import geometry_msgs__msg__Transform as GeoTransform
+from rosbags.typesys.stores.ros2_jazzy import geometry_msgs__msg__TransformStamped as TransformStamped
+from rosbags.typesys.stores.ros2_jazzy import sensor_msgs__msg__CompressedImage as CompressedImage
+from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__ColorRGBA as ColorRGBA
+from rosbags.typesys.stores.ros2_jazzy import tf2_msgs__msg__TFMessage as TFMessage
+from rosbags.typesys.stores.ros2_jazzy import visualization_msgs__msg__Marker as RosMarker
+from rosbags.typesys.stores.ros2_jazzy import visualization_msgs__msg__MarkerArray as MarkerArray
+from rosbags.typesys.stores.ros2_jazzy import visualization_msgs__msg__MeshFile as MeshFile
 
 from pjm_control.interface import (
     JOINT_STATES,
-    QOS_PUBLISH,
+    ROBOT_DESCRIPTION,
     TOPICS,
+    VIEW_TOPICS,
     ArrayDim,
     QosSpec,
     layout_shape,
@@ -70,6 +81,7 @@ from pjm_control.interface import (
     vector_layout,
 )
 from pjm_sim.run_config import META_INTERRUPTED
+from pjm_sim.visualization import Marker, Transform
 
 __all__ = [
     'FLUSH_PERIOD_NS',
@@ -81,11 +93,14 @@ __all__ = [
     'MessageFactory',
     'Recovery',
     'RecordingError',
+    'TfSerializer',
     'TopicSeries',
     'offered_qos',
     'read_bag',
+    'read_robot_description',
     'recover_bag',
     'recovered_path',
+    'serialize',
     'unclosed_storage',
 ]
 
@@ -112,11 +127,18 @@ def _typestore() -> Typestore:
     return get_typestore(Stores.ROS2_JAZZY)
 
 
+def serialize(msg: object, msgtype: str) -> bytes:
+    """Little-endian CDR of a typestore message, as :meth:`BagWriter.write` stores it (a node publishes
+    these bytes as they are: the bag then holds the same bytes whichever engine recorded it)."""
+    return bytes(_typestore().serialize_cdr(msg, msgtype, little_endian=True))
+
+
 def offered_qos(spec: QosSpec) -> Qos:
-    """The rosbag2 offered-QoS entry of a publisher with ``spec`` (keep-last, volatile, no deadline)."""
+    """The rosbag2 offered-QoS entry of a publisher with ``spec`` (keep-last, no deadline)."""
     reliability = QosReliability.RELIABLE if spec.reliable else QosReliability.BEST_EFFORT
+    durability = QosDurability.TRANSIENT_LOCAL if spec.transient_local else QosDurability.VOLATILE
     return Qos(history=QosHistory.KEEP_LAST, depth=spec.depth, reliability=reliability,
-               durability=QosDurability.VOLATILE, deadline=_INFINITE, lifespan=_INFINITE,
+               durability=durability, deadline=_INFINITE, lifespan=_INFINITE,
                liveliness=QosLiveliness.AUTOMATIC, liveliness_lease_duration=_INFINITE,
                avoid_ros_namespace_conventions=False)
 
@@ -136,6 +158,25 @@ def _floats(values: object) -> FloatArray:
 def _multiarray(values: FloatArray, dims: tuple[ArrayDim, ...]) -> Float64MultiArray:
     layout = [MultiArrayDimension(label=d.label, size=d.size, stride=d.stride) for d in dims]
     return Float64MultiArray(layout=MultiArrayLayout(dim=layout, data_offset=0), data=_floats(values))
+
+
+_MARKER_TYPES = {'sphere': RosMarker.SPHERE, 'line_strip': RosMarker.LINE_STRIP}
+
+
+def _marker(header: Header, m: Marker) -> RosMarker:
+    """One Marker (action ADD, id 0 in its namespace, lifetime 0 = until replaced)."""
+    points = [Point(x=p[0], y=p[1], z=p[2]) for p in m.points]
+    sphere = m.kind == 'sphere'
+    position = points[0] if sphere else Point(x=0.0, y=0.0, z=0.0)
+    return RosMarker(
+        header=header, ns=m.ns, id=0, type=_MARKER_TYPES[m.kind], action=RosMarker.ADD,
+        pose=Pose(position=position, orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)),
+        scale=Vector3(x=m.scale, y=m.scale if sphere else 0.0, z=m.scale if sphere else 0.0),
+        color=ColorRGBA(r=m.color[0], g=m.color[1], b=m.color[2], a=m.color[3]),
+        lifetime=Duration(sec=0, nanosec=0), frame_locked=False, points=[] if sphere else points, colors=[],
+        texture_resource='', texture=CompressedImage(header=_header(0, ''), format='', data=np.zeros(0, np.uint8)),
+        uv_coordinates=[], text='', mesh_resource='', mesh_file=MeshFile(filename='', data=np.zeros(0, np.uint8)),
+        mesh_use_embedded_materials=False)
 
 
 class MessageFactory:
@@ -192,6 +233,89 @@ class MessageFactory:
             raise RecordingError(f'matrix_msg: give a 2-D array, got shape {m.shape}')
         return _multiarray(m, matrix_layout(*m.shape))
 
+    @staticmethod
+    def string(text: str) -> String:
+        """``std_msgs/String`` (/robot_description)."""
+        return String(data=str(text))
+
+    @staticmethod
+    def tf_message(stamp_ns: int, transforms: Iterable[Transform]) -> TFMessage:
+        """``tf2_msgs/TFMessage`` of :class:`~pjm_sim.visualization.Transform` s, all stamped ``stamp_ns``."""
+        sec, nanosec = ns_to_time(stamp_ns)
+        return TFMessage(transforms=[TransformStamped(
+            header=Header(stamp=Time(sec=sec, nanosec=nanosec), frame_id=t.parent), child_frame_id=t.child,
+            transform=GeoTransform(translation=Vector3(x=t.translation[0], y=t.translation[1], z=t.translation[2]),
+                                   rotation=Quaternion(x=t.rotation[0], y=t.rotation[1], z=t.rotation[2],
+                                                       w=t.rotation[3])))
+            for t in transforms])
+
+    @staticmethod
+    def marker_array(stamp_ns: int, frame_id: str, markers: Iterable[Marker]) -> MarkerArray:
+        """``visualization_msgs/MarkerArray`` of :class:`~pjm_sim.visualization.Marker` s (id 0 in each ns)."""
+        header = _header(stamp_ns, frame_id)
+        return MarkerArray(markers=[_marker(header, m) for m in markers])
+
+
+class TfSerializer:
+    """CDR bytes of the /tf messages of one robot, fast: one ``struct.pack`` per message.
+
+    The frames (parent, child) of every message are fixed by the robot, so the CDR layout is too;
+    the bytes are those of :func:`serialize` of :meth:`MessageFactory.tf_message` (checked once
+    here, at construction: a mismatch falls back to rosbags' serializer). It costs ~5 us per
+    message against ~60 us through the typestore, at every state of a run.
+
+    Args:
+        frames: ``(parent, child)`` of each transform, in message order.
+    """
+
+    MSGTYPE = 'tf2_msgs/msg/TFMessage'
+
+    def __init__(self, frames: Iterable[tuple[str, str]]) -> None:
+        self.frames = tuple(frames)
+        fmt, offset = ['<4sI'], 4  # encapsulation header; the sequence length
+
+        def align(n: int) -> None:
+            nonlocal offset
+            pad = -offset % n
+            if pad:
+                fmt.append(f'{pad}x')
+            offset += pad
+
+        self._strings: list[bytes] = []
+        for parent, child in self.frames:
+            align(4)
+            fmt.append('iI')
+            offset += 8
+            for name in (parent, child):
+                data = name.encode() + b'\0'
+                align(4)
+                fmt.append(f'I{len(data)}s')
+                offset += 4 + len(data)
+                self._strings.append(data)
+            align(8)
+            fmt.append('7d')
+            offset += 56
+        self._struct = struct.Struct(''.join(fmt))
+        probe = [Transform(p, c, (0.1 * i, -0.2, 0.3), (0.0, 0.6, 0.0, 0.8)) for i, (p, c) in enumerate(self.frames)]
+        self._exact = self._pack(123_456_789_012, probe) == serialize(MessageFactory.tf_message(123_456_789_012,
+                                                                                              probe), self.MSGTYPE)
+
+    def __call__(self, stamp_ns: int, transforms: Iterable[Transform]) -> bytes:
+        """The CDR of ``tf2_msgs/TFMessage`` of ``transforms`` (frames as given at construction)."""
+        transforms = list(transforms)
+        if not self._exact or tuple((t.parent, t.child) for t in transforms) != self.frames:
+            return serialize(MessageFactory.tf_message(stamp_ns, transforms), self.MSGTYPE)
+        return self._pack(stamp_ns, transforms)
+
+    def _pack(self, stamp_ns: int, transforms: list[Transform]) -> bytes:
+        sec, nanosec = ns_to_time(stamp_ns)
+        values: list[object] = [b'\x00\x01\x00\x00', len(transforms)]
+        strings = iter(self._strings)
+        for t in transforms:
+            p, c = next(strings), next(strings)
+            values += [sec, nanosec, len(p), p, len(c), c, *t.translation, *t.rotation]
+        return self._struct.pack(*values)
+
 
 # --------------------------------------------------------------------------- writing
 
@@ -235,9 +359,10 @@ class BagWriter:
         except WriterError:  # the path appeared meanwhile
             raise BagExistsError(self._exists()) from None
         self._open = True
-        self._store, qos = _typestore(), [offered_qos(QOS_PUBLISH)]
+        self._store = _typestore()
         self._connections = {t.name: self._writer.add_connection(t.name, t.msgtype, typestore=self._store,
-                                                                 offered_qos_profiles=qos) for t in specs}
+                                                                 offered_qos_profiles=[offered_qos(t.qos)])
+                             for t in specs}
         self._counts = dict.fromkeys(self._connections, 0)
         self._save_open_metadata()
 
@@ -516,6 +641,25 @@ def read_bag(path: str | Path) -> BagContents:
     return BagContents(bag_path, custom, topics, tuple(joint_states[0].name) if joint_states else ())
 
 
+def read_robot_description(path: str | Path) -> str | None:
+    """The first /robot_description of a closed bag (None if it has none).
+
+    Raises:
+        RecordingError: as :func:`read_bag`.
+    """
+    bag_path = Path(path)
+    _check_closed(bag_path)
+    store = _typestore()
+    try:
+        with Reader(bag_path) as reader:
+            connections = [c for c in reader.connections if c.topic == ROBOT_DESCRIPTION]
+            for conn, _, raw in (reader.messages(connections=connections) if connections else ()):
+                return str(_deserialize(store, raw, conn.msgtype).data)
+    except (ReaderError, OSError) as exc:
+        raise RecordingError(f'cannot read bag {str(bag_path)!r}: {exc}') from None
+    return None
+
+
 def _check_closed(path: Path) -> None:
     """Name what is wrong with a path that is not a closed rosbag2 bag, and what to do.
 
@@ -599,7 +743,7 @@ def recover_bag(path: str | Path, *, out: str | Path | None = None) -> Recovery:
                              f'delete it to recover {str(path)!r} again')
     metadata, has_meta = _open_metadata(path)
     messages = list(_mcap_messages(source) if source.suffix == '.mcap' else _sqlite_messages(source))
-    interface = {t.name for t in TOPICS}
+    interface = {t.name for t in (*TOPICS, *VIEW_TOPICS)}
     messages = [m for m in messages if m[0] in interface]
     if not messages:
         raise RecordingError(f'bag {str(path)!r} holds no complete chunk of interface messages: it was killed '

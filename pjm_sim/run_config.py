@@ -114,6 +114,9 @@ class ScenarioParams(ParamSet):
     circle_radius: float = param(0.2, ParamSpec('double', 'Circle radius', 'm', low=0.0, low_open=True))
     circle_period: float = param(20.0, ParamSpec('double', 'Time for one lap', 's', low=0.0, low_open=True))
     frame_id: str = param('odom', ParamSpec('string', 'Frame of /pjm/reference'))
+    marker_period: float = param(0.1, ParamSpec(
+        'double', 'Sim time between two /pjm/markers messages (goal, reference path, end-effector trace; '
+                  '0: none)', 's', low=0.0, high=60.0))
     sample_time: float = param(0.0, ParamSpec(
         'double', 'pjm_reference node: sample time Ts of the states, t = round(stamp / Ts) * Ts '
                   '(0: t = stamp)', 's', low=0.0, high=1.0))
@@ -155,7 +158,7 @@ class RecorderParams(ParamSet):
         Raises:
             ParameterError: a topic that is not an interface topic, or one given twice.
         """
-        known = tuple(t.name for t in itf.TOPICS)
+        known = tuple(t.name for t in (*itf.TOPICS, *itf.VIEW_TOPICS))
         if not self.topics:
             return known
         names = tuple('/' + name.lstrip('/') for name in self.topics)

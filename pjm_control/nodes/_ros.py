@@ -51,10 +51,11 @@ __all__ = [
 
 
 def qos_profile(spec: QosSpec) -> QoSProfile:
-    """The rclpy profile of an interface QoS (keep-last, volatile)."""
+    """The rclpy profile of an interface QoS (keep-last; volatile or transient local)."""
     reliability = ReliabilityPolicy.RELIABLE if spec.reliable else ReliabilityPolicy.BEST_EFFORT
+    durability = DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local else DurabilityPolicy.VOLATILE
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=spec.depth, reliability=reliability,
-                      durability=DurabilityPolicy.VOLATILE)
+                      durability=durability)
 
 
 _TYPES = {

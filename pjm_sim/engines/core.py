@@ -6,7 +6,9 @@ For N = :meth:`~pjm_sim.run_config.RunConfig.step_count` and k = 0..N (states 0.
     chi_d, nu_d = ref(k Ts); out = controller.step(state.q, state.ee_position, chi_d, nu_d)
     record everything at stamp k Ts; if k < N: state = sim.step(out.omega)
 
-The same trajectory as the node graph (:mod:`pjm_sim.engines.ros`), bit for bit.
+The same trajectory as the node graph (:mod:`pjm_sim.engines.ros`), bit for bit, and the same viewer
+topics (:data:`~pjm_control.interface.VIEW_TOPICS`, from :mod:`pjm_sim.visualization`): at k = 0
+/robot_description and /tf_static, at every state /tf, every ``marker_period`` /pjm/markers.
 """
 
 from __future__ import annotations
@@ -19,10 +21,11 @@ from pathlib import Path
 from pjm_control import interface as itf
 from pjm_control.controller import ControlOutput, PJMController
 from pjm_sim.engines.common import RunResult, check_joint_names, check_sample_times
-from pjm_sim.plant import SimState, Simulator, sim_config
-from pjm_sim.recording import BagWriter, MessageFactory
+from pjm_sim.plant import DEFAULT_URDF, SimState, Simulator, sim_config
+from pjm_sim.recording import BagWriter, MessageFactory, TfSerializer
 from pjm_sim.run_config import META_INTERRUPTED, META_STEPS, META_WALL, RunConfig
-from pjm_sim.scenarios import make_reference
+from pjm_sim.scenarios import Reference, make_reference
+from pjm_sim.visualization import MarkerTrail, RobotModel, marker_every
 
 __all__ = ['run_core']
 
@@ -38,14 +41,17 @@ def run_core(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | No
     ts = config.sim.sample_time
     n_steps = config.step_count()
     controller = PJMController(config.controller)
-    record = _Recording(config)
+    plant = sim_config(config.sim)
+    record = _Recording(config, RobotModel.from_urdf(plant.urdf_path or DEFAULT_URDF,
+                                                     frame_id=config.sim.frame_id))
     interrupted = False
     k = 0
     t0 = time.perf_counter()
-    with Simulator(sim_config(config.sim)) as sim:
+    with Simulator(plant) as sim:
         check_joint_names(config, sim.joint_names)  # before the bag exists: a refusal leaves nothing behind
         state = sim.reset()
         reference = make_reference(config.scenario, state.ee_position, sample_time=ts)
+        record.start(reference, n_steps)
         with BagWriter(bag_path, topics=record.topics, storage=config.recorder.storage,
                        custom_metadata=metadata) as bag:
             try:
@@ -74,12 +80,25 @@ def run_core(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | No
 class _Recording:
     """Writes one step's interface messages, as the nodes publish them, on the recorder's topics."""
 
-    def __init__(self, config: RunConfig) -> None:
+    def __init__(self, config: RunConfig, model: RobotModel) -> None:
         self.factory = MessageFactory()
         self.frame = config.sim.frame_id
         self.ref_frame = config.scenario.frame_id
         self.topics = config.recorder.topic_names()
-        self.every = len(self.topics) == len(itf.TOPICS)
+        self.every = set(self.topics) >= {t.name for t in itf.TOPICS}
+        self.model = model
+        self.ts = config.sim.sample_time
+        self.view = [t for t in (itf.ROBOT_DESCRIPTION, itf.TF_STATIC, itf.TF, itf.MARKERS) if t in self.topics]
+        self.marker_every = marker_every(config.scenario.marker_period, config.sim.sample_time)
+        self.trail: MarkerTrail | None = None
+        self.tf_bytes = TfSerializer((t.parent, t.child) for t in model.transforms({}))
+
+    def start(self, reference: Reference, n_steps: int) -> None:
+        """Plan the markers of a run of ``n_steps`` steps along ``reference`` (chi_d(k Ts))."""
+        if self.marker_every and itf.MARKERS in self.view:
+            ts = self.ts
+            self.trail = MarkerTrail(every=self.marker_every, n_steps=n_steps,
+                                     reference=lambda k: reference(k * ts)[0])
 
     def __call__(self, bag: BagWriter, stamp: int, names: Sequence[str], state: SimState,
                  chi_d: object, nu_d: object, out: ControlOutput) -> None:
@@ -100,3 +119,19 @@ class _Recording:
         for topic, msg in messages.items():
             if self.every or topic in self.topics:
                 bag.write(topic, stamp, msg)
+        if self.view:
+            self._view(bag, stamp, names, state)
+
+    def _view(self, bag: BagWriter, stamp: int, names: Sequence[str], state: SimState) -> None:
+        """The viewer topics of one state (:mod:`pjm_sim.visualization`)."""
+        f, model = self.factory, self.model
+        if stamp == 0 and itf.ROBOT_DESCRIPTION in self.view:
+            bag.write(itf.ROBOT_DESCRIPTION, stamp, f.string(model.description))
+        if stamp == 0 and itf.TF_STATIC in self.view:
+            bag.write(itf.TF_STATIC, stamp, f.tf_message(stamp, model.static_transforms()))
+        if itf.TF in self.view:
+            bag.write_raw(itf.TF, stamp, self.tf_bytes(stamp, model.transforms(dict(zip(names, state.q.tolist())))))
+        k = round(stamp / (self.ts * 1e9))
+        if self.trail is not None and self.trail.due(k):
+            bag.write(itf.MARKERS, stamp, f.marker_array(stamp, self.ref_frame,
+                                                         self.trail.update(k, state.ee_position)))
