@@ -11,5 +11,6 @@ pjm_reference:
     circle_radius: 0.2
     circle_period: 20.0
     frame_id: odom
+    marker_period: 0.1
     sample_time: 0.01
     use_sim_time: true

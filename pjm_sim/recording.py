@@ -15,6 +15,7 @@ A bag left unclosed by a kill, crash or power loss is rewritten by :func:`recove
 
 from __future__ import annotations
 
+import functools
 import os
 import shutil
 import sqlite3
@@ -98,6 +99,7 @@ __all__ = [
     'offered_qos',
     'read_bag',
     'read_robot_description',
+    'deserialize',
     'recover_bag',
     'recovered_path',
     'serialize',
@@ -123,7 +125,9 @@ class BagExistsError(RecordingError, FileExistsError):
     """The bag path exists already: bags are never overwritten."""
 
 
+@functools.cache
 def _typestore() -> Typestore:
+    """The Jazzy typestore (built once: it takes ~7 ms; nothing here registers types into it)."""
     return get_typestore(Stores.ROS2_JAZZY)
 
 
@@ -566,6 +570,15 @@ class BagContents:
     def __contains__(self, topic_name: object) -> bool:
         """Whether the bag has ``topic_name``."""
         return topic_name in self.topics
+
+
+def deserialize(raw: bytes | memoryview, msgtype: str) -> Any:
+    """A typestore message from CDR bytes as a subscription hands them over (see :func:`_deserialize`).
+
+    Raises:
+        RecordingError: the bytes do not decode as ``msgtype``.
+    """
+    return _deserialize(_typestore(), raw, msgtype)
 
 
 def _deserialize(store: Typestore, raw: bytes | memoryview, msgtype: str) -> Any:

@@ -143,6 +143,9 @@ class RecorderParams(ParamSet):
         'string', 'QoS of the /joint_states and /ee_pose subscriptions: reliable loses nothing from a '
                   'reliable publisher; best_effort also matches a best-effort driver',
         choices=('reliable', 'best_effort')))
+    tf_frame_id: str = param('odom', ParamSpec(
+        'string', 'pjm_recorder node: world frame of the /tf it derives where tf2_msgs is not importable '
+                  '(the simulator\'s frame_id)'))
     metadata_file: str = param('', ParamSpec(
         'string', f'pjm_recorder node: parameter file whose text is stored in the bag custom metadata '
                   f'{META_PARAMS}; several joined by the path separator are merged, later keys winning '

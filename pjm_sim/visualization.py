@@ -15,7 +15,9 @@
     (youBot: ``world`` -> base_x -> base_y -> base_yaw -> ``base_link``), i.e. the base joints
     x, y, yaw become ``odom -> base_link``, as a mobile robot's odometry publishes it. A URDF
     whose root has geometry (the iiwa) gets a static identity ``odom -> root``: the simulator
-    places the root at the origin.
+    places the root at the origin. The cut joints stay in the description inside an XML comment
+    (:data:`BASE_CHAIN_COMMENT`, which URDF parsers skip), so that the TF can be derived again
+    from the description and /joint_states alone (the recorder, ``pjm report``).
 
 * :class:`MarkerTrail` gives the /pjm/markers content at a state: the goal chi_d(k) (sphere),
   the reference path planned over the run (line strip) and the end-effector trace so far
@@ -38,6 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    'BASE_CHAIN_COMMENT',
     'MAX_PATH_POINTS',
     'MAX_TRACE_POINTS',
     'MARKER_GOAL',
@@ -62,6 +65,8 @@ MAX_TRACE_POINTS = 500
 """At most this many points in the end-effector trace (the latest ones; sampled like the path)."""
 MARKER_GOAL, MARKER_PATH, MARKER_TRACE = 'goal', 'reference_path', 'ee_trace'
 """Marker namespaces (each holds one marker, id 0)."""
+BASE_CHAIN_COMMENT = 'pjm_base_chain'
+"""First word of the description's comment that keeps the joints composed into ``frame_id -> root``."""
 _MOVING = ('revolute', 'continuous', 'prismatic')
 _IDENTITY: _Quat = (0.0, 0.0, 0.0, 1.0)
 
@@ -225,11 +230,18 @@ class RobotModel:
     @classmethod
     def from_description(cls, text: str, *, frame_id: str = 'odom') -> RobotModel:
         """Read a /robot_description text (already cut and resolved: no base chain remains)."""
+        parser = ET.XMLParser(target=ET.TreeBuilder(insert_comments=True))
         try:
-            root = ET.fromstring(text)
-        except ET.ParseError as exc:
+            root = ET.fromstring(text, parser=parser)
+            kept = [el for el in root if el.tag is ET.Comment and (el.text or '').split()[:1] == [BASE_CHAIN_COMMENT]]
+            base = [_parse_joint(j) for c in kept
+                    for j in ET.fromstring(f'<c>{(c.text or "").split(None, 1)[1]}</c>').findall('joint')]
+        except (ET.ParseError, IndexError) as exc:
             raise UrdfError(f'/robot_description: not a URDF: {exc}') from None
-        return cls._from_tree(root, frame_id=frame_id, source='/robot_description')
+        model = cls._from_tree(root, frame_id=frame_id, source='/robot_description')
+        if not base:
+            return model
+        return cls(frame_id, model.root, text, tuple(base), model.joints)
 
     @classmethod
     def _from_tree(cls, robot: ET.Element, *, frame_id: str, source: str) -> RobotModel:
@@ -246,9 +258,14 @@ class RobotModel:
         root = chain[-1].child if chain else roots[0]
         if chain:
             dropped = {roots[0]} | {j.child for j in chain[:-1]}
+            removed = []
             for el in list(robot):
                 if (el.tag == 'joint' and el.get('name') in cut) or (el.tag == 'link' and el.get('name') in dropped):
                     robot.remove(el)
+                    if el.tag == 'joint':
+                        el.tail = None
+                        removed.append(ET.tostring(el, encoding='unicode'))
+            robot.insert(0, ET.Comment(f' {BASE_CHAIN_COMMENT} {"".join(removed)} '))
         description = ET.tostring(robot, encoding='unicode')
         kept = tuple(j for j in joints if j.name not in cut)
         return cls(frame_id, root, description, tuple(chain), kept)

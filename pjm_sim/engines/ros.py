@@ -39,6 +39,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.node import Node
 
+from pjm_control import interface as itf
 from pjm_control.interface import ERROR, QOS_STATE, TOPICS
 from pjm_control.nodes._ros import overrides_of, qos_profile
 from pjm_control.nodes.controller import ControllerNode
@@ -48,8 +49,9 @@ from pjm_sim.nodes.reference import ReferenceNode
 from pjm_sim.nodes.sim import SimNode
 from pjm_sim.recording import BagExistsError
 from pjm_sim.run_config import META_INTERRUPTED, META_STEPS, META_WALL, RunConfig
+from pjm_sim.visualization import marker_every
 
-__all__ = ['graph_overrides', 'run_ros']
+__all__ = ['expected_counts', 'graph_overrides', 'run_ros']
 
 STATE_TIMEOUT_S = 30.0
 _MATCH_TIMEOUT_S = 20.0
@@ -68,8 +70,18 @@ def graph_overrides(config: RunConfig, bag_path: Path) -> dict[str, list[rclpy.p
         'controller': overrides_of(config.controller.replace(state_timeout=STATE_TIMEOUT_S, autostart=False),
                                    use_sim_time=True),
         'reference': overrides_of(config.scenario.replace(sample_time=ts), use_sim_time=True),
-        'recorder': overrides_of(config.recorder.replace(bag_path=str(bag_path)), use_sim_time=True),
+        'recorder': overrides_of(config.recorder.replace(bag_path=str(bag_path), tf_frame_id=config.sim.frame_id),
+                                 use_sim_time=True),
     }
+
+
+def expected_counts(config: RunConfig, topics: Iterable[str]) -> dict[str, int]:
+    """Messages each recorded topic carries in a complete run: N + 1 per state topic and /tf, one
+    /robot_description and /tf_static, one /pjm/markers every ``marker_period``."""
+    n = config.step_count()
+    every = marker_every(config.scenario.marker_period, config.sim.sample_time)
+    special = {itf.ROBOT_DESCRIPTION: 1, itf.TF_STATIC: 1, itf.MARKERS: n // every + 1 if every else 0}
+    return {t: special.get(t, n + 1) for t in topics}
 
 
 def run_ros(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | None = None,
@@ -173,12 +185,13 @@ def run_ros(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | Non
                 spin()
             wall = time.perf_counter() - t0
             drain_deadline = time.monotonic() + _DRAIN_TIMEOUT_S
+            expected = expected_counts(config, recorder.message_count)
             while not (interrupted or timed_out) and time.monotonic() < drain_deadline \
-                    and min(recorder.message_count.values()) < n + 1:
+                    and any(c < expected[t] for t, c in recorder.message_count.items()):
                 spin()
             _refuse_foreign(nodes)
             if not (interrupted or timed_out):
-                _refuse_extra_messages(recorder.message_count, n + 1, context.get_domain_id())
+                _refuse_extra_messages(recorder.message_count, expected, context.get_domain_id())
         except (KeyboardInterrupt, ExternalShutdownException):
             interrupted = True
             wall = time.perf_counter() - t0
@@ -196,17 +209,18 @@ def run_ros(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | Non
     return RunResult(sim.steps, sim.sim_time, wall, interrupted, timed_out)
 
 
-def _refuse_extra_messages(counts: dict[str, int], expected: int, domain: int) -> None:
+def _refuse_extra_messages(counts: dict[str, int], expected: int | dict[str, int], domain: int) -> None:
     """Raise if a topic carried more messages than the run has states: another graph published
     into this one before discovery could show its publishers (:func:`_refuse_foreign`).
 
     Raises:
         RunError: naming the topic, the counts and the fix.
     """
-    extra = {topic: count for topic, count in counts.items() if count > expected}
+    limit = expected if isinstance(expected, dict) else dict.fromkeys(counts, expected)
+    extra = {topic: count for topic, count in counts.items() if count > limit[topic]}
     if extra:
         topic, count = sorted(extra.items())[0]
-        raise RunError(f'{topic} carried {count} messages for the run\'s {expected} states in DDS domain {domain}: '
+        raise RunError(f'{topic} carried {count} messages for the run\'s {limit[topic]} states in DDS domain {domain}: '
                        f'another run or node published into this one; unset ROS_DOMAIN_ID (pjm then picks a free '
                        f'domain) or set one nobody uses')
 

@@ -10,6 +10,11 @@ a non-zero exit code. The bag is closed -- metadata written, nothing lost -- on 
 SIGTERM or an exception (exit code 0 on a signal, as ROS 2 nodes do). A SIGKILL or crash loses at
 most the last 0.5 s (bag time, or wall time when messages stop): :class:`BagWriter` flushes, and
 `pjm report` recovers the rest (README, "How a run can fail").
+Viewer topics (:data:`pjm_control.interface.VIEW_TOPICS`): /robot_description and /tf_static are
+subscribed transient local. Where ``tf2_msgs`` cannot be imported (the PyPI wheels), nobody publishes
+/tf live, so the recorder derives /tf (one message per /joint_states, at its bag time) and /tf_static
+from /joint_states and /robot_description with :mod:`pjm_sim.visualization`: the bytes the ROS-free
+engine records for the same state.
 ``metadata_file``: a parameter file whose text goes into the bag's custom metadata under
 ``pjm/params.yaml``; several files joined by ``os.pathsep`` (``a.yaml:b.yaml``, the files the other
 nodes were given) are merged first as rcl merges them, a later file's key winning, so that
@@ -23,14 +28,17 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from rclpy.node import Node
 
 from pjm_control import interface as itf
 from pjm_control.errors import ControlError, ParameterError
 from pjm_control.nodes._ros import declare_snapshot, qos_profile, spin_node, steady_clock
 from pjm_control.param_spec import parse_ros_yaml, to_ros_yaml
-from pjm_sim.recording import FLUSH_PERIOD_NS, BagWriter, RecordingError
+from pjm_sim.nodes.sim import tf_message_class
+from pjm_sim.recording import FLUSH_PERIOD_NS, BagWriter, RecordingError, TfSerializer, deserialize
 from pjm_sim.run_config import META_PARAMS, RECORDER_NODE, RecorderParams
+from pjm_sim.visualization import RobotModel
 
 __all__ = ['META_PARAMS', 'RecorderNode', 'main']
 
@@ -68,8 +76,16 @@ class RecorderNode(Node):
         self._topics = topics
         self._announce_timer: Any = None
         deferred = itf.TRUE_JACOBIAN if announce_when_matched and itf.TRUE_JACOBIAN in topics else None
+        # Without tf2_msgs nobody publishes /tf: derive it from /joint_states and /robot_description.
+        self._derive_tf = bool({itf.TF, itf.TF_STATIC} & set(topics)) and tf_message_class() is None
+        self._model: RobotModel | None = None
+        self._tf_bytes: TfSerializer | None = None
+        self._waiting: list[tuple[int, bytes]] = []  # joint states that came before the description
+        listened = [t for t in topics if not (self._derive_tf and t in (itf.TF, itf.TF_STATIC))]
+        if self._derive_tf:
+            listened += [t for t in (itf.ROBOT_DESCRIPTION, itf.JOINT_STATES) if t not in listened]
         try:
-            for topic in topics:
+            for topic in listened:
                 if topic != deferred:
                     self._subscribe(topic)
             if deferred is not None:
@@ -109,8 +125,10 @@ class RecorderNode(Node):
     def _subscribe(self, topic: str) -> None:
         p = self._params
         best_effort = topic in itf.STATE_TOPICS and p.state_reliability == 'best_effort'
-        qos = qos_profile(itf.QOS_RECORD.best_effort() if best_effort else itf.QOS_RECORD)
-        self.create_subscription(_message_class(self._topics[topic]), topic.lstrip('/'),
+        spec = itf.topic(topic)
+        qos = qos_profile(itf.QOS_LATCHED if spec.latched else
+                          itf.QOS_RECORD.best_effort() if best_effort else itf.QOS_RECORD)
+        self.create_subscription(_message_class(spec.msgtype), topic.lstrip('/'),
                                  lambda data, topic=topic: self._write(topic, data), qos, raw=True)
 
     def _announce(self) -> None:
@@ -130,7 +148,33 @@ class RecorderNode(Node):
         self.get_logger().info(f'every recorded topic has a publisher: subscribed {itf.TRUE_JACOBIAN}')
 
     def _write(self, topic: str, data: bytes) -> None:
-        self._writer.write_raw(topic, self.get_clock().now().nanoseconds, data)
+        now = self.get_clock().now().nanoseconds
+        if topic in self._topics:
+            self._writer.write_raw(topic, now, data)
+        if self._derive_tf:
+            self._derive(topic, now, data)
+
+    def _derive(self, topic: str, now: int, data: bytes) -> None:
+        """/tf_static from the description, /tf from each joint state (held until the description came)."""
+        if topic == itf.ROBOT_DESCRIPTION and self._model is None:
+            text = deserialize(data, itf.topic(topic).msgtype).data
+            self._model = RobotModel.from_description(text, frame_id=self._params.tf_frame_id)
+            self._tf_bytes = TfSerializer((t.parent, t.child) for t in self._model.transforms({}))
+            if itf.TF_STATIC in self._topics:
+                transforms = self._model.static_transforms()
+                self._writer.write_raw(itf.TF_STATIC, now, TfSerializer((t.parent, t.child) for t in transforms)(
+                    0, transforms))
+            waiting, self._waiting = self._waiting, []
+            for stamp, raw in waiting:
+                self._derive(itf.JOINT_STATES, stamp, raw)
+        elif topic == itf.JOINT_STATES and itf.TF in self._topics:
+            if self._model is None or self._tf_bytes is None:
+                self._waiting.append((now, data))
+                return
+            msg = deserialize(data, itf.topic(topic).msgtype)
+            stamp = itf.time_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
+            positions = dict(zip(msg.name, np.asarray(msg.position, dtype=float).tolist()))
+            self._writer.write_raw(itf.TF, now, self._tf_bytes(stamp, self._model.transforms(positions)))
 
 
 def _params_text(files: str) -> str:

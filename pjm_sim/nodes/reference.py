@@ -7,6 +7,10 @@ stamp -- the reference follows sim time through the state stamps, no wall time i
 Time: the reference is evaluated at :func:`pjm_control.interface.step_time` of the stamp with
 ``sample_time`` (k Ts exactly, as in the ROS-free engine; the stamp in seconds when 0).
 A pose stamped before the previous one (the simulator was reset) re-anchors the scenario.
+
+/pjm/markers (goal, planned path, end-effector trace; :class:`pjm_sim.visualization.MarkerTrail`)
+every ``marker_period`` of sim time, published as the CDR bytes the ROS-free engine records; it needs
+``sample_time`` > 0 (the path is planned over the states 0..duration / Ts): with 0, no markers.
 """
 
 from __future__ import annotations
@@ -18,12 +22,15 @@ from geometry_msgs.msg import Point, PointStamped, PoseStamped, Vector3Stamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from std_msgs.msg import Header
+from visualization_msgs.msg import MarkerArray
 
 from pjm_control import interface as itf
 from pjm_control.errors import ControlError
 from pjm_control.nodes._ros import declare_snapshot, qos_profile, spin_node, stamp_ns, vector3
+from pjm_sim.recording import MessageFactory, serialize
 from pjm_sim.run_config import REFERENCE_NODE, ScenarioParams
 from pjm_sim.scenarios import Reference, make_reference
+from pjm_sim.visualization import MarkerTrail, marker_every
 
 __all__ = ['ReferenceNode', 'main']
 
@@ -45,6 +52,9 @@ class ReferenceNode(Node):
         pub = qos_profile(itf.QOS_PUBLISH)
         self._ref_pub = self.create_publisher(PointStamped, itf.topic(itf.REFERENCE).relative, pub)
         self._vel_pub = self.create_publisher(Vector3Stamped, itf.topic(itf.REFERENCE_VELOCITY).relative, pub)
+        self._marker_every = marker_every(self._params.marker_period, self._ts) if self._ts > 0.0 else 0
+        self._trail: MarkerTrail | None = None
+        self._marker_pub = self.create_publisher(MarkerArray, itf.topic(itf.MARKERS).relative, pub)
         self.create_subscription(PoseStamped, itf.topic(itf.EE_POSE).relative, self._on_pose,
                                  state_qos or qos_profile(itf.QOS_STATE))
 
@@ -63,11 +73,23 @@ class ReferenceNode(Node):
         x, y, z = chi_d.tolist()
         self._ref_pub.publish(PointStamped(header=header, point=Point(x=x, y=y, z=z)))
         self._vel_pub.publish(Vector3Stamped(header=header, vector=vector3(nu_d)))
+        if self._trail is not None:
+            k = round(stamp / (self._ts * 1e9))
+            if self._trail.due(k):
+                p = msg.pose.position
+                markers = self._trail.update(k, (p.x, p.y, p.z))
+                self._marker_pub.publish(serialize(MessageFactory.marker_array(stamp, self._params.frame_id, markers),
+                                                   itf.topic(itf.MARKERS).msgtype))
 
     def _anchor(self, msg: PoseStamped) -> None:
         p = msg.pose.position
-        self._reference = make_reference(self._params, np.array((p.x, p.y, p.z)),
-                                         sample_time=self._ts or None)
+        self._reference = reference = make_reference(self._params, np.array((p.x, p.y, p.z)),
+                                                     sample_time=self._ts or None)
+        if self._marker_every:
+            ts = self._ts
+            self._trail = MarkerTrail(every=self._marker_every,
+                                      n_steps=int(round(self._params.duration / ts)),
+                                      reference=lambda k: reference(k * ts)[0])
         self.get_logger().info(f'{self._params.scenario}: anchored at chi0 = '
                                f'({p.x:.4f}, {p.y:.4f}, {p.z:.4f}) m, t = {stamp_ns(msg.header.stamp)} ns')
 

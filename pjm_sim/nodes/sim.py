@@ -23,6 +23,13 @@ Modes:
   must also have held for ``SETTLE_S`` of wall time, so the other nodes have discovered the
   recorder too and it records their outputs from t = 0.
 
+Viewer topics (:data:`pjm_control.interface.VIEW_TOPICS`, computed by :mod:`pjm_sim.visualization`):
+/robot_description once at start-up (transient local, so RViz or Foxglove joining later get it), and,
+where ``tf2_msgs`` is importable (a ROS install), /tf_static once and /tf with every state. The
+messages are published as the CDR bytes the ROS-free engine records (:mod:`pjm_sim.recording`), so
+both engines' bags hold the same bytes. Without ``tf2_msgs`` (the PyPI wheels) the recorder derives
+/tf and /tf_static from /joint_states and /robot_description instead.
+
 A command with NaN/inf or the wrong length is logged (throttled) and replaced by zero velocity
 (in lockstep it still steps); an entry beyond a joint's velocity limit is clipped by the plant
 and logged (throttled). A command publisher whose QoS cannot match the reliable subscription
@@ -32,6 +39,7 @@ and logged (throttled). A command publisher whose QoS cannot match the reliable 
 
 from __future__ import annotations
 
+import importlib
 import math
 import time
 from typing import Any
@@ -42,7 +50,7 @@ from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEve
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, Header
+from std_msgs.msg import Float64MultiArray, Header, String
 from std_srvs.srv import Trigger
 
 from pjm_control import interface as itf
@@ -56,10 +64,12 @@ from pjm_control.nodes._ros import (
     stamp_msg,
     steady_clock,
 )
-from pjm_sim.plant import SimState, Simulator, SimulatorError, sim_config
+from pjm_sim.plant import DEFAULT_URDF, SimState, Simulator, SimulatorError, sim_config
+from pjm_sim.recording import MessageFactory, TfSerializer, serialize
 from pjm_sim.run_config import SIM_NODE, SimParams
+from pjm_sim.visualization import RobotModel
 
-__all__ = ['REPUBLISH_PERIOD_S', 'SETTLE_S', 'SimNode', 'main', 'max_steps']
+__all__ = ['REPUBLISH_PERIOD_S', 'SETTLE_S', 'SimNode', 'main', 'max_steps', 'tf_message_class']
 
 
 REPUBLISH_PERIOD_S = 0.5
@@ -73,6 +83,14 @@ def max_steps(duration: float, sample_time: float) -> int | None:
     if duration <= 0.0:
         return None
     return int(math.floor(duration / sample_time + 1e-9))
+
+
+def tf_message_class() -> type | None:
+    """``tf2_msgs.msg.TFMessage`` where it is importable (a ROS install), else None (the PyPI wheels)."""
+    try:
+        return getattr(importlib.import_module('tf2_msgs.msg'), 'TFMessage')  # type: ignore[no-any-return]
+    except ImportError:
+        return None
 
 
 class SimNode(Node):
@@ -98,7 +116,9 @@ class SimNode(Node):
         self._lockstep = p.mode == 'lockstep'
         self._autostart = autostart
         self._republish = republish_period
-        self._sim = Simulator(sim_config(p))
+        config = sim_config(p)
+        self._sim = Simulator(config)
+        self._model = RobotModel.from_urdf(config.urdf_path or DEFAULT_URDF, frame_id=p.frame_id)
         self._names = list(self._sim.joint_names)
         self._n = self._sim.n_joints
         self._zero = np.zeros(self._n)
@@ -125,6 +145,7 @@ class SimNode(Node):
                                                  event_callbacks=SubscriptionEventCallbacks(
                                                      incompatible_qos=self._on_incompatible_qos))
         self.create_service(Trigger, '~/reset', self._on_reset)
+        self._publish_view()
         if self._lockstep:
             self._timer = self.create_timer(_SUPERVISE_S, self._supervise, clock=steady_clock())
         else:
@@ -303,9 +324,26 @@ class SimNode(Node):
         self._k += 1
         self._publish_state()
 
+    def _publish_view(self) -> None:
+        """Create the viewer publishers; publish /robot_description and /tf_static (latched)."""
+        latched = qos_profile(itf.QOS_LATCHED)
+        description = self.create_publisher(String, itf.topic(itf.ROBOT_DESCRIPTION).relative, latched)
+        description.publish(serialize(MessageFactory.string(self._model.description), 'std_msgs/msg/String'))
+        self._tf_pub: Any = None
+        tf_class = tf_message_class()
+        if tf_class is None:
+            self.get_logger().info('tf2_msgs is not importable: no live /tf (the recorder derives it for the bag)')
+            return
+        static = self.create_publisher(tf_class, itf.topic(itf.TF_STATIC).relative, latched)
+        transforms = self._model.static_transforms()
+        static.publish(TfSerializer((t.parent, t.child) for t in transforms)(0, transforms))
+        self._tf_bytes = TfSerializer((t.parent, t.child) for t in self._model.transforms({}))
+        self._tf_pub = self.create_publisher(tf_class, itf.topic(itf.TF).relative, qos_profile(itf.QOS_PUBLISH))
+
     def _publish_state(self) -> None:
         s = self._state
-        stamp = stamp_msg(itf.step_stamp_ns(self._k, self._ts))
+        stamp_ns = itf.step_stamp_ns(self._k, self._ts)
+        stamp = stamp_msg(stamp_ns)
         self._clock_pub.publish(Clock(clock=stamp))
         self._js_pub.publish(JointState(header=Header(stamp=stamp), name=self._names,
                                         position=float_array(s.q), velocity=float_array(s.dq)))
@@ -315,6 +353,8 @@ class SimNode(Node):
             header=Header(stamp=stamp, frame_id=self._params.frame_id),
             pose=Pose(position=Point(x=x, y=y, z=z), orientation=Quaternion(x=qx, y=qy, z=qz, w=qw))))
         self._jac_pub.publish(matrix_msg(s.jacobian))
+        if self._tf_pub is not None:
+            self._tf_pub.publish(self._tf_bytes(stamp_ns, self._model.transforms(dict(zip(self._names, s.q.tolist())))))
         self._last_publish = time.monotonic()
 
 
