@@ -41,7 +41,8 @@ setup(
             'ros-jazzy-rosgraph-msgs',
         ],
         # wheel: test_installed_wheel.py builds the wheel without build isolation (setuptools < 70.1)
-        'test': ['pytest>=7', 'hypothesis>=6', 'ruff>=0.6', 'mypy>=1.8', 'wheel'],
+        # mcap-ros2-support: the viewer topics decode with the mcap-ros2 decoder (test/pjm_sim/test_visualization.py)
+        'test': ['pytest>=7', 'hypothesis>=6', 'ruff>=0.6', 'mypy>=1.8', 'wheel', 'mcap-ros2-support>=0.5'],
         # `pjm sweep`, `pjm init-study`, `pjm tune`: Dask executor, Optuna, parquet results.
         'sweep': ['dask[distributed]>=2024.1', 'optuna>=3.5', 'pandas>=2.0', 'pyarrow>=14'],
     },

@@ -58,6 +58,7 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 _Quat = tuple[float, float, float, float]
 _Vec = tuple[float, float, float]
+_Point = Sequence[float] | NDArray[np.float64]  # a position as numpy or plain floats
 
 MAX_PATH_POINTS = 200
 """At most this many points in the planned reference path (sampled evenly over the run)."""
@@ -233,7 +234,7 @@ class RobotModel:
         parser = ET.XMLParser(target=ET.TreeBuilder(insert_comments=True))
         try:
             root = ET.fromstring(text, parser=parser)
-            kept = [el for el in root if el.tag is ET.Comment and (el.text or '').split()[:1] == [BASE_CHAIN_COMMENT]]
+            kept = [el for el in root if callable(el.tag) and (el.text or '').split()[:1] == [BASE_CHAIN_COMMENT]]
             base = [_parse_joint(j) for c in kept
                     for j in ET.fromstring(f'<c>{(c.text or "").split(None, 1)[1]}</c>').findall('joint')]
         except (ET.ParseError, IndexError) as exc:
@@ -368,7 +369,7 @@ class MarkerTrail:
         reference: chi_d at state k (the scenario's reference, anchored at chi(0)).
     """
 
-    def __init__(self, *, every: int, n_steps: int, reference: Callable[[int], Sequence[float]]) -> None:
+    def __init__(self, *, every: int, n_steps: int, reference: Callable[[int], _Point]) -> None:
         self.every = every
         stride = every * max(1, math.ceil((n_steps // every + 1) / MAX_PATH_POINTS))
         self._path = tuple(_vec(reference(k)) for k in range(0, n_steps + 1, stride))
@@ -380,7 +381,7 @@ class MarkerTrail:
         """Whether state ``k`` gets a markers message."""
         return k % self.every == 0
 
-    def update(self, k: int, ee_position: Sequence[float]) -> tuple[Marker, ...]:
+    def update(self, k: int, ee_position: _Point) -> tuple[Marker, ...]:
         """The markers at state ``k`` (call it for every state :meth:`due` says, in order)."""
         if k % self._trace_stride == 0:
             self._trace.append(_vec(ee_position))
@@ -393,5 +394,5 @@ class MarkerTrail:
         )
 
 
-def _vec(values: Sequence[float] | FloatArray) -> _Vec:
+def _vec(values: _Point) -> _Vec:
     return (float(values[0]), float(values[1]), float(values[2]))

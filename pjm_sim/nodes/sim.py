@@ -39,7 +39,6 @@ and logged (throttled). A command publisher whose QoS cannot match the reliable 
 
 from __future__ import annotations
 
-import importlib
 import math
 import time
 from typing import Any
@@ -88,7 +87,7 @@ def max_steps(duration: float, sample_time: float) -> int | None:
 def tf_message_class() -> type | None:
     """``tf2_msgs.msg.TFMessage`` where it is importable (a ROS install), else None (the PyPI wheels)."""
     try:
-        return getattr(importlib.import_module('tf2_msgs.msg'), 'TFMessage')  # type: ignore[no-any-return]
+        return importlib.import_module('tf2_msgs.msg').TFMessage  # type: ignore[no-any-return]
     except ImportError:
         return None
 

@@ -18,7 +18,7 @@ SUBSET = ['/pjm/error', '/velocity_controller/commands', 'joint_states', '/ee_po
 
 def test_topics_are_interface_topics_given_once():
     assert RecorderParams(topics=('pjm/error', '/clock')).topic_names() == ('/pjm/error', '/clock')
-    assert len(RecorderParams().topic_names()) == 11
+    assert len(RecorderParams().topic_names()) == 15  # 11 experiment topics + 4 viewer topics
     with pytest.raises(ParameterError, match=r"^topics\[1\]: '/pjm/eror' is not an interface topic"):
         RecorderParams(topics=('/pjm/error', '/pjm/eror'))
     with pytest.raises(ParameterError, match=r'^topics\[1\]: /pjm/error is given twice'):
