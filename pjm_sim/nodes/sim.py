@@ -87,9 +87,10 @@ def max_steps(duration: float, sample_time: float) -> int | None:
 def tf_message_class() -> type | None:
     """``tf2_msgs.msg.TFMessage`` where it is importable (a ROS install), else None (the PyPI wheels)."""
     try:
-        return importlib.import_module('tf2_msgs.msg').TFMessage  # type: ignore[no-any-return]
+        from tf2_msgs.msg import TFMessage
     except ImportError:
         return None
+    return TFMessage  # type: ignore[no-any-return]
 
 
 class SimNode(Node):
