@@ -17,8 +17,13 @@ from pjm_control.controller import PJMController
 from pjm_control.errors import ControlError
 from pjm_sim.analysis import NEVER, RunData, analyse, peak_joint_velocity, rms_window
 from pjm_sim.figures import FigureStatus, scenario_figure_number, write_figures
+from pjm_sim.recording import RecordingError, read_robot_description
 
-__all__ = ['NEVER', 'PAPER', 'PAPER_ESTIMATION', 'fmt_seconds', 'fmt_settling', 'markdown', 'write_report']
+__all__ = ['NEVER', 'PAPER', 'PAPER_ESTIMATION', 'PICTURE_CAPTION', 'fmt_seconds', 'fmt_settling', 'markdown',
+           'picture_name', 'write_picture', 'write_report']
+
+PICTURE_CAPTION = 'The robot at the first (left) and the last (right) state, goal chi_d in red (PyBullet TinyRenderer)'
+"""Caption of the rendered picture in report.md."""
 
 PAPER: dict[str, dict[str, str]] = {
     'regulation': {
@@ -116,8 +121,9 @@ def _result_rows(report: Mapping[str, Any], data: RunData) -> list[str]:
     return rows
 
 
-def markdown(report: dict[str, Any], data: RunData, figures: Mapping[str, FigureStatus]) -> str:
-    """The human-readable report."""
+def markdown(report: dict[str, Any], data: RunData, figures: Mapping[str, FigureStatus],
+             picture: FigureStatus | None = None, picture_file: str = '') -> str:
+    """The human-readable report (with the rendered ``picture``, a file beside report.md, if given)."""
     c = data.config.controller
     n = scenario_figure_number(report['scenario'])
     lines = [
@@ -150,6 +156,9 @@ def markdown(report: dict[str, Any], data: RunData, figures: Mapping[str, Figure
         '## Figures',
         '',
     ]
+    if picture is not None:
+        lines[-2:-2] = (['## The robot', '', f'![{picture.caption}]({picture_file})', ''] if picture.written
+                        else ['## The robot', '', f'- {picture.caption}: not drawn ({picture.note})', ''])
     for name, fig in figures.items():
         if fig.written:
             lines.append(f'- [{fig.caption}](figures/{name})' + (f' ({fig.note})' if fig.note else ''))
@@ -173,10 +182,38 @@ def _init_lines(data: RunData) -> list[str]:
     return [f'- {line}' for line in report.summary().splitlines()]
 
 
+def picture_name(report: Mapping[str, Any]) -> str:
+    """File name of the rendered picture, beside report.md: ``robot_<scenario>_<init>.png``."""
+    return f"robot_{report['scenario']}_{report['init']}.png"
+
+
+def write_picture(bag: Path, data: RunData, out: Path) -> FigureStatus:
+    """Render the robot at the first and last state from the bag's /robot_description and /joint_states."""
+    from pjm_sim.render import RenderError, render_run
+
+    try:
+        description = read_robot_description(bag)
+    except RecordingError as exc:
+        return FigureStatus(PICTURE_CAPTION, False, str(exc))
+    if description is None:
+        return FigureStatus(PICTURE_CAPTION, False, 'the bag has no /robot_description')
+    if len(data.t) == 0:
+        return FigureStatus(PICTURE_CAPTION, False, 'the bag has no state')
+    try:
+        render_run(description, frame_id=data.config.sim.frame_id, joint_names=data.joint_names,
+                   q_start=data.q[0], q_end=data.q[-1], goal_start=data.reference[0], goal_end=data.reference[-1],
+                   out=out)
+    except (RenderError, ValueError) as exc:
+        return FigureStatus(PICTURE_CAPTION, False, str(exc))
+    return FigureStatus(PICTURE_CAPTION, True)
+
+
 def write_report(bag: Path, out_dir: Path, *, tolerance: float = 0.01) -> dict[str, Any]:
-    """Compute and write report.json, report.md and figures/ for ``bag`` into ``out_dir``."""
+    """Compute and write report.json, report.md, the rendered picture and figures/ for ``bag`` into ``out_dir``."""
     data, report = analyse(bag, tolerance=tolerance)
     figures = write_figures(data, report, out_dir / 'figures')
+    name = picture_name(report)
+    picture = write_picture(bag, data, out_dir / name)
     (out_dir / 'report.json').write_text(json.dumps(report, indent=2) + '\n')
-    (out_dir / 'report.md').write_text(markdown(report, data, figures))
+    (out_dir / 'report.md').write_text(markdown(report, data, figures, picture, name))
     return report
