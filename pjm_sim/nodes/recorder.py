@@ -138,7 +138,9 @@ class RecorderNode(Node):
         so it cannot start before this recorder has discovered the controller's and the reference's
         publishers: the bag holds every topic from t = 0, however slow discovery is.
         """
-        waiting = [s.topic_name for s in self.subscriptions if s.get_publisher_count() == 0]
+        experiment = {t.name for t in itf.TOPICS}  # a viewer topic nobody publishes delays nothing
+        waiting = [s.topic_name for s in self.subscriptions
+                   if s.get_publisher_count() == 0 and s.topic_name in experiment]
         if waiting:
             self.get_logger().info(f'waiting for publishers on {", ".join(waiting)}', throttle_duration_sec=5.0)
             return

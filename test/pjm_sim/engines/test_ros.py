@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from pjm_control.controller import PJMController
-from pjm_control.interface import TOPICS
+from pjm_control.interface import TOPICS, VIEW_TOPICS
 from pjm_sim.engines.ros import run_ros
 from pjm_sim.plant import SimConfig, Simulator
 from pjm_sim.recording import BagExistsError, read_bag
@@ -123,3 +123,26 @@ def test_a_refused_node_parameter_leaves_no_bag(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match='q0'):
         run_ros(config, tmp_path / 'bag')
     assert not (tmp_path / 'bag').exists()
+
+
+def _raw_messages(bag: Path) -> dict[str, list[bytes]]:
+    from rosbags.rosbag2 import Reader
+
+    out: dict[str, list[bytes]] = {}
+    with Reader(bag) as reader:
+        for connection, _, raw in reader.messages():
+            out.setdefault(connection.topic, []).append(bytes(raw))
+    return out
+
+
+def test_both_engines_record_the_same_bytes_viewer_topics_included(tmp_path: Path) -> None:
+    from pjm_sim.engines.core import run_core
+
+    config = _config('circle', duration=1.0)
+    run_ros(config, tmp_path / 'ros', timeout_s=60.0)
+    run_core(config, tmp_path / 'core')
+    ros, core = _raw_messages(tmp_path / 'ros'), _raw_messages(tmp_path / 'core')
+    assert set(ros) == set(core) == {t.name for t in (*TOPICS, *VIEW_TOPICS)}
+    for topic in core:  # /tf derived by the recorder (no tf2_msgs here) or published by pjm_sim
+        assert ros[topic] == core[topic], topic
+    assert [len(core[t]) for t in ('/robot_description', '/tf_static', '/tf', '/pjm/markers')] == [1, 1, 101, 11]
