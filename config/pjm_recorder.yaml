@@ -6,5 +6,6 @@ pjm_recorder:
     bag_path: ''
     storage: mcap
     state_reliability: reliable
+    tf_frame_id: odom
     metadata_file: ''
     use_sim_time: true
