@@ -45,6 +45,7 @@ __all__ = [
     'stamp_msg',
     'stamp_ns',
     'steady_clock',
+    'tf_message_class',
     'vector3',
     'vector_msg',
 ]
@@ -68,6 +69,15 @@ _TYPES = {
 }
 _QOS_OVERRIDES = 'qos_overrides.'  # prefix of rclpy's per-topic QoS override parameters
 P = TypeVar('P', bound=ParamSet)
+
+
+def tf_message_class() -> type | None:
+    """``tf2_msgs.msg.TFMessage`` where it is importable (a ROS install), else None (PyPI has no wheel)."""
+    try:
+        from tf2_msgs.msg import TFMessage
+    except ImportError:
+        return None
+    return TFMessage  # type: ignore[no-any-return]
 
 
 def steady_clock() -> Clock:

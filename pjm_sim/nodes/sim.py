@@ -62,13 +62,14 @@ from pjm_control.nodes._ros import (
     spin_node,
     stamp_msg,
     steady_clock,
+    tf_message_class,
 )
 from pjm_sim.plant import DEFAULT_URDF, SimState, Simulator, SimulatorError, sim_config
 from pjm_sim.recording import MessageFactory, TfSerializer, serialize
 from pjm_sim.run_config import SIM_NODE, SimParams
 from pjm_sim.visualization import RobotModel
 
-__all__ = ['REPUBLISH_PERIOD_S', 'SETTLE_S', 'SimNode', 'main', 'max_steps', 'tf_message_class']
+__all__ = ['REPUBLISH_PERIOD_S', 'SETTLE_S', 'SimNode', 'main', 'max_steps']
 
 
 REPUBLISH_PERIOD_S = 0.5
@@ -82,15 +83,6 @@ def max_steps(duration: float, sample_time: float) -> int | None:
     if duration <= 0.0:
         return None
     return int(math.floor(duration / sample_time + 1e-9))
-
-
-def tf_message_class() -> type | None:
-    """``tf2_msgs.msg.TFMessage`` where it is importable (a ROS install), else None (the PyPI wheels)."""
-    try:
-        from tf2_msgs.msg import TFMessage
-    except ImportError:
-        return None
-    return TFMessage  # type: ignore[no-any-return]
 
 
 class SimNode(Node):
