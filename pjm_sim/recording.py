@@ -329,7 +329,8 @@ class BagWriter:
 
     Args:
         path: Bag directory to create; it must not exist (missing parents are created).
-        topics: Interface topic names to register (default: all of :data:`~pjm_control.interface.TOPICS`).
+        topics: Interface topic names to register (default: all of :data:`~pjm_control.interface.TOPICS`;
+            the viewer topics, :data:`~pjm_control.interface.VIEW_TOPICS`, when named).
         storage: ``'mcap'`` (Jazzy's default) or ``'sqlite3'``.
         custom_metadata: Initial rosbag2 ``custom_data``; more with :meth:`set_custom_metadata`.
 

@@ -167,8 +167,8 @@ class RecorderParams(ParamSet):
         names = tuple('/' + name.lstrip('/') for name in self.topics)
         for i, name in enumerate(names):
             if name not in known:
-                raise ParameterError(f'topics[{i}]', f'{quote(self.topics[i])} is not an interface topic; '
-                                                     f'record any of {", ".join(known)}')
+                raise ParameterError(f'topics[{i}]', f'{quote(self.topics[i])} is not an interface topic, '
+                                                     f'which are: {" ".join(known)}')
             if name in names[:i]:
                 raise ParameterError(f'topics[{i}]', f'{name} is given twice')
         return names

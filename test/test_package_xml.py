@@ -24,6 +24,7 @@ PYTHON_KEYS = {
     'pybullet_data': 'python3-pybullet-pip',
     'rosbags': 'python3-rosbags-pip',
     'mcap': 'mcap-ros2-support',  # no key for mcap itself: this pip key installs it as a dependency
+    'mcap_ros2': 'mcap-ros2-support',  # the decoder test_visualization.py checks the viewer topics with
     'pytest': 'python3-pytest',
     'hypothesis': 'python3-hypothesis',
     'setuptools': 'python3-setuptools',

@@ -34,7 +34,7 @@ def _copy(src: Path, dst: Path, keep: Callable[[str, int], bool]) -> Path:
     seen: Counter[str] = Counter()
     with Reader(src) as reader:
         meta = dict(reader.storage.metadata.custom or {})
-        with BagWriter(dst, custom_metadata=meta) as writer:
+        with BagWriter(dst, topics=[c.topic for c in reader.connections], custom_metadata=meta) as writer:
             for conn, stamp, raw in reader.messages():
                 if keep(conn.topic, seen[conn.topic]):
                     writer.write_raw(conn.topic, stamp, raw)

@@ -24,7 +24,7 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 
 from executables import executable
-from pjm_control.interface import TOPICS
+from pjm_control.interface import TOPICS, VIEW_TOPICS
 from pjm_control.nodes._ros import stamp_ns
 from pjm_sim.analysis import analyse
 from pjm_sim.recording import read_bag
@@ -122,10 +122,11 @@ def test_four_processes_record_a_complete_bag(tmp_path: Path, observer) -> None:
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     counted = {t['topic_metadata']['name']: t['message_count'] for t in meta['topics_with_message_count']}
     contents = read_bag(bag)
-    assert set(counted) == {t.name for t in TOPICS} == set(contents.topics)
-    assert counted == {t: len(s) for t, s in contents.topics.items()}
-    assert meta['message_count'] == sum(contents.message_count.values())
-    assert all(counted[t.name] > 0 for t in TOPICS), f'{counted}\n{report()}'
+    assert set(counted) == {t.name for t in (*TOPICS, *VIEW_TOPICS)}
+    assert set(contents.topics) == {t.name for t in TOPICS}
+    assert {t: counted[t] for t in contents.topics} == {t: len(s) for t, s in contents.topics.items()}
+    assert meta['message_count'] == sum(counted.values())
+    assert all(counted[t.name] > 0 for t in (*TOPICS, *VIEW_TOPICS)), f'{counted}\n{report()}'
     steps = int(round(DURATION / 0.01))
     expected = {int(round(k * 0.01 * 1e9)) for k in range(steps + 1)}
     for topic in ('/pjm/error', '/joint_states', '/pjm/reference'):

@@ -70,7 +70,8 @@ def test_every_interface_topic_reads_back(ros: Harness, tmp_path: Path) -> None:
     for msgs in sent:
         for topic, msg in msgs.items():
             pubs[topic].publish(msg)
-    assert ros.spin_until(lambda: min(recorder.message_count.values()) >= COUNT)
+    # the viewer topics are subscribed too, but this test publishes none
+    assert ros.spin_until(lambda: min(recorder.message_count[t.name] for t in TOPICS) >= COUNT)
     recorder.set_custom_metadata('pjm/engine', 'test')
     recorder.close()
     recorder.close()  # idempotent
