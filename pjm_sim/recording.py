@@ -82,7 +82,7 @@ from pjm_control.interface import (
     vector_layout,
 )
 from pjm_sim.run_config import META_INTERRUPTED
-from pjm_sim.visualization import Marker, Transform
+from pjm_sim.visualization import MARKER_PATH, Marker, Transform
 
 __all__ = [
     'FLUSH_PERIOD_NS',
@@ -91,6 +91,7 @@ __all__ = [
     'BagContents',
     'BagExistsError',
     'BagWriter',
+    'MarkerSerializer',
     'MessageFactory',
     'Recovery',
     'RecordingError',
@@ -320,6 +321,103 @@ class TfSerializer:
             p, c = next(strings), next(strings)
             values += [sec, nanosec, len(p), p, len(c), c, *t.translation, *t.rotation]
         return self._struct.pack(*values)
+
+
+class _Cdr:
+    """A little-endian CDR (XCDR1, as ROS 2 writes it) byte builder: align, primitives, strings."""
+
+    def __init__(self) -> None:
+        self.parts: list[bytes] = [b'\x00\x01\x00\x00']
+        self.offset = 0  # bytes after the encapsulation header
+
+    def _put(self, size: int, data: bytes) -> None:
+        pad = -self.offset % size
+        self.parts.append(b'\x00' * pad + data)
+        self.offset += pad + len(data)
+
+    def pack(self, fmt: str, *values: Any) -> None:
+        """Values of one struct format whose items share one alignment (that of its last letter)."""
+        self._put(struct.calcsize('<' + fmt[-1]), struct.pack('<' + fmt, *values))
+
+    def string(self, text: str) -> None:
+        data = text.encode() + b'\0'
+        self.pack('I', len(data))
+        self._put(1, data)
+
+    def points(self, points: tuple[tuple[float, float, float], ...], data: bytes | None = None) -> None:
+        """A ``geometry_msgs/Point[]``; ``data``: its float64 bytes if known already."""
+        self.pack('I', len(points))
+        if points:
+            self._put(8, data if data is not None else np.asarray(points, dtype='<f8').tobytes())
+
+    def bytes(self) -> bytes:
+        return b''.join(self.parts)
+
+
+class MarkerSerializer:
+    """CDR bytes of /pjm/markers, ~10x faster than the typestore for long lines.
+
+    The bytes are those of :func:`serialize` of :meth:`MessageFactory.marker_array`: the first
+    message is encoded both ways and compared, and a mismatch falls back to rosbags' serializer for
+    the rest of the run.
+    """
+
+    MSGTYPE = 'visualization_msgs/msg/MarkerArray'
+
+    def __init__(self) -> None:
+        self._exact: bool | None = None
+        self._line: tuple[object, bytes] = ((), b'')  # the last line seen twice (the planned path) and its bytes
+
+    def __call__(self, stamp_ns: int, frame_id: str, markers: Iterable[Marker]) -> bytes:
+        """The CDR of ``visualization_msgs/MarkerArray`` of ``markers``."""
+        markers = list(markers)
+        if self._exact is False:
+            return serialize(MessageFactory.marker_array(stamp_ns, frame_id, markers), self.MSGTYPE)
+        fast = self._pack(stamp_ns, frame_id, markers)
+        if self._exact is None:
+            self._exact = fast == serialize(MessageFactory.marker_array(stamp_ns, frame_id, markers), self.MSGTYPE)
+            return self(stamp_ns, frame_id, markers)
+        return fast
+
+    def _line_bytes(self, points: tuple[tuple[float, float, float], ...]) -> bytes | None:
+        if self._line[0] is points:
+            return self._line[1]
+        if len(points) > 1:
+            self._line = (points, np.asarray(points, dtype='<f8').tobytes())
+            return self._line[1]
+        return None
+
+    def _pack(self, stamp_ns: int, frame_id: str, markers: list[Marker]) -> bytes:
+        sec, nanosec = ns_to_time(stamp_ns)
+        out = _Cdr()
+        out.pack('I', len(markers))
+        for m in markers:
+            sphere = m.kind == 'sphere'
+            out.pack('iI', sec, nanosec)
+            out.string(frame_id)
+            out.string(m.ns)
+            out.pack('iii', 0, _MARKER_TYPES[m.kind], RosMarker.ADD)
+            position = m.points[0] if sphere else (0.0, 0.0, 0.0)
+            out.pack('10d', *position, 0.0, 0.0, 0.0, 1.0, m.scale, m.scale if sphere else 0.0,
+                     m.scale if sphere else 0.0)
+            out.pack('4f', *m.color)
+            out.pack('iI', 0, 0)
+            out.pack('?', False)
+            path = not sphere and m.ns == MARKER_PATH
+            out.points(() if sphere else m.points, self._line_bytes(m.points) if path else None)
+            out.pack('I', 0)  # colors
+            out.string('')  # texture_resource
+            out.pack('iI', 0, 0)  # texture: CompressedImage header, format, data
+            out.string('')
+            out.string('')
+            out.pack('I', 0)
+            out.pack('I', 0)  # uv_coordinates
+            out.string('')  # text
+            out.string('')  # mesh_resource
+            out.string('')  # mesh_file: filename, data
+            out.pack('I', 0)
+            out.pack('?', False)
+        return out.bytes()
 
 
 # --------------------------------------------------------------------------- writing

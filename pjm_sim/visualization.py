@@ -35,6 +35,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -78,9 +79,8 @@ class UrdfError(ValueError):
 
 # --------------------------------------------------------------------------- rigid transforms
 
-@dataclass(frozen=True)
-class Transform:
-    """One TF transform: the pose of frame ``child`` in frame ``parent``.
+class Transform(NamedTuple):
+    """One TF transform: the pose of frame ``child`` in frame ``parent`` (a tuple: cheap at every state).
 
     Attributes:
         parent: Parent frame id.

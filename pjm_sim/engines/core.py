@@ -22,7 +22,7 @@ from pjm_control import interface as itf
 from pjm_control.controller import ControlOutput, PJMController
 from pjm_sim.engines.common import RunResult, check_joint_names, check_sample_times
 from pjm_sim.plant import DEFAULT_URDF, SimState, Simulator, sim_config
-from pjm_sim.recording import BagWriter, MessageFactory, TfSerializer
+from pjm_sim.recording import BagWriter, MarkerSerializer, MessageFactory, TfSerializer
 from pjm_sim.run_config import META_INTERRUPTED, META_STEPS, META_WALL, RunConfig
 from pjm_sim.scenarios import Reference, make_reference
 from pjm_sim.visualization import MarkerTrail, RobotModel, marker_every
@@ -92,6 +92,7 @@ class _Recording:
         self.marker_every = marker_every(config.scenario.marker_period, config.sim.sample_time)
         self.trail: MarkerTrail | None = None
         self.tf_bytes = TfSerializer((t.parent, t.child) for t in model.transforms({}))
+        self.marker_bytes = MarkerSerializer()
 
     def start(self, reference: Reference, n_steps: int) -> None:
         """Plan the markers of a run of ``n_steps`` steps along ``reference`` (chi_d(k Ts))."""
@@ -133,5 +134,5 @@ class _Recording:
             bag.write_raw(itf.TF, stamp, self.tf_bytes(stamp, model.transforms(dict(zip(names, state.q.tolist())))))
         k = round(stamp / (self.ts * 1e9))
         if self.trail is not None and self.trail.due(k):
-            bag.write(itf.MARKERS, stamp, f.marker_array(stamp, self.ref_frame,
-                                                         self.trail.update(k, state.ee_position)))
+            bag.write_raw(itf.MARKERS, stamp, self.marker_bytes(stamp, self.ref_frame,
+                                                                self.trail.update(k, state.ee_position)))

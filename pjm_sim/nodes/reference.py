@@ -27,7 +27,7 @@ from visualization_msgs.msg import MarkerArray
 from pjm_control import interface as itf
 from pjm_control.errors import ControlError
 from pjm_control.nodes._ros import declare_snapshot, qos_profile, spin_node, stamp_ns, vector3
-from pjm_sim.recording import MessageFactory, serialize
+from pjm_sim.recording import MarkerSerializer
 from pjm_sim.run_config import REFERENCE_NODE, ScenarioParams
 from pjm_sim.scenarios import Reference, make_reference
 from pjm_sim.visualization import MarkerTrail, marker_every
@@ -54,6 +54,7 @@ class ReferenceNode(Node):
         self._vel_pub = self.create_publisher(Vector3Stamped, itf.topic(itf.REFERENCE_VELOCITY).relative, pub)
         self._marker_every = marker_every(self._params.marker_period, self._ts) if self._ts > 0.0 else 0
         self._trail: MarkerTrail | None = None
+        self._marker_bytes = MarkerSerializer()
         self._marker_pub = self.create_publisher(MarkerArray, itf.topic(itf.MARKERS).relative, pub)
         self.create_subscription(PoseStamped, itf.topic(itf.EE_POSE).relative, self._on_pose,
                                  state_qos or qos_profile(itf.QOS_STATE))
@@ -78,8 +79,7 @@ class ReferenceNode(Node):
             if self._trail.due(k):
                 p = msg.pose.position
                 markers = self._trail.update(k, (p.x, p.y, p.z))
-                self._marker_pub.publish(serialize(MessageFactory.marker_array(stamp, self._params.frame_id, markers),
-                                                   itf.topic(itf.MARKERS).msgtype))
+                self._marker_pub.publish(self._marker_bytes(stamp, self._params.frame_id, markers))
 
     def _anchor(self, msg: PoseStamped) -> None:
         p = msg.pose.position

@@ -13,7 +13,7 @@ from mcap_ros2.decoder import DecoderFactory
 from pjm_control import interface as itf
 from pjm_sim.engines.core import run_core
 from pjm_sim.plant import DEFAULT_URDF, resolve_urdf
-from pjm_sim.recording import MessageFactory, TfSerializer, serialize
+from pjm_sim.recording import MarkerSerializer, MessageFactory, TfSerializer, serialize
 from pjm_sim.run_config import RunConfig
 from pjm_sim.visualization import (
     BASE_CHAIN_COMMENT,
@@ -147,3 +147,13 @@ def test_fast_tf_bytes_are_the_typestore_bytes() -> None:
         transforms = [Transform(p, c, tuple(rng.normal(size=3)), tuple(rng.normal(size=4))) for p, c in frames]
         stamp = int(rng.integers(0, 10**12))
         assert fast(stamp, transforms) == serialize(MessageFactory.tf_message(stamp, transforms), TfSerializer.MSGTYPE)
+
+
+def test_fast_marker_bytes_are_the_typestore_bytes() -> None:
+    trail = MarkerTrail(every=10, n_steps=3000, reference=lambda k: (0.001 * k, 0.2, -0.3))
+    fast = MarkerSerializer()
+    for k in range(0, 3001, 10):
+        markers = trail.update(k, (0.01 * k, 2.0, 3.0))
+        stamp = k * 10_000_000
+        assert fast(stamp, 'odom', markers) == serialize(MessageFactory.marker_array(stamp, 'odom', markers),
+                                                         MarkerSerializer.MSGTYPE), k
