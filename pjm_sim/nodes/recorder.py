@@ -42,6 +42,7 @@ from pjm_sim.visualization import RobotModel
 __all__ = ['META_PARAMS', 'RecorderNode', 'main']
 
 _ANNOUNCE_POLL_S = 0.05
+_MAX_WAITING = 1000  # joint states held for /tf until /robot_description comes (a driver may never send one)
 
 
 def _message_class(msgtype: str) -> type:
@@ -171,6 +172,7 @@ class RecorderNode(Node):
         elif topic == itf.JOINT_STATES and itf.TF in self._topics:
             if self._model is None or self._tf_bytes is None:
                 self._waiting.append((now, data))
+                del self._waiting[:-_MAX_WAITING]
                 return
             msg = deserialize(data, itf.topic(topic).msgtype)
             stamp = itf.time_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
