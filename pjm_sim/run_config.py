@@ -8,6 +8,7 @@ paper leaves open" (goals, circle, durations).
 
 from __future__ import annotations
 
+import difflib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -143,6 +144,9 @@ class ScenarioParams(ParamSet):
     circle_radius: float = param(0.2, ParamSpec('double', 'Circle radius', 'm', low=0.0, low_open=True))
     circle_period: float = param(20.0, ParamSpec('double', 'Time for one lap', 's', low=0.0, low_open=True))
     frame_id: str = param('odom', ParamSpec('string', 'Frame of /pjm/reference'))
+    marker_period: float = param(0.1, ParamSpec(
+        'double', 'Sim time between two /pjm/markers messages (goal, reference path, end-effector trace; '
+                  '0: none)', 's', low=0.0, high=60.0))
     sample_time: float = param(0.0, ParamSpec(
         'double', 'pjm_reference node: sample time Ts of the states, t = round(stamp / Ts) * Ts '
                   '(0: t = stamp)', 's', low=0.0, high=1.0))
@@ -169,6 +173,9 @@ class RecorderParams(ParamSet):
         'string', 'QoS of the /joint_states and /ee_pose subscriptions: reliable loses nothing from a '
                   'reliable publisher; best_effort also matches a best-effort driver',
         choices=('reliable', 'best_effort')))
+    tf_frame_id: str = param('odom', ParamSpec(
+        'string', 'pjm_recorder node: world frame of the /tf it derives where tf2_msgs is not importable '
+                  '(the simulator\'s frame_id)'))
     metadata_file: str = param('', ParamSpec(
         'string', f'pjm_recorder node: parameter file whose text is stored in the bag custom metadata '
                   f'{META_PARAMS}; several joined by the path separator are merged, later keys winning '
@@ -184,14 +191,15 @@ class RecorderParams(ParamSet):
         Raises:
             ParameterError: a topic that is not an interface topic, or one given twice.
         """
-        known = tuple(t.name for t in itf.TOPICS)
+        known = tuple(t.name for t in (*itf.TOPICS, *itf.VIEW_TOPICS))
         if not self.topics:
             return known
         names = tuple('/' + name.lstrip('/') for name in self.topics)
         for i, name in enumerate(names):
             if name not in known:
-                raise ParameterError(f'topics[{i}]', f'{quote(self.topics[i])} is not an interface topic; '
-                                                     f'record any of {", ".join(known)}')
+                close = difflib.get_close_matches(name, known, n=1)
+                hint = f'did you mean {close[0]}?' if close else 'README "Interface" lists them'
+                raise ParameterError(f'topics[{i}]', f'{quote(self.topics[i])} is not an interface topic ({hint})')
             if name in names[:i]:
                 raise ParameterError(f'topics[{i}]', f'{name} is given twice')
         return names

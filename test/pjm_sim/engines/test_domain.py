@@ -100,7 +100,9 @@ def test_two_runs_forced_onto_one_domain_never_both_pass_with_wrong_numbers(tmp_
             assert {k: report[k] for k in COMPARED} == {k: expected[k] for k in COMPARED}, f'run {name}: {err}'
         else:
             lines = [line for line in err.splitlines() if line.startswith('pjm: error:')]
-            assert len(lines) == 1 and 'foreign publisher' in lines[0], err
+            # Refused either by the foreign-publisher check or, when discovery showed the other run
+            # too late, by the message counts (_refuse_extra_messages).
+            assert len(lines) == 1 and ('foreign publisher' in lines[0] or 'published into this one' in lines[0]), err
             assert 'Traceback' not in err
 
 
