@@ -4,7 +4,9 @@
 context is never touched, no signal handlers are installed: Ctrl-C arrives as
 ``KeyboardInterrupt``), builds ``pjm_controller``, ``pjm_reference``, ``pjm_sim`` and
 ``pjm_recorder`` in it with ``parameter_overrides`` from the :class:`RunConfig`, and spins them with
-one SingleThreadedExecutor (``spin_once(timeout_sec=0.1)`` in a loop) until the recorder holds
+one rclpy.experimental EventsExecutor (``spin_once(timeout_sec=0.1)`` in a loop; 3x faster than
+the SingleThreadedExecutor here, whose wait-set rebuild dominated a step: README, Performance)
+until the recorder holds
 N + 1 /pjm/error messages (states k = 0..N, N = round(duration / Ts) plant steps; the
 controller's step count if /pjm/error is not recorded), then lets the other topics catch up.
 
@@ -35,7 +37,8 @@ from pathlib import Path
 
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.node import Node
 
@@ -49,13 +52,15 @@ from pjm_sim.nodes.sim import SimNode
 from pjm_sim.recording import BagExistsError
 from pjm_sim.run_config import META_INTERRUPTED, META_STEPS, META_WALL, RunConfig
 
-__all__ = ['graph_overrides', 'run_ros']
+__all__ = ['EXECUTORS', 'graph_overrides', 'run_ros']
 
 STATE_TIMEOUT_S = 30.0
 _MATCH_TIMEOUT_S = 20.0
 _DRAIN_TIMEOUT_S = 5.0
 _PROGRESS_PERIOD_S = 0.25
 _FOREIGN_CHECK_S = 0.2
+EXECUTORS: dict[str, Callable[..., Executor]] = {'single': SingleThreadedExecutor, 'events': EventsExecutor}
+"""The executors the graph can be spun with (``run_ros(executor=...)``; benchmarks/bench_engines.py)."""
 
 
 def graph_overrides(config: RunConfig, bag_path: Path) -> dict[str, list[rclpy.parameter.Parameter]]:
@@ -74,7 +79,7 @@ def graph_overrides(config: RunConfig, bag_path: Path) -> dict[str, list[rclpy.p
 
 def run_ros(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | None = None,
             progress: Callable[[float], None] | None = None, stop: threading.Event | None = None,
-            timeout_s: float | None = None) -> RunResult:
+            timeout_s: float | None = None, executor_kind: str = 'events') -> RunResult:
     """Run the scenario on the node graph in this process and record it to ``bag_path``.
 
     Args:
@@ -84,14 +89,18 @@ def run_ros(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | Non
         progress: Called with the fraction done (0..1), a few times a second and 1.0 at the end.
         stop: Set it to end the run early (``interrupted``).
         timeout_s: Wall-time limit of the whole run (``timed_out``).
+        executor_kind: A key of :data:`EXECUTORS` (both give the same bag, bit for bit).
 
     Raises:
         BagExistsError: ``bag_path`` exists.
-        RunError: sample times or joint names of simulator and controller disagree.
+        RunError: sample times or joint names of simulator and controller disagree, or an unknown
+            ``executor_kind``.
         ParameterError: a parameter is refused by a node.
     """
     bag_path = Path(bag_path)
     check_sample_times(config)
+    if executor_kind not in EXECUTORS:
+        raise RunError(f'executor_kind {executor_kind!r}: use one of {", ".join(EXECUTORS)}')
     if bag_path.exists():
         raise BagExistsError(f'bag path {str(bag_path)!r} exists already; bags are never overwritten')
     n = config.step_count()
@@ -100,7 +109,7 @@ def run_ros(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | Non
     context = Context()
     rclpy.init(args=[], context=context)
     nodes: list[Node] = []
-    executor: SingleThreadedExecutor | None = None
+    executor: Executor | None = None
     interrupted = timed_out = False
     wall = 0.0
     sim: SimNode | None = None
@@ -130,7 +139,7 @@ def run_ros(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | Non
         else:  # not recorded: count the controller's steps
             def steps_done() -> int:
                 return controller.controller.k if controller.controller is not None else 0
-        executor = SingleThreadedExecutor(context=context)
+        executor = EXECUTORS[executor_kind](context=context)
         for node in nodes:
             executor.add_node(node)
 

@@ -7,10 +7,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rosbags.rosbag2 import Reader
 
 from pjm_control.controller import PJMController
 from pjm_control.interface import TOPICS
-from pjm_sim.engines.ros import run_ros
+from pjm_sim.engines.common import RunError
+from pjm_sim.engines.ros import EXECUTORS, run_ros
 from pjm_sim.plant import SimConfig, Simulator
 from pjm_sim.recording import BagExistsError, read_bag
 from pjm_sim.run_config import RunConfig
@@ -122,4 +124,33 @@ def test_a_refused_node_parameter_leaves_no_bag(tmp_path: Path) -> None:
     config = RunConfig(base.sim.replace(q0=(1.0,)), base.controller, base.scenario, base.recorder)
     with pytest.raises(ValueError, match='q0'):
         run_ros(config, tmp_path / 'bag')
+    assert not (tmp_path / 'bag').exists()
+
+
+def _raw_messages(bag: Path) -> dict[str, list[bytes]]:
+    with Reader(bag) as reader:
+        out: dict[str, list[bytes]] = {}
+        for connection, _, data in reader.messages():
+            out.setdefault(connection.topic, []).append(bytes(data))
+    return out
+
+
+def test_every_executor_records_the_same_bytes(tmp_path: Path) -> None:
+    """The graph is spun with the EventsExecutor by default; the SingleThreadedExecutor must give
+    the same bag, message for message (the choice is about speed only)."""
+    config = _config(duration=0.5)
+    bags = {}
+    for kind in EXECUTORS:
+        result = run_ros(config, tmp_path / kind, executor_kind=kind, timeout_s=60.0)
+        assert result.steps == 50 and not result.timed_out, kind
+        bags[kind] = _raw_messages(tmp_path / kind)
+    events, single = bags['events'], bags['single']
+    assert set(events) == {t.name for t in TOPICS}
+    assert all(len(v) == 51 for v in events.values())
+    assert events == single
+
+
+def test_refuses_an_unknown_executor(tmp_path: Path) -> None:
+    with pytest.raises(RunError, match='executor_kind'):
+        run_ros(_config(), tmp_path / 'bag', executor_kind='multi')
     assert not (tmp_path / 'bag').exists()
