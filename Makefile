@@ -40,7 +40,7 @@ demo: venv
 	$(VENV)/bin/pjm run regulation --out $(RUN_DIR)
 
 bench: venv
-	$(PY) benchmarks/run_all.py
+	$(PY) benchmarks/run_all.py $(BENCH_ARGS)
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info

@@ -22,6 +22,7 @@ import time
 from pathlib import Path
 
 import pandas as pd
+from _rows import Row, emit
 
 from pjm_sim.sweep.driver import run_tasks
 from pjm_sim.sweep.executor import dask_client
@@ -89,8 +90,10 @@ def main() -> None:
                'runs_per_s_1': args.runs / t1, f'runs_per_s_{args.workers}': args.runs / tn, 'ratio': t1 / tn}
         if args.identity:
             out.update(_identity(args.identity, args.duration, args.workers, Path(tmp)))
-    if args.json:
-        print(json.dumps(out))
+    if args.json:  # the row of `make bench` (run_all.py)
+        emit([Row(f'sweep, runs/s with {args.workers} workers', out[f'runs_per_s_{args.workers}'], 'runs/s',
+                  '1 worker', out['runs_per_s_1'], 0.8 * args.workers, higher_is_better=True,
+                  note=f"{args.runs} regulation runs of {args.duration:g} s")], as_json=True)
         return
     print('| workers | runs/s |')
     print('|---|---|')
