@@ -7,10 +7,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rosbags.rosbag2 import Reader
 
 from pjm_control.controller import PJMController
 from pjm_control.interface import TOPICS, VIEW_TOPICS
-from pjm_sim.engines.ros import run_ros
+from pjm_sim.engines.common import RunError
+from pjm_sim.engines.ros import EXECUTORS, expected_counts, run_ros
 from pjm_sim.plant import SimConfig, Simulator
 from pjm_sim.recording import BagExistsError, read_bag
 from pjm_sim.run_config import RunConfig
@@ -126,8 +128,6 @@ def test_a_refused_node_parameter_leaves_no_bag(tmp_path: Path) -> None:
 
 
 def _raw_messages(bag: Path) -> dict[str, list[bytes]]:
-    from rosbags.rosbag2 import Reader
-
     out: dict[str, list[bytes]] = {}
     with Reader(bag) as reader:
         for connection, _, raw in reader.messages():
@@ -146,3 +146,24 @@ def test_both_engines_record_the_same_bytes_viewer_topics_included(tmp_path: Pat
     for topic in core:  # /tf derived by the recorder (no tf2_msgs here) or published by pjm_sim
         assert ros[topic] == core[topic], topic
     assert [len(core[t]) for t in ('/robot_description', '/tf_static', '/tf', '/pjm/markers')] == [1, 1, 101, 11]
+
+
+def test_every_executor_records_the_same_bytes(tmp_path: Path) -> None:
+    """The graph is spun with the EventsExecutor by default; the SingleThreadedExecutor must give
+    the same bag, message for message (the choice is about speed only)."""
+    config = _config(duration=0.5)
+    bags = {}
+    for kind in EXECUTORS:
+        result = run_ros(config, tmp_path / kind, executor_kind=kind, timeout_s=60.0)
+        assert result.steps == 50 and not result.timed_out, kind
+        bags[kind] = _raw_messages(tmp_path / kind)
+    events, single = bags['events'], bags['single']
+    assert set(events) == {t.name for t in (*TOPICS, *VIEW_TOPICS)}
+    assert {t: len(v) for t, v in events.items()} == expected_counts(config, events)
+    assert events == single
+
+
+def test_refuses_an_unknown_executor(tmp_path: Path) -> None:
+    with pytest.raises(RunError, match='executor_kind'):
+        run_ros(_config(), tmp_path / 'bag', executor_kind='multi')
+    assert not (tmp_path / 'bag').exists()
