@@ -1,7 +1,8 @@
 """`pjm`: run the paper's scenarios end to end, and report on recorded bags.
 
-    pjm run {regulation,disturbance,circle} [--params FILE] [--out DIR] [--engine ros|core]
-            [--init paper|paper_literal|zero|random|true] [--seed N] [--duration S] [--gui]
+    pjm run {regulation,disturbance,circle,identify} [--params FILE] [--out DIR] [--engine ros|core]
+            [--init paper|paper_literal|zero|random|true] [--seed N] [--duration S]
+            [--excitation none|nullspace] [--gui]
     pjm report PATH [--out DIR] [--tolerance M]
     pjm sweep SPEC [--out DIR] [--workers N | --scheduler ADDRESS]
     pjm init-study [--out DIR] [--size full|small|smoke] [--workers N | --scheduler ADDRESS]
@@ -26,6 +27,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from pjm_control.errors import ControlError, ParameterError
+from pjm_control.excitation import EXCITATIONS
 from pjm_sim.analysis import NEVER, AnalysisError, peak_joint_velocity
 from pjm_sim.engines import ENGINES, INIT_CHOICES, RunError, apply_init, init_label, metadata_for, preflight, run
 from pjm_sim.plant import SimulatorError
@@ -129,6 +131,9 @@ def _parser() -> argparse.ArgumentParser:
                           '(true = the plant Jacobian at q0); default: init_method of --params, else paper')
     run.add_argument('--seed', type=int, metavar='N', help='seed of the random J_hat(0) (init_seed)')
     run.add_argument('--duration', type=float, metavar='S', help='run length in seconds of sim time')
+    run.add_argument('--excitation', choices=EXCITATIONS,
+                     help='joint motion for identification (issue 11): none (the paper) or nullspace at the '
+                          "excitation_* parameters' values; default: excitation of --params, else the scenario's")
     run.add_argument('--gui', action='store_true', help='watch in the PyBullet GUI')
     run.add_argument('--tolerance', type=float, default=0.01, metavar='M', help=TOLERANCE_HELP)
     report = sub.add_parser('report', help='recompute the report of a run folder or a bag',
@@ -199,6 +204,9 @@ def _config(args: argparse.Namespace) -> RunConfig:
         RunConfig.from_sections({}, scenario=args.scenario)
     if args.duration is not None:
         config = RunConfig(config.sim, config.controller, config.scenario.replace(duration=float(args.duration)),
+                           config.recorder)
+    if args.excitation is not None:
+        config = RunConfig(config.sim, config.controller.replace(excitation=args.excitation), config.scenario,
                            config.recorder)
     if args.gui:
         _check_display()

@@ -10,6 +10,7 @@ so ``pjm report`` draws it for any run, whichever engine recorded it.
 from __future__ import annotations
 
 import tempfile
+import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
 from urllib.parse import unquote, urlparse
@@ -33,14 +34,24 @@ class RenderError(RuntimeError):
     """The description cannot be drawn (PyBullet refuses it)."""
 
 
-def _plain_paths(description: str) -> str:
-    """The description with ``file://`` mesh URIs as plain paths, which PyBullet's loader reads."""
-    out, start = [], 0
-    while (i := description.find('file://', start)) >= 0:
-        end = description.index('"', i)
-        out += [description[start:i], unquote(urlparse(description[i:end]).path)]
-        start = end
-    return ''.join(out) + description[start:]
+MISSING_MESH_RADIUS = 0.03
+"""Radius (m) of the sphere drawn for a mesh that is not on this machine."""
+
+
+def _drawable(description: str) -> str:
+    """The description as PyBullet's loader reads it: ``file://`` mesh URIs as plain paths, and a
+    small sphere for a mesh whose file is not here (a bag recorded on another machine)."""
+    root = ET.fromstring(description)
+    for geometry in root.iter('geometry'):
+        for mesh in geometry.findall('mesh'):
+            name = mesh.get('filename', '')
+            path = Path(unquote(urlparse(name).path)) if name.startswith('file://') else None
+            if path is not None and path.is_file():
+                mesh.set('filename', str(path))
+            elif path is not None or name.startswith('package://'):
+                geometry.remove(mesh)
+                ET.SubElement(geometry, 'sphere', radius=str(MISSING_MESH_RADIUS))
+    return ET.tostring(root, encoding='unicode')
 
 
 def _camera(points: NDArray[np.float64]) -> list[float]:
@@ -101,7 +112,7 @@ def render_run(description: str, *, frame_id: str, joint_names: Sequence[str], q
     try:
         with tempfile.TemporaryDirectory() as tmp:
             urdf = Path(tmp) / 'robot_description.urdf'
-            urdf.write_text(_plain_paths(description), encoding='utf-8')
+            urdf.write_text(_drawable(description), encoding='utf-8')
             try:
                 body = pb.loadURDF(str(urdf), useFixedBase=True, physicsClientId=client)
             except pb.error as exc:

@@ -187,10 +187,23 @@ def _resolve_meshes(root: ET.Element, base: Path) -> None:
         name = mesh.get('filename', '')
         if name.startswith('file://'):
             continue
-        relative = name.split('/', 3)[3] if name.startswith('package://') and name.count('/') >= 3 else name
-        candidate = (base / relative).resolve()
-        if candidate.is_file():
-            mesh.set('filename', candidate.as_uri())
+        found = next((c for c in _mesh_candidates(name, base) if c.is_file()), None)
+        if found is not None:
+            mesh.set('filename', found.as_uri())
+
+
+def _mesh_candidates(name: str, base: Path) -> list[Path]:
+    """Where a mesh reference may point, relative to the URDF's folder ``base``.
+
+    ``package://pkg/path`` is ``path`` inside package ``pkg`` (ROS), but PyBullet-style URDFs
+    also write ``package://path`` relative to the URDF (pybullet_data's Panda): both are tried,
+    in the URDF's folder and its parents.
+    """
+    if not name.startswith('package://'):
+        return [(base / name).resolve()]
+    rest = name[len('package://'):]
+    tails = [rest] + ([rest.split('/', 1)[1]] if '/' in rest else [])
+    return [(folder / tail).resolve() for tail in tails for folder in (base, *base.parents[:2])]
 
 
 @dataclass(frozen=True)

@@ -55,6 +55,17 @@ def test_params_file_overrides(tmp_path):
     assert config.controller.xi == 0.1 and config.scenario.goal_offset == (0.1, 0.0, 0.0)
 
 
+
+def test_excitation_flag_overrides_the_params_file_and_the_scenario(tmp_path):
+    params = tmp_path / 'p.yaml'
+    params.write_text('pjm_controller:\n  ros__parameters:\n    excitation: nullspace\n')
+    for scenario, extra, expected in (('regulation', ['--params', str(params), '--excitation', 'none'], 'none'),
+                                      ('regulation', ['--excitation', 'nullspace'], 'nullspace'),
+                                      ('identify', ['--excitation', 'none'], 'none')):
+        out = tmp_path / f'{scenario}-{expected}-{len(extra)}'
+        assert main(['run', scenario, '--engine', 'core', '--duration', '0.2', *extra, '--out', str(out)]) == 0
+        assert RunConfig.load(out / 'params.yaml').controller.excitation == expected, extra
+
 @pytest.mark.parametrize('text, words', [
     ('pjm_controller:\n  ros__parameters:\n    etta: 0.5\n', 'etta: unknown parameter'),
     ('pjm_controller:\n  ros__parameters:\n    mu: 1\n', 'mu: expected a float'),
