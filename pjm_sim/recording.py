@@ -91,16 +91,23 @@ __all__ = [
     'BagContents',
     'BagExistsError',
     'BagWriter',
+    'ClockSerializer',
+    'JointStateSerializer',
     'MarkerSerializer',
+    'MatrixSerializer',
     'MessageFactory',
-    'Recovery',
+    'PointStampedSerializer',
+    'PoseStampedSerializer',
     'RecordingError',
+    'Recovery',
     'TfSerializer',
     'TopicSeries',
+    'Vector3StampedSerializer',
+    'VectorSerializer',
+    'deserialize',
     'offered_qos',
     'read_bag',
     'read_robot_description',
-    'deserialize',
     'recover_bag',
     'recovered_path',
     'serialize',
@@ -262,73 +269,31 @@ class MessageFactory:
         return MarkerArray(markers=items)
 
 
-class TfSerializer:
-    """CDR bytes of the /tf messages of one robot, fast: one ``struct.pack`` per message.
+# --------------------------------------------------------------------------- fast CDR
 
-    The frames (parent, child) of every message are fixed by the robot, so the CDR layout is too;
-    the bytes are those of :func:`serialize` of :meth:`MessageFactory.tf_message` (checked once
-    here, at construction: a mismatch falls back to rosbags' serializer). It costs ~5 us per
-    message against ~60 us through the typestore, at every state of a run.
+_NS_PER_S = 1_000_000_000
+_STAMP = struct.Struct('<iI')  # builtin_interfaces/Time: sec, nanosec
+_XYZ = struct.Struct('<3d')
+_POSE = struct.Struct('<7d')
 
-    Args:
-        frames: ``(parent, child)`` of each transform, in message order.
-    """
 
-    MSGTYPE = 'tf2_msgs/msg/TFMessage'
-
-    def __init__(self, frames: Iterable[tuple[str, str]]) -> None:
-        self.frames = tuple(frames)
-        fmt, offset = ['<4sI'], 4  # encapsulation header; the sequence length
-
-        def align(n: int) -> None:
-            nonlocal offset
-            pad = -offset % n
-            if pad:
-                fmt.append(f'{pad}x')
-            offset += pad
-
-        self._strings: list[bytes] = []
-        for parent, child in self.frames:
-            align(4)
-            fmt.append('iI')
-            offset += 8
-            for name in (parent, child):
-                data = name.encode() + b'\0'
-                align(4)
-                fmt.append(f'I{len(data)}s')
-                offset += 4 + len(data)
-                self._strings.append(data)
-            align(8)
-            fmt.append('7d')
-            offset += 56
-        self._struct = struct.Struct(''.join(fmt))
-        probe = [Transform(p, c, (0.1 * i, -0.2, 0.3), (0.0, 0.6, 0.0, 0.8)) for i, (p, c) in enumerate(self.frames)]
-        self._exact = self._pack(123_456_789_012, probe) == serialize(MessageFactory.tf_message(123_456_789_012,
-                                                                                              probe), self.MSGTYPE)
-
-    def __call__(self, stamp_ns: int, transforms: Iterable[Transform]) -> bytes:
-        """The CDR of ``tf2_msgs/TFMessage`` of ``transforms`` (frames as given at construction)."""
-        transforms = list(transforms)
-        if not self._exact or tuple((t.parent, t.child) for t in transforms) != self.frames:
-            return serialize(MessageFactory.tf_message(stamp_ns, transforms), self.MSGTYPE)
-        return self._pack(stamp_ns, transforms)
-
-    def _pack(self, stamp_ns: int, transforms: list[Transform]) -> bytes:
-        sec, nanosec = ns_to_time(stamp_ns)
-        values: list[object] = [b'\x00\x01\x00\x00', len(transforms)]
-        strings = iter(self._strings)
-        for t in transforms:
-            p, c = next(strings), next(strings)
-            values += [sec, nanosec, len(p), p, len(c), c, *t.translation, *t.rotation]
-        return self._struct.pack(*values)
+def _f64(values: FloatArray) -> bytes:
+    """The float64 bytes of an array as CDR (little-endian) holds them, every bit kept (-0.0, nan)."""
+    return values.astype('<f8', copy=False).tobytes()
 
 
 class _Cdr:
-    """A little-endian CDR (XCDR1, as ROS 2 writes it) byte builder: align, primitives, strings."""
+    """A little-endian CDR (XCDR1, as ROS 2 writes it) byte builder: align, primitives, strings.
+
+    Alignment counts from the end of the 4-byte encapsulation header. A :meth:`slot` leaves room
+    for bytes that change from message to message; :meth:`pieces` gives the constant bytes around
+    the slots (a template of a fixed layout).
+    """
 
     def __init__(self) -> None:
         self.parts: list[bytes] = [b'\x00\x01\x00\x00']
         self.offset = 0  # bytes after the encapsulation header
+        self._slots: list[int] = []  # indices into parts of the slots
 
     def _put(self, size: int, data: bytes) -> None:
         pad = -self.offset % size
@@ -350,34 +315,321 @@ class _Cdr:
         if points:
             self._put(8, data if data is not None else np.asarray(points, dtype='<f8').tobytes())
 
-    def bytes(self) -> bytes:
+    def slot(self, align: int, size: int) -> None:
+        """Room for ``size`` bytes aligned to ``align``, filled per message (not aligned if ``size``
+        is 0: rosbags does not align an empty sequence; the slot then takes ``b''``)."""
+        if size:
+            self._put(align, b'')
+        self._slots.append(len(self.parts))
+        self.parts.append(b'')
+        self.offset += size
+
+    def floats(self, n: int) -> None:
+        """A ``float64[]`` of ``n`` values: its length, then a slot for the values."""
+        self.pack('I', n)
+        self.slot(8, 8 * n)
+
+    def join(self) -> bytes:
+        """The message's bytes."""
         return b''.join(self.parts)
 
+    def pieces(self) -> tuple[bytes, ...]:
+        """The constant bytes before, between and after the slots (one more than there are slots)."""
+        bounds = [-1, *self._slots, len(self.parts)]
+        return tuple(b''.join(self.parts[a + 1:b]) for a, b in zip(bounds, bounds[1:]))
 
-class MarkerSerializer:
-    """CDR bytes of /pjm/markers, ~10x faster than the typestore for long lines.
 
-    The bytes are those of :func:`serialize` of :meth:`MessageFactory.marker_array`: the first
-    message is encoded both ways and compared, and a mismatch falls back to rosbags' serializer for
-    the rest of the run.
+class _CheckedSerializer:
+    """Base of the hand-written CDR serializers, the one mechanism behind all of them.
+
+    A subclass compiles one packer per message layout (a key: the strings and lengths that fix
+    where every byte goes) and names the :class:`MessageFactory` method of the same message. The
+    first message of each layout is encoded both ways and compared: equal, the packer serves that
+    layout from then on; different, rosbags' serializer does (so the bytes are always those of
+    :func:`serialize` of the factory's message). The tests compare them on every message too.
     """
+
+    MSGTYPE = ''
+
+    def __init__(self) -> None:
+        self._packers: dict[object, Callable[..., bytes]] = {}
+
+    def _packer(self, key: object, *args: Any) -> Callable[..., bytes]:
+        """The packer of ``key``'s layout, checked on ``args`` (the message about to be packed) when new."""
+        pack = self._packers.get(key)
+        if pack is None:
+            fast = self._compile(key)
+            if fast(*args) == serialize(self._message(*args), self.MSGTYPE):
+                pack = fast
+            else:
+                pack = self._fallback
+            self._packers[key] = pack
+        return pack
+
+    def _fallback(self, *args: Any) -> bytes:
+        return serialize(self._message(*args), self.MSGTYPE)
+
+    def _compile(self, key: Any) -> Callable[..., bytes]:
+        raise NotImplementedError
+
+    def _message(self, *args: Any) -> object:
+        raise NotImplementedError
+
+    @property
+    def exact(self) -> dict[object, bool]:
+        """Layout key -> whether its packer is the fast one (False: it fell back to rosbags)."""
+        return {key: pack != self._fallback for key, pack in self._packers.items()}
+
+
+def _stamped(frame_id: str) -> _Cdr:
+    """A message that starts with a ``std_msgs/Header``: a slot for the stamp, then ``frame_id``."""
+    out = _Cdr()
+    out.slot(4, 8)
+    out.string(frame_id)
+    return out
+
+
+class ClockSerializer(_CheckedSerializer):
+    """``rosgraph_msgs/Clock`` (:meth:`MessageFactory.clock`) as CDR bytes."""
+
+    MSGTYPE = 'rosgraph_msgs/msg/Clock'
+
+    def __call__(self, stamp_ns: int) -> bytes:
+        """The CDR of the clock at ``stamp_ns``."""
+        return self._packer(None, stamp_ns)(stamp_ns)
+
+    def _compile(self, key: None) -> Callable[[int], bytes]:
+        out = _Cdr()
+        out.slot(4, 8)
+        head, tail = out.pieces()
+
+        def pack(stamp_ns: int) -> bytes:
+            return head + _STAMP.pack(*divmod(int(stamp_ns), _NS_PER_S)) + tail
+        return pack
+
+    def _message(self, stamp_ns: int) -> object:
+        return MessageFactory.clock(stamp_ns)
+
+
+class JointStateSerializer(_CheckedSerializer):
+    """``sensor_msgs/JointState`` (:meth:`MessageFactory.joint_state`) as CDR bytes."""
+
+    MSGTYPE = 'sensor_msgs/msg/JointState'
+
+    def __call__(self, stamp_ns: int, names: Iterable[str], position: object, velocity: object) -> bytes:
+        """The CDR of a joint state with positions and velocities, no efforts."""
+        args = (stamp_ns, tuple(names), _floats(position), _floats(velocity))
+        return self._packer((args[1], args[2].shape[0], args[3].shape[0]), *args)(*args)
+
+    def _compile(self, key: tuple[tuple[str, ...], int, int]) -> Callable[..., bytes]:
+        names, n_pos, n_vel = key
+        out = _stamped('')
+        out.pack('I', len(names))
+        for name in names:
+            out.string(name)
+        out.floats(n_pos)
+        out.floats(n_vel)
+        out.pack('I', 0)  # effort
+        head, c1, c2, tail = out.pieces()
+        join = b''.join
+
+        def pack(stamp_ns: int, names: object, pos: FloatArray, vel: FloatArray) -> bytes:
+            return join((head, _STAMP.pack(*divmod(int(stamp_ns), _NS_PER_S)), c1, _f64(pos), c2, _f64(vel), tail))
+        return pack
+
+    def _message(self, stamp_ns: int, names: tuple[str, ...], pos: FloatArray, vel: FloatArray) -> object:
+        return MessageFactory.joint_state(stamp_ns, names, pos, vel)
+
+
+class PoseStampedSerializer(_CheckedSerializer):
+    """``geometry_msgs/PoseStamped`` (:meth:`MessageFactory.pose_stamped`) as CDR bytes."""
+
+    MSGTYPE = 'geometry_msgs/msg/PoseStamped'
+
+    def __call__(self, stamp_ns: int, frame_id: str, position: object, orientation_xyzw: object) -> bytes:
+        """The CDR of the pose ``(x, y, z)``, ``(x, y, z, w)`` (exactly three and four values)."""
+        return self._packer(frame_id, stamp_ns, frame_id, position, orientation_xyzw)(
+            stamp_ns, frame_id, position, orientation_xyzw)
+
+    def _compile(self, key: str) -> Callable[..., bytes]:
+        out = _stamped(key)
+        out.slot(8, _POSE.size)
+        head, c1, tail = out.pieces()
+
+        def pack(stamp_ns: int, frame_id: str, position: Any, orientation: Any) -> bytes:
+            return b''.join((head, _STAMP.pack(*divmod(int(stamp_ns), _NS_PER_S)), c1,
+                             _POSE.pack(*position, *orientation), tail))
+        return pack
+
+    def _message(self, stamp_ns: int, frame_id: str, position: object, orientation: object) -> object:
+        return MessageFactory.pose_stamped(stamp_ns, frame_id, position, orientation)
+
+
+class _XyzStampedSerializer(_CheckedSerializer):
+    """A header and three float64 (``PointStamped``, ``Vector3Stamped``): one layout per frame."""
+
+    def __call__(self, stamp_ns: int, frame_id: str, xyz: object) -> bytes:
+        """The CDR of the message of ``(x, y, z)`` (exactly three values) in ``frame_id`` at ``stamp_ns``."""
+        return self._packer(frame_id, stamp_ns, frame_id, xyz)(stamp_ns, frame_id, xyz)
+
+    def _compile(self, key: str) -> Callable[..., bytes]:
+        out = _stamped(key)
+        out.slot(8, _XYZ.size)
+        head, c1, tail = out.pieces()
+
+        def pack(stamp_ns: int, frame_id: str, xyz: Any) -> bytes:
+            return b''.join((head, _STAMP.pack(*divmod(int(stamp_ns), _NS_PER_S)), c1, _XYZ.pack(*xyz), tail))
+        return pack
+
+
+class PointStampedSerializer(_XyzStampedSerializer):
+    """``geometry_msgs/PointStamped`` (:meth:`MessageFactory.point_stamped`) as CDR bytes."""
+
+    MSGTYPE = 'geometry_msgs/msg/PointStamped'
+
+    def _message(self, stamp_ns: int, frame_id: str, xyz: object) -> object:
+        return MessageFactory.point_stamped(stamp_ns, frame_id, xyz)
+
+
+class Vector3StampedSerializer(_XyzStampedSerializer):
+    """``geometry_msgs/Vector3Stamped`` (:meth:`MessageFactory.vector3_stamped`) as CDR bytes."""
+
+    MSGTYPE = 'geometry_msgs/msg/Vector3Stamped'
+
+    def _message(self, stamp_ns: int, frame_id: str, xyz: object) -> object:
+        return MessageFactory.vector3_stamped(stamp_ns, frame_id, xyz)
+
+
+def _multiarray_head(dims: tuple[ArrayDim, ...], n: int) -> bytes:
+    """The constant bytes of a ``std_msgs/Float64MultiArray`` of ``n`` values: all but the values."""
+    out = _Cdr()
+    out.pack('I', len(dims))
+    for d in dims:
+        out.string(d.label)
+        out.pack('II', d.size, d.stride)
+    out.pack('I', 0)  # data_offset
+    out.floats(n)
+    head, _ = out.pieces()  # the values end the message
+    return head
+
+
+class VectorSerializer(_CheckedSerializer):
+    """``std_msgs/Float64MultiArray`` of a vector (:meth:`MessageFactory.vector_msg`) as CDR bytes."""
+
+    MSGTYPE = 'std_msgs/msg/Float64MultiArray'
+
+    def __call__(self, values: object) -> bytes:
+        """The CDR of the vector of ``values`` (flattened)."""
+        data = _floats(values)
+        return self._packer(data.shape[0], data)(data)
+
+    def _compile(self, key: int) -> Callable[[FloatArray], bytes]:
+        head = _multiarray_head(vector_layout(key), key)
+        return lambda data: head + _f64(data)
+
+    def _message(self, data: FloatArray) -> object:
+        return MessageFactory.vector_msg(data)
+
+
+class MatrixSerializer(_CheckedSerializer):
+    """``std_msgs/Float64MultiArray`` of a matrix, row-major (:meth:`MessageFactory.matrix_msg`), as CDR bytes."""
+
+    MSGTYPE = 'std_msgs/msg/Float64MultiArray'
+
+    def __call__(self, matrix: object) -> bytes:
+        """The CDR of the 2-D ``matrix``.
+
+        Raises:
+            RecordingError: ``matrix`` is not 2-D.
+        """
+        m = np.asarray(matrix, dtype=np.float64)
+        return self._packer(m.shape, m)(m)
+
+    def _compile(self, key: tuple[int, ...]) -> Callable[[FloatArray], bytes]:
+        if len(key) != 2:
+            raise RecordingError(f'matrix_msg: give a 2-D array, got shape {key}')
+        head = _multiarray_head(matrix_layout(*key), key[0] * key[1])
+        return lambda m: head + _f64(m)  # tobytes() is row-major
+
+    def _message(self, m: FloatArray) -> object:
+        return MessageFactory.matrix_msg(m)
+
+
+class TfSerializer(_CheckedSerializer):
+    """CDR bytes of /tf messages (:meth:`MessageFactory.tf_message`), fast: one ``struct.pack`` per message.
+
+    The frames (parent, child) of every message are fixed by the robot, so the CDR layout is too
+    (one layout per sequence of frames). It costs ~5 us per message against ~60 us through the
+    typestore, at every state of a run.
+    """
+
+    MSGTYPE = 'tf2_msgs/msg/TFMessage'
+
+    def __call__(self, stamp_ns: int, transforms: Iterable[Transform]) -> bytes:
+        """The CDR of ``tf2_msgs/TFMessage`` of ``transforms``, all stamped ``stamp_ns``."""
+        transforms = list(transforms)
+        return self._packer(tuple((t.parent, t.child) for t in transforms), stamp_ns, transforms)(
+            stamp_ns, transforms)
+
+    def _compile(self, key: tuple[tuple[str, str], ...]) -> Callable[..., bytes]:
+        fmt, offset = ['<4sI'], 4  # encapsulation header; the sequence length
+
+        def align(n: int) -> None:
+            nonlocal offset
+            pad = -offset % n
+            if pad:
+                fmt.append(f'{pad}x')
+            offset += pad
+
+        strings: list[bytes] = []
+        for parent, child in key:
+            align(4)
+            fmt.append('iI')
+            offset += 8
+            for name in (parent, child):
+                data = name.encode() + b'\0'
+                align(4)
+                fmt.append(f'I{len(data)}s')
+                offset += 4 + len(data)
+                strings.append(data)
+            align(8)
+            fmt.append('7d')
+            offset += 56
+        packer = struct.Struct(''.join(fmt))
+        pairs = [(len(p), p, len(c), c) for p, c in zip(strings[::2], strings[1::2])]
+
+        def pack(stamp_ns: int, transforms: list[Transform]) -> bytes:
+            sec, nanosec = divmod(int(stamp_ns), _NS_PER_S)
+            values: list[object] = [b'\x00\x01\x00\x00', len(transforms)]
+            for t, pair in zip(transforms, pairs):
+                values += [sec, nanosec, *pair, *t.translation, *t.rotation]
+            return packer.pack(*values)
+        return pack
+
+    def _message(self, stamp_ns: int, transforms: list[Transform]) -> object:
+        return MessageFactory.tf_message(stamp_ns, transforms)
+
+
+class MarkerSerializer(_CheckedSerializer):
+    """CDR bytes of /pjm/markers (:meth:`MessageFactory.marker_array`), ~10x faster than the typestore
+    for long lines. Its packer builds any layout, so only the first message of a run is checked."""
 
     MSGTYPE = 'visualization_msgs/msg/MarkerArray'
 
     def __init__(self) -> None:
-        self._exact: bool | None = None
+        super().__init__()
         self._line: tuple[object, bytes] = ((), b'')  # the last line seen twice (the planned path) and its bytes
 
     def __call__(self, stamp_ns: int, frame_id: str, markers: Iterable[Marker]) -> bytes:
         """The CDR of ``visualization_msgs/MarkerArray`` of ``markers``."""
         markers = list(markers)
-        if self._exact is False:
-            return serialize(MessageFactory.marker_array(stamp_ns, frame_id, markers), self.MSGTYPE)
-        fast = self._pack(stamp_ns, frame_id, markers)
-        if self._exact is None:
-            self._exact = fast == serialize(MessageFactory.marker_array(stamp_ns, frame_id, markers), self.MSGTYPE)
-            return self(stamp_ns, frame_id, markers)
-        return fast
+        return self._packer(None, stamp_ns, frame_id, markers)(stamp_ns, frame_id, markers)
+
+    def _compile(self, key: None) -> Callable[..., bytes]:
+        return self._pack
+
+    def _message(self, stamp_ns: int, frame_id: str, markers: list[Marker]) -> object:
+        return MessageFactory.marker_array(stamp_ns, frame_id, markers)
 
     def _line_bytes(self, points: tuple[tuple[float, float, float], ...]) -> bytes | None:
         if self._line[0] is points:
@@ -417,7 +669,7 @@ class MarkerSerializer:
             out.string('')  # mesh_file: filename, data
             out.pack('I', 0)
             out.pack('?', False)
-        return out.bytes()
+        return out.join()
 
 
 # --------------------------------------------------------------------------- writing

@@ -25,7 +25,19 @@ from pjm_control import interface as itf
 from pjm_control.controller import ControlOutput, PJMController
 from pjm_sim.engines.common import RunResult, check_joint_names, check_sample_times
 from pjm_sim.plant import DEFAULT_URDF, SimState, Simulator, sim_config
-from pjm_sim.recording import BagWriter, MarkerSerializer, MessageFactory, TfSerializer
+from pjm_sim.recording import (
+    BagWriter,
+    ClockSerializer,
+    JointStateSerializer,
+    MarkerSerializer,
+    MatrixSerializer,
+    MessageFactory,
+    PointStampedSerializer,
+    PoseStampedSerializer,
+    TfSerializer,
+    Vector3StampedSerializer,
+    VectorSerializer,
+)
 from pjm_sim.run_config import META_INTERRUPTED, META_STEPS, META_WALL, RunConfig
 from pjm_sim.scenarios import Reference, make_reference
 from pjm_sim.visualization import MarkerTrail, RobotModel, marker_every
@@ -92,21 +104,51 @@ def _commanded_positions(sim: Simulator) -> Callable[[FloatArray], FloatArray]:
     return lambda q: q[index]
 
 
+_StepMessage = Callable[[int, Sequence[str], SimState, object, object, ControlOutput], bytes]
+
+
+def _step_messages(frame: str, ref_frame: str) -> list[tuple[str, _StepMessage]]:
+    """(topic, CDR bytes of one state) of every interface topic, in publishing order; a topic that is
+    not recorded is never computed (the true Jacobian only when /pjm/true_jacobian is)."""
+    clock, joint_state, pose = ClockSerializer(), JointStateSerializer(), PoseStampedSerializer()
+    point, v3 = PointStampedSerializer(), Vector3StampedSerializer()
+    vector, matrix = VectorSerializer(), MatrixSerializer()
+    return [
+        (itf.CLOCK, lambda stamp, names, state, chi_d, nu_d, out: clock(stamp)),
+        (itf.JOINT_STATES, lambda stamp, names, state, chi_d, nu_d, out: joint_state(stamp, names, state.q, state.dq)),
+        (itf.EE_POSE, lambda stamp, names, state, chi_d, nu_d, out: pose(stamp, frame, state.ee_position,
+                                                                          state.ee_orientation)),
+        (itf.TRUE_JACOBIAN, lambda stamp, names, state, chi_d, nu_d, out: matrix(state.jacobian)),
+        (itf.REFERENCE, lambda stamp, names, state, chi_d, nu_d, out: point(stamp, ref_frame, chi_d)),
+        (itf.REFERENCE_VELOCITY, lambda stamp, names, state, chi_d, nu_d, out: v3(stamp, ref_frame, nu_d)),
+        (itf.COMMANDS, lambda stamp, names, state, chi_d, nu_d, out: vector(out.omega)),
+        (itf.JACOBIAN, lambda stamp, names, state, chi_d, nu_d, out: matrix(out.J_hat)),
+        (itf.ERROR, lambda stamp, names, state, chi_d, nu_d, out: v3(stamp, frame, out.error)),
+        (itf.GAINS, lambda stamp, names, state, chi_d, nu_d, out: v3(stamp, frame, out.gains)),
+        (itf.FREN_INPUT, lambda stamp, names, state, chi_d, nu_d, out: v3(stamp, frame, out.fren_input)),
+        (itf.EXCITATION, lambda stamp, names, state, chi_d, nu_d, out: vector(out.excitation)),
+    ]
+
+
 class _Recording:
-    """Writes one step's interface messages, as the nodes publish them, on the recorder's topics."""
+    """Writes one step's interface messages, as the nodes publish them, on the recorder's topics.
+
+    The bytes are those of :class:`MessageFactory`'s messages through rosbags, packed straight from
+    the numbers by :mod:`pjm_sim.recording`'s checked serializers (no message objects per step).
+    """
 
     def __init__(self, config: RunConfig, model: RobotModel) -> None:
         self.factory = MessageFactory()
         self.frame = config.sim.frame_id
         self.ref_frame = config.scenario.frame_id
         self.topics = config.recorder.topic_names()
-        self.every = set(self.topics) >= {t.name for t in itf.TOPICS}
         self.model = model
         self.ts = config.sim.sample_time
         self.view = [t for t in (itf.ROBOT_DESCRIPTION, itf.TF_STATIC, itf.TF, itf.MARKERS) if t in self.topics]
         self.marker_every = marker_every(config.scenario.marker_period, config.sim.sample_time)
         self.trail: MarkerTrail | None = None
-        self.tf_bytes = TfSerializer((t.parent, t.child) for t in model.transforms({}))
+        self.messages = [m for m in _step_messages(self.frame, self.ref_frame) if m[0] in self.topics]
+        self.tf_bytes = TfSerializer()
         self.marker_bytes = MarkerSerializer()
 
     def start(self, reference: Reference, n_steps: int) -> None:
@@ -118,24 +160,8 @@ class _Recording:
 
     def __call__(self, bag: BagWriter, stamp: int, names: Sequence[str], state: SimState,
                  chi_d: object, nu_d: object, out: ControlOutput) -> None:
-        f, frame, ref_frame = self.factory, self.frame, self.ref_frame
-        messages = {
-            itf.CLOCK: f.clock(stamp),
-            itf.JOINT_STATES: f.joint_state(stamp, names, state.q, state.dq),
-            itf.EE_POSE: f.pose_stamped(stamp, frame, state.ee_position, state.ee_orientation),
-            itf.TRUE_JACOBIAN: f.matrix_msg(state.jacobian),
-            itf.REFERENCE: f.point_stamped(stamp, ref_frame, chi_d),
-            itf.REFERENCE_VELOCITY: f.vector3_stamped(stamp, ref_frame, nu_d),
-            itf.COMMANDS: f.vector_msg(out.omega),
-            itf.JACOBIAN: f.matrix_msg(out.J_hat),
-            itf.ERROR: f.vector3_stamped(stamp, frame, out.error),
-            itf.GAINS: f.vector3_stamped(stamp, frame, out.gains),
-            itf.FREN_INPUT: f.vector3_stamped(stamp, frame, out.fren_input),
-            itf.EXCITATION: f.vector_msg(out.excitation),
-        }
-        for topic, msg in messages.items():
-            if self.every or topic in self.topics:
-                bag.write(topic, stamp, msg)
+        for topic, pack in self.messages:
+            bag.write_raw(topic, stamp, pack(stamp, names, state, chi_d, nu_d, out))
         if self.view:
             self._view(bag, stamp, names, state)
 

@@ -161,11 +161,10 @@ class RecorderNode(Node):
         if topic == itf.ROBOT_DESCRIPTION and self._model is None:
             text = deserialize(data, itf.topic(topic).msgtype).data
             self._model = RobotModel.from_description(text, frame_id=self._params.tf_frame_id)
-            self._tf_bytes = TfSerializer((t.parent, t.child) for t in self._model.transforms({}))
+            self._tf_bytes = TfSerializer()
             if itf.TF_STATIC in self._topics:
                 transforms = self._model.static_transforms()
-                self._writer.write_raw(itf.TF_STATIC, now, TfSerializer((t.parent, t.child) for t in transforms)(
-                    0, transforms))
+                self._writer.write_raw(itf.TF_STATIC, now, TfSerializer()(0, transforms))
             waiting, self._waiting = self._waiting, []
             for stamp, raw in waiting:
                 self._derive(itf.JOINT_STATES, stamp, raw)

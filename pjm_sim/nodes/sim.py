@@ -342,8 +342,8 @@ class SimNode(Node):
             return
         static = self.create_publisher(tf_class, itf.topic(itf.TF_STATIC).relative, latched)
         transforms = self._model.static_transforms()
-        static.publish(TfSerializer((t.parent, t.child) for t in transforms)(0, transforms))
-        self._tf_bytes = TfSerializer((t.parent, t.child) for t in self._model.transforms({}))
+        static.publish(TfSerializer()(0, transforms))
+        self._tf_bytes = TfSerializer()
         self._tf_pub = self.create_publisher(tf_class, itf.topic(itf.TF).relative, qos_profile(itf.QOS_PUBLISH))
 
     def _publish_state(self) -> None:

@@ -142,7 +142,7 @@ def test_iiwa_meshes_become_file_uris_that_exist() -> None:
 def test_fast_tf_bytes_are_the_typestore_bytes() -> None:
     rng = np.random.default_rng(1)
     frames = [('odom', 'base_link'), ('base_link', 'arm_link_0'), ('a', 'bcdefg')]
-    fast = TfSerializer(frames)
+    fast = TfSerializer()
     for _ in range(20):
         transforms = [Transform(p, c, tuple(rng.normal(size=3)), tuple(rng.normal(size=4))) for p, c in frames]
         stamp = int(rng.integers(0, 10**12))
