@@ -33,10 +33,18 @@ from pjm_control.interface import QOS_PUBLISH, TOPICS, matrix_layout, vector_lay
 from pjm_sim.recording import (
     BagExistsError,
     BagWriter,
+    ClockSerializer,
+    JointStateSerializer,
+    MatrixSerializer,
     MessageFactory,
+    PointStampedSerializer,
+    PoseStampedSerializer,
     RecordingError,
+    Vector3StampedSerializer,
+    VectorSerializer,
     offered_qos,
     read_bag,
+    serialize,
 )
 
 NAMES = [t.name for t in TOPICS]
@@ -428,3 +436,84 @@ def test_type_hashes_match_rclpy() -> None:
             node.destroy_node()
     finally:
         rclpy.shutdown(context=context)
+
+
+# --------------------------------------------------------------------------- fast serializers
+
+_EDGE = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.sampled_from([0.0, -0.0, 5e-324, -1.7e308]))
+_NAME = st.text(alphabet=st.characters(codec='utf-8', exclude_characters='\0'), max_size=40)
+_STAMP = st.integers(min_value=0, max_value=2**31 * 10**9 - 1)
+
+
+def _floats_of(data: st.DataObject, n: int) -> np.ndarray:
+    values = np.array(data.draw(st.lists(_EDGE, min_size=n, max_size=n)), dtype=np.float64)
+    if n and data.draw(st.booleans()):  # a nan with a payload and the sign bit: every bit must survive
+        values.view(np.uint64)[0] = np.uint64(0xFFF8_0000_DEAD_BEEF)
+    return values
+
+
+def _fast_equals_rosbags(fast: Any, fast_args: tuple[Any, ...], message: Any) -> None:
+    assert fast(*fast_args) == serialize(message, fast.MSGTYPE)
+    assert all(fast.exact.values()), 'a packer fell back to rosbags'
+
+
+@_SETTINGS
+@given(names=st.lists(_NAME, max_size=7), stamp=_STAMP, data=st.data())
+def test_fast_joint_state_is_rosbags_bytes(names: list[str], stamp: int, data: st.DataObject) -> None:
+    """Any names (empty, long, non-ASCII), empty or full arrays, -0.0, inf, nan payloads."""
+    fast = JointStateSerializer()
+    for _ in range(2):  # the first message checks the layout, the second uses it
+        pos, vel = (_floats_of(data, data.draw(st.sampled_from([0, len(names), 3]))) for _ in range(2))
+        _fast_equals_rosbags(fast, (stamp, names, pos, vel), F.joint_state(stamp, names, pos, vel))
+
+
+@_SETTINGS
+@given(frame=_NAME, stamp=_STAMP, data=st.data())
+def test_fast_stamped_geometry_is_rosbags_bytes(frame: str, stamp: int, data: st.DataObject) -> None:
+    point, vector = PointStampedSerializer(), Vector3StampedSerializer()
+    pose, clock = PoseStampedSerializer(), ClockSerializer()
+    for _ in range(2):
+        xyz, quat = _floats_of(data, 3), _floats_of(data, 4)
+        as_given = data.draw(st.sampled_from([np.asarray, tuple, list]))
+        _fast_equals_rosbags(point, (stamp, frame, as_given(xyz)), F.point_stamped(stamp, frame, xyz))
+        _fast_equals_rosbags(vector, (stamp, frame, as_given(xyz)), F.vector3_stamped(stamp, frame, xyz))
+        _fast_equals_rosbags(pose, (stamp, frame, as_given(xyz), as_given(quat)),
+                             F.pose_stamped(stamp, frame, xyz, quat))
+        _fast_equals_rosbags(clock, (stamp,), F.clock(stamp))
+
+
+@_SETTINGS
+@given(rows=st.integers(0, 4), cols=st.integers(0, 9), data=st.data())
+def test_fast_multiarrays_are_rosbags_bytes(rows: int, cols: int, data: st.DataObject) -> None:
+    """Vectors (any length, from arrays, tuples or 2-D arrays: flattened) and matrices (also
+    transposed, i.e. not C-contiguous, and from nested lists)."""
+    vector, matrix = VectorSerializer(), MatrixSerializer()
+    for _ in range(2):
+        m = _floats_of(data, rows * cols).reshape(rows, cols)
+        _fast_equals_rosbags(vector, (m,), F.vector_msg(m))
+        _fast_equals_rosbags(vector, (tuple(m[0]) if rows else (),), F.vector_msg(tuple(m[0]) if rows else ()))
+        _fast_equals_rosbags(matrix, (m,), F.matrix_msg(m))
+        _fast_equals_rosbags(matrix, (m.T,), F.matrix_msg(m.T))
+        if rows:
+            _fast_equals_rosbags(matrix, (m.tolist(),), F.matrix_msg(m))
+
+
+def test_fast_matrix_refuses_what_the_factory_refuses() -> None:
+    with pytest.raises(RecordingError, match=r'give a 2-D array, got shape \(3,\)'):
+        MatrixSerializer()(np.zeros(3))
+
+
+def test_a_packer_that_disagrees_with_rosbags_falls_back_for_its_layout() -> None:
+    """The one mechanism: a layout whose first message differs is served by rosbags from then on."""
+
+    class Broken(VectorSerializer):
+        def _compile(self, key: int) -> Any:
+            good = super()._compile(key)
+            return (lambda data: good(data) + b'\0') if key == 2 else good  # one byte too many
+
+    fast = Broken()
+    for k in range(3):
+        for n in (1, 2):
+            values = np.arange(n, dtype=float) + k
+            assert fast(values) == serialize(F.vector_msg(values), fast.MSGTYPE)
+    assert fast.exact == {1: True, 2: False}
