@@ -760,28 +760,35 @@ class BagWriter:
 
     def write_raw(self, topic_name: str, timestamp_ns: int, data: bytes | memoryview) -> None:
         """Write CDR bytes (encapsulation header included) as they are, e.g. from a raw subscription."""
-        connection = self._connection(topic_name)
-        self._store_message(connection, topic_name, int(timestamp_ns), data)
+        self.write_step(timestamp_ns, ((topic_name, data),))
 
     def write(self, topic_name: str, timestamp_ns: int, msg: object) -> None:
         """Serialize a typestore message (:class:`MessageFactory`) as little-endian CDR and write it."""
-        connection = self._connection(topic_name)
-        data = self._store.serialize_cdr(msg, connection.msgtype, little_endian=True)
-        self._store_message(connection, topic_name, int(timestamp_ns), data)
+        data = self._store.serialize_cdr(msg, self._connection(topic_name).msgtype, little_endian=True)
+        self.write_step(timestamp_ns, ((topic_name, data),))
 
-    def _store_message(self, connection: BagConnection, topic_name: str, timestamp: int,
-                       data: bytes | memoryview) -> None:
-        """Write one message; first flush the pending ones when a new bag time begins after the first
-        one, or :data:`FLUSH_PERIOD_NS` after the oldest pending one (so whole steps stay together)."""
+    def write_step(self, timestamp_ns: int, messages: Iterable[tuple[str, bytes | memoryview]]) -> None:
+        """Write ``(topic, CDR bytes)`` pairs at one bag time, in order: the bag is the one
+        :meth:`write_raw` of each would give, for less per message (one state of the core engine).
+
+        First flushes the pending messages when a new bag time begins after the first one, or
+        :data:`FLUSH_PERIOD_NS` after the oldest pending one (so whole steps stay together).
+        """
+        items = [(self._connection(name), name, data) for name, data in messages]
+        if not items:
+            return
+        timestamp = int(timestamp_ns)
         start = self._chunk_start
         if start is not None and timestamp != start and (not self._flushed or
                                                           timestamp - start >= FLUSH_PERIOD_NS):
             self.flush()
         if self._chunk_start is None:
             self._chunk_start = timestamp
-        self._writer.write(connection, timestamp, data)
-        self._counts[topic_name] += 1
-        self._pending += 1
+        write, counts = self._writer.write, self._counts
+        for connection, name, data in items:
+            write(connection, timestamp, data)
+            counts[name] += 1
+        self._pending += len(items)
 
     def flush(self) -> None:
         """Put every message written so far on disk, fsynced: MCAP closes its pending chunk, sqlite3

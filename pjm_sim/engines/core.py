@@ -37,6 +37,7 @@ from pjm_sim.recording import (
     TfSerializer,
     Vector3StampedSerializer,
     VectorSerializer,
+    serialize,
 )
 from pjm_sim.run_config import META_INTERRUPTED, META_STEPS, META_WALL, RunConfig
 from pjm_sim.scenarios import Reference, make_reference
@@ -45,6 +46,7 @@ from pjm_sim.visualization import MarkerTrail, RobotModel, marker_every
 __all__ = ['run_core']
 
 FloatArray = NDArray[np.float64]
+_STRING = itf.topic(itf.ROBOT_DESCRIPTION).msgtype
 
 
 def run_core(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | None = None,
@@ -160,21 +162,21 @@ class _Recording:
 
     def __call__(self, bag: BagWriter, stamp: int, names: Sequence[str], state: SimState,
                  chi_d: object, nu_d: object, out: ControlOutput) -> None:
-        for topic, pack in self.messages:
-            bag.write_raw(topic, stamp, pack(stamp, names, state, chi_d, nu_d, out))
+        messages = [(topic, pack(stamp, names, state, chi_d, nu_d, out)) for topic, pack in self.messages]
         if self.view:
-            self._view(bag, stamp, names, state)
+            self._view(messages, stamp, names, state)
+        bag.write_step(stamp, messages)
 
-    def _view(self, bag: BagWriter, stamp: int, names: Sequence[str], state: SimState) -> None:
-        """The viewer topics of one state (:mod:`pjm_sim.visualization`)."""
+    def _view(self, messages: list[tuple[str, bytes]], stamp: int, names: Sequence[str], state: SimState) -> None:
+        """Add the viewer topics of one state (:mod:`pjm_sim.visualization`) to ``messages``."""
         f, model = self.factory, self.model
         if stamp == 0 and itf.ROBOT_DESCRIPTION in self.view:
-            bag.write(itf.ROBOT_DESCRIPTION, stamp, f.string(model.description))
+            messages.append((itf.ROBOT_DESCRIPTION, serialize(f.string(model.description), _STRING)))
         if stamp == 0 and itf.TF_STATIC in self.view:
-            bag.write(itf.TF_STATIC, stamp, f.tf_message(stamp, model.static_transforms()))
+            messages.append((itf.TF_STATIC, self.tf_bytes(stamp, model.static_transforms())))
         if itf.TF in self.view:
-            bag.write_raw(itf.TF, stamp, self.tf_bytes(stamp, model.transforms(dict(zip(names, state.q.tolist())))))
+            messages.append((itf.TF, self.tf_bytes(stamp, model.transforms(dict(zip(names, state.q.tolist()))))))
         k = round(stamp / (self.ts * 1e9))
         if self.trail is not None and self.trail.due(k):
-            bag.write_raw(itf.MARKERS, stamp, self.marker_bytes(stamp, self.ref_frame,
-                                                                self.trail.update(k, state.ee_position)))
+            messages.append((itf.MARKERS, self.marker_bytes(stamp, self.ref_frame,
+                                                            self.trail.update(k, state.ee_position))))
