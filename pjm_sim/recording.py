@@ -16,6 +16,7 @@ A bag left unclosed by a kill, crash or power loss is rewritten by :func:`recove
 from __future__ import annotations
 
 import functools
+import importlib.metadata
 import os
 import shutil
 import sqlite3
@@ -36,7 +37,7 @@ from mcap.stream_reader import StreamReader
 from numpy.typing import NDArray
 from rosbags.interfaces import Connection as BagConnection
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer, WriterError
+from rosbags.rosbag2 import CompressionMode, Reader, ReaderError, StoragePlugin, Writer, WriterError
 from rosbags.rosbag2.storage_mcap import McapWriter
 from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 from rosbags.serde import SerdeError
@@ -720,6 +721,7 @@ class BagWriter:
                                                                  offered_qos_profiles=[offered_qos(t.qos)])
                              for t in specs}
         self._counts = dict.fromkeys(self._connections, 0)
+        self._mcap = _McapAppender.of(self._writer)
         self._save_open_metadata()
 
     def _exists(self) -> str:
@@ -784,9 +786,13 @@ class BagWriter:
             self.flush()
         if self._chunk_start is None:
             self._chunk_start = timestamp
-        write, counts = self._writer.write, self._counts
-        for connection, name, data in items:
-            write(connection, timestamp, data)
+        if self._mcap is not None:
+            self._mcap.write(timestamp, [(c.id, d) for c, _, d in items])
+        else:
+            for connection, _, data in items:
+                self._writer.write(connection, timestamp, data)
+        counts = self._counts
+        for _, name, _ in items:
             counts[name] += 1
         self._pending += len(items)
 
@@ -833,6 +839,62 @@ class BagWriter:
                  tb: TracebackType | None) -> None:
         """Close the bag, also when an exception (or Ctrl-C) is propagating."""
         self.close()
+
+
+_MCAP_MESSAGE = struct.Struct('<BQHIQQ')  # opcode, record length; channel id, sequence, log time, publish time
+_MCAP_CHUNK_LIMIT = 2**20  # McapWriter closes a chunk past this many bytes
+_MCAP_ROSBAGS = '0.11'
+"""The rosbags release (major.minor) whose ``Writer.write`` :class:`_McapAppender` reproduces."""
+
+
+@functools.cache
+def _rosbags_release() -> str:
+    return '.'.join(importlib.metadata.version('rosbags').split('.')[:2])
+
+
+class _McapAppender:
+    """rosbags' ``McapWriter.write`` for several messages at one time, one ``struct.pack`` each.
+
+    The same records, chunk index entries, statistics and chunk cuts as rosbags writes (the
+    tests compare whole files); used only for the rosbags MCAP writer without compression, whose
+    state it updates: the pending chunk, its message index, the channel statistics and the
+    writer's counts (what ``metadata.yaml`` reports). ~4x cheaper per message.
+    """
+
+    def __init__(self, writer: Writer, storage: McapWriter) -> None:
+        self._writer = writer
+        self._storage = storage
+
+    @classmethod
+    def of(cls, writer: Writer) -> _McapAppender | None:
+        """An appender for ``writer``'s storage; None (rosbags' own write) unless it is the uncompressed
+        MCAP writer of the rosbags release the tests compared files with (:data:`_MCAP_ROSBAGS`)."""
+        storage = writer.storage
+        if (type(storage) is not McapWriter or storage.compression or writer.compression_mode != CompressionMode.NONE
+                or _rosbags_release() != _MCAP_ROSBAGS):
+            return None
+        return cls(writer, storage)
+
+    def write(self, timestamp: int, messages: list[tuple[int, bytes | memoryview]]) -> None:
+        """Append ``(channel id, CDR bytes)`` records, all logged and published at ``timestamp``."""
+        storage, writer, counts = self._storage, self._writer, self._writer.counts
+        writer.min_timestamp = min(timestamp, writer.min_timestamp)
+        writer.max_timestamp = max(timestamp, writer.max_timestamp)
+        storage.message_start_time = min(timestamp, storage.message_start_time)
+        storage.message_end_time = max(timestamp, storage.message_end_time)
+        for cid, data in messages:
+            chunk = storage.chunk
+            chunk.message_start_time = min(timestamp, chunk.message_start_time)
+            chunk.message_end_time = max(timestamp, chunk.message_end_time)
+            bio = chunk.bio
+            chunk.msgs[cid].append((timestamp, bio.tell()))
+            size = len(data) if type(data) is bytes else memoryview(data).nbytes
+            bio.write(_MCAP_MESSAGE.pack(0x05, 22 + size, cid, 0, timestamp, timestamp))
+            bio.write(data)
+            storage.channel_stats[cid] += 1
+            counts[cid] += 1
+            if bio.tell() > _MCAP_CHUNK_LIMIT:
+                storage.close_chunk()
 
 
 def _fsync_dir(path: Path) -> None:

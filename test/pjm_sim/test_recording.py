@@ -21,6 +21,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, PointStamped, Pose, PoseStamped, Quaternion, Vector3, Vector3Stamped
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from mcap.reader import make_reader
 from rclpy.context import Context
 from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.rosbag2 import Reader
@@ -517,3 +518,40 @@ def test_a_packer_that_disagrees_with_rosbags_falls_back_for_its_layout() -> Non
             values = np.arange(n, dtype=float) + k
             assert fast(values) == serialize(F.vector_msg(values), fast.MSGTYPE)
     assert fast.exact == {1: True, 2: False}
+
+
+def _write_steps(path: Path, steps: list[list[tuple[str, bytes]]]) -> None:
+    with BagWriter(path, custom_metadata={'pjm/test': 'yes'}) as bag:
+        for k, messages in enumerate(steps):
+            if k % 7 == 3:  # write_raw and write_step interleaved, as the recorder node and the core engine
+                for name, data in messages:
+                    bag.write_raw(name, T0 + k * DT, memoryview(data))
+            else:
+                bag.write_step(T0 + k * DT, messages)
+        bag.write_step(T0 + len(steps) * DT, [])
+
+
+def test_write_step_gives_rosbags_own_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The MCAP fast path writes the file rosbags' Writer.write writes, byte for byte (records,
+    chunk cuts by size and by flush, indexes, statistics, metadata.yaml)."""
+    import pjm_sim.recording as recording
+
+    rng = np.random.default_rng(11)
+    steps = [[(topic, _serialize(msg)) for topic, (msg, _) in _build_all(k, T0 + k * DT).items()] for k in range(60)]
+    big = F.vector_msg(rng.normal(size=70_000))  # 560 kB: chunks are cut by size too
+    for k in (5, 6, 40):
+        steps[k] += [('/pjm/excitation', _serialize(big)), ('/velocity_controller/commands', _serialize(big))]
+    fast, slow = tmp_path / 'fast' / 'bag', tmp_path / 'rosbags' / 'bag'  # the name is in the file
+    # A new rosbags release turns the fast path off until this test has compared its files:
+    assert recording._rosbags_release() == recording._MCAP_ROSBAGS, 'check the fast path, then update _MCAP_ROSBAGS'
+    _write_steps(fast, steps)
+    monkeypatch.setattr(recording._McapAppender, 'of', classmethod(lambda cls, writer: None))
+    _write_steps(slow, steps)
+    for name in ('bag.mcap', 'metadata.yaml'):
+        assert (fast / name).read_bytes() == (slow / name).read_bytes(), name
+    with (fast / 'bag.mcap').open('rb') as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None and len(summary.chunk_indexes) >= 5  # cut by flushes
+    assert any(c.uncompressed_size > 2**20 for c in summary.chunk_indexes)  # and by size, mid-step
+    doubled = {'/pjm/excitation', '/velocity_controller/commands'}
+    assert read_bag(fast).message_count == {t: 60 + 3 * (t in doubled) for t in NAMES}
