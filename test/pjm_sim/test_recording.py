@@ -554,4 +554,5 @@ def test_write_step_gives_rosbags_own_file(tmp_path: Path, monkeypatch: pytest.M
     assert summary is not None and len(summary.chunk_indexes) >= 5  # cut by flushes
     assert any(c.uncompressed_size > 2**20 for c in summary.chunk_indexes)  # and by size, mid-step
     doubled = {'/pjm/excitation', '/velocity_controller/commands'}
-    assert read_bag(fast).message_count == {t: 60 + 3 * (t in doubled) for t in NAMES}
+    with Reader(fast) as reader:
+        assert {c.topic: c.msgcount for c in reader.connections} == {t: 60 + 3 * (t in doubled) for t in NAMES}
