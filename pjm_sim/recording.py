@@ -762,24 +762,26 @@ class BagWriter:
 
     def write_raw(self, topic_name: str, timestamp_ns: int, data: bytes | memoryview) -> None:
         """Write CDR bytes (encapsulation header included) as they are, e.g. from a raw subscription."""
-        self.write_step(timestamp_ns, ((topic_name, data),))
+        self._append(int(timestamp_ns), [(self._connection(topic_name), topic_name, data)])
 
     def write(self, topic_name: str, timestamp_ns: int, msg: object) -> None:
         """Serialize a typestore message (:class:`MessageFactory`) as little-endian CDR and write it."""
-        data = self._store.serialize_cdr(msg, self._connection(topic_name).msgtype, little_endian=True)
-        self.write_step(timestamp_ns, ((topic_name, data),))
+        connection = self._connection(topic_name)
+        data = self._store.serialize_cdr(msg, connection.msgtype, little_endian=True)
+        self._append(int(timestamp_ns), [(connection, topic_name, data)])
 
     def write_step(self, timestamp_ns: int, messages: Iterable[tuple[str, bytes | memoryview]]) -> None:
         """Write ``(topic, CDR bytes)`` pairs at one bag time, in order: the bag is the one
-        :meth:`write_raw` of each would give, for less per message (one state of the core engine).
+        :meth:`write_raw` of each would give, for less per message (one state of the core engine)."""
+        connection = self._connection
+        self._append(int(timestamp_ns), [(connection(name), name, data) for name, data in messages])
 
-        First flushes the pending messages when a new bag time begins after the first one, or
-        :data:`FLUSH_PERIOD_NS` after the oldest pending one (so whole steps stay together).
-        """
-        items = [(self._connection(name), name, data) for name, data in messages]
+    def _append(self, timestamp: int, items: list[tuple[BagConnection, str, bytes | memoryview]]) -> None:
+        """Write messages of one bag time; first flush the pending ones when a new bag time begins
+        after the first one, or :data:`FLUSH_PERIOD_NS` after the oldest pending one (so whole steps
+        stay together)."""
         if not items:
             return
-        timestamp = int(timestamp_ns)
         start = self._chunk_start
         if start is not None and timestamp != start and (not self._flushed or
                                                           timestamp - start >= FLUSH_PERIOD_NS):
