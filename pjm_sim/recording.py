@@ -879,24 +879,37 @@ class _McapAppender:
 
     def write(self, timestamp: int, messages: list[tuple[int, bytes | memoryview]]) -> None:
         """Append ``(channel id, CDR bytes)`` records, all logged and published at ``timestamp``."""
-        storage, writer, counts = self._storage, self._writer, self._writer.counts
+        storage, writer = self._storage, self._writer
         writer.min_timestamp = min(timestamp, writer.min_timestamp)
         writer.max_timestamp = max(timestamp, writer.max_timestamp)
         storage.message_start_time = min(timestamp, storage.message_start_time)
         storage.message_end_time = max(timestamp, storage.message_end_time)
-        for cid, data in messages:
+        records = [(cid, data, len(data) if type(data) is bytes else memoryview(data).nbytes)
+                   for cid, data in messages]
+        chunk = storage.chunk
+        if chunk.bio.tell() + sum(31 + size for _, _, size in records) <= _MCAP_CHUNK_LIMIT:
+            self._append(chunk, timestamp, records)  # the chunk is not cut inside this step
+            return
+        for record in records:  # rosbags cuts the chunk after the record that passes the limit
             chunk = storage.chunk
-            chunk.message_start_time = min(timestamp, chunk.message_start_time)
-            chunk.message_end_time = max(timestamp, chunk.message_end_time)
-            bio = chunk.bio
-            chunk.msgs[cid].append((timestamp, bio.tell()))
-            size = len(data) if type(data) is bytes else memoryview(data).nbytes
-            bio.write(_MCAP_MESSAGE.pack(0x05, 22 + size, cid, 0, timestamp, timestamp))
-            bio.write(data)
-            storage.channel_stats[cid] += 1
-            counts[cid] += 1
-            if bio.tell() > _MCAP_CHUNK_LIMIT:
+            self._append(chunk, timestamp, [record])
+            if chunk.bio.tell() > _MCAP_CHUNK_LIMIT:
                 storage.close_chunk()
+
+    def _append(self, chunk: Any, timestamp: int, records: list[tuple[int, bytes | memoryview, int]]) -> None:
+        """Records of one time into the pending chunk (rosbags' ``PendingChunk``), with their index."""
+        chunk.message_start_time = min(timestamp, chunk.message_start_time)
+        chunk.message_end_time = max(timestamp, chunk.message_end_time)
+        stats, counts, index, pack = self._storage.channel_stats, self._writer.counts, chunk.msgs, _MCAP_MESSAGE.pack
+        offset = chunk.bio.tell()
+        parts: list[bytes | memoryview] = []
+        for cid, data, size in records:
+            index[cid].append((timestamp, offset))
+            parts += (pack(0x05, 22 + size, cid, 0, timestamp, timestamp), data)
+            offset += 31 + size
+            stats[cid] += 1
+            counts[cid] += 1
+        chunk.bio.write(b''.join(parts))
 
 
 def _fsync_dir(path: Path) -> None:
