@@ -2,10 +2,18 @@
 
 :class:`BagWriter` is a :class:`rosbags.rosbag2.Writer` (version 9, MCAP or sqlite3) with every
 interface topic registered up front from the Jazzy typestore. The recorder node writes the bytes
-of its raw subscriptions (:meth:`~BagWriter.write_raw`), the core engine messages built by
-:class:`MessageFactory` (:meth:`~BagWriter.write`); for the same content both give the same value
-bytes. :func:`read_bag` returns the arrays the analysis needs. Topics, layouts, QoS and the stamp
-rule are :mod:`pjm_control.interface`'s; what a run's bag holds is in the README (`pjm run`).
+of its raw subscriptions (:meth:`~BagWriter.write_raw`), the core engine each state's messages at
+once (:meth:`~BagWriter.write_step`); for the same content both give the same value bytes.
+:func:`read_bag` returns the arrays the analysis needs. Topics, layouts, QoS and the stamp rule are
+:mod:`pjm_control.interface`'s; what a run's bag holds is in the README (`pjm run`).
+
+Speed without a second source of bytes: :class:`MessageFactory` builds the typestore messages whose
+rosbags CDR *is* the bag's content; the ``*Serializer`` classes (one mechanism,
+:class:`_CheckedSerializer`) pack the same bytes straight from the numbers, one compiled layout per
+set of strings and lengths, each layout checked against rosbags on its first message and served by
+rosbags if it differs. With rosbags' uncompressed MCAP writer of the release the tests compare
+files with, :class:`_McapAppender` appends a state's records in one write (the same file, byte for
+byte); every other storage or release goes through ``Writer.write``.
 
 Durability (README, "How a run can fail"): the writer puts complete MCAP chunks (sqlite3: committed
 transactions) on disk, fsynced, at least every :data:`FLUSH_PERIOD_NS` of bag time, and keeps the
