@@ -163,16 +163,19 @@ from pjm_sim.cli import main
 from pjm_sim.recording import OPEN_METADATA_FILE
 from pjm_sim.recording import BagWriter
 
-def traced(write):
-    last = [None]
-    def wrapper(self, topic_name, timestamp_ns, data):
-        write(self, topic_name, timestamp_ns, data)
+last = [None]
+
+def traced(write, stamp_at):
+    def wrapper(self, *args):
+        write(self, *args)
+        timestamp_ns = args[stamp_at]
         if timestamp_ns != last[0]:  # the newest bag time handed to the writer, once per step
             last[0] = timestamp_ns
             print(timestamp_ns, flush=True)
     return wrapper
 
-BagWriter.write, BagWriter.write_raw = traced(BagWriter.write), traced(BagWriter.write_raw)
+BagWriter.write, BagWriter.write_raw, BagWriter.write_step = (
+    traced(BagWriter.write, 1), traced(BagWriter.write_raw, 1), traced(BagWriter.write_step, 0))
 sys.exit(main(sys.argv[1:]))
 """
 
