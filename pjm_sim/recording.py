@@ -895,7 +895,7 @@ class _McapAppender:
         records = [(cid, data, len(data) if type(data) is bytes else memoryview(data).nbytes)
                    for cid, data in messages]
         chunk = storage.chunk
-        if chunk.bio.tell() + sum(31 + size for _, _, size in records) <= _MCAP_CHUNK_LIMIT:
+        if len(records) > 1 and chunk.bio.tell() + sum(31 + size for _, _, size in records) <= _MCAP_CHUNK_LIMIT:
             self._append(chunk, timestamp, records)  # the chunk is not cut inside this step
             return
         for record in records:  # rosbags cuts the chunk after the record that passes the limit
