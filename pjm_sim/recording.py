@@ -11,9 +11,8 @@ Speed without a second source of bytes: :class:`MessageFactory` builds the types
 rosbags CDR *is* the bag's content; the ``*Serializer`` classes (one mechanism,
 :class:`_CheckedSerializer`) pack the same bytes straight from the numbers, one compiled layout per
 set of strings and lengths, each layout checked against rosbags on its first message and served by
-rosbags if it differs. With rosbags' uncompressed MCAP writer of the release the tests compare
-files with, :class:`_McapAppender` appends a state's records in one write (the same file, byte for
-byte); every other storage or release goes through ``Writer.write``.
+rosbags if it differs. Every message goes through rosbags'
+``Writer.write`` (no writer internals are touched).
 
 Durability (README, "How a run can fail"): the writer puts complete MCAP chunks (sqlite3: committed
 transactions) on disk, fsynced, at least every :data:`FLUSH_PERIOD_NS` of bag time, and keeps the
@@ -24,7 +23,6 @@ A bag left unclosed by a kill, crash or power loss is rewritten by :func:`recove
 from __future__ import annotations
 
 import functools
-import importlib.metadata
 import os
 import shutil
 import sqlite3
@@ -45,7 +43,7 @@ from mcap.stream_reader import StreamReader
 from numpy.typing import NDArray
 from rosbags.interfaces import Connection as BagConnection
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-from rosbags.rosbag2 import CompressionMode, Reader, ReaderError, StoragePlugin, Writer, WriterError
+from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer, WriterError
 from rosbags.rosbag2.storage_mcap import McapWriter
 from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 from rosbags.serde import SerdeError
@@ -729,7 +727,6 @@ class BagWriter:
                                                                  offered_qos_profiles=[offered_qos(t.qos)])
                              for t in specs}
         self._counts = dict.fromkeys(self._connections, 0)
-        self._mcap = _McapAppender.of(self._writer)
         self._save_open_metadata()
 
     def _exists(self) -> str:
@@ -796,11 +793,9 @@ class BagWriter:
             self.flush()
         if self._chunk_start is None:
             self._chunk_start = timestamp
-        if self._mcap is not None:
-            self._mcap.write(timestamp, [(c.id, d) for c, _, d in items])
-        else:
-            for connection, _, data in items:
-                self._writer.write(connection, timestamp, data)
+        write = self._writer.write
+        for connection, _, data in items:
+            write(connection, timestamp, data)
         counts = self._counts
         for _, name, _ in items:
             counts[name] += 1
@@ -849,75 +844,6 @@ class BagWriter:
                  tb: TracebackType | None) -> None:
         """Close the bag, also when an exception (or Ctrl-C) is propagating."""
         self.close()
-
-
-_MCAP_MESSAGE = struct.Struct('<BQHIQQ')  # opcode, record length; channel id, sequence, log time, publish time
-_MCAP_CHUNK_LIMIT = 2**20  # McapWriter closes a chunk past this many bytes
-_MCAP_ROSBAGS = '0.11'
-"""The rosbags release (major.minor) whose ``Writer.write`` :class:`_McapAppender` reproduces."""
-
-
-@functools.cache
-def _rosbags_release() -> str:
-    return '.'.join(importlib.metadata.version('rosbags').split('.')[:2])
-
-
-class _McapAppender:
-    """rosbags' ``McapWriter.write`` for several messages at one time, one ``struct.pack`` each.
-
-    The same records, chunk index entries, statistics and chunk cuts as rosbags writes (the
-    tests compare whole files); used only for the rosbags MCAP writer without compression, whose
-    state it updates: the pending chunk, its message index, the channel statistics and the
-    writer's counts (what ``metadata.yaml`` reports). ~4x cheaper per message.
-    """
-
-    def __init__(self, writer: Writer, storage: McapWriter) -> None:
-        self._writer = writer
-        self._storage = storage
-
-    @classmethod
-    def of(cls, writer: Writer) -> _McapAppender | None:
-        """An appender for ``writer``'s storage; None (rosbags' own write) unless it is the uncompressed
-        MCAP writer of the rosbags release the tests compared files with (:data:`_MCAP_ROSBAGS`)."""
-        storage = writer.storage
-        if (type(storage) is not McapWriter or storage.compression or writer.compression_mode != CompressionMode.NONE
-                or _rosbags_release() != _MCAP_ROSBAGS):
-            return None
-        return cls(writer, storage)
-
-    def write(self, timestamp: int, messages: list[tuple[int, bytes | memoryview]]) -> None:
-        """Append ``(channel id, CDR bytes)`` records, all logged and published at ``timestamp``."""
-        storage, writer = self._storage, self._writer
-        writer.min_timestamp = min(timestamp, writer.min_timestamp)
-        writer.max_timestamp = max(timestamp, writer.max_timestamp)
-        storage.message_start_time = min(timestamp, storage.message_start_time)
-        storage.message_end_time = max(timestamp, storage.message_end_time)
-        records = [(cid, data, len(data) if type(data) is bytes else memoryview(data).nbytes)
-                   for cid, data in messages]
-        chunk = storage.chunk
-        if len(records) > 1 and chunk.bio.tell() + sum(31 + size for _, _, size in records) <= _MCAP_CHUNK_LIMIT:
-            self._append(chunk, timestamp, records)  # the chunk is not cut inside this step
-            return
-        for record in records:  # rosbags cuts the chunk after the record that passes the limit
-            chunk = storage.chunk
-            self._append(chunk, timestamp, [record])
-            if chunk.bio.tell() > _MCAP_CHUNK_LIMIT:
-                storage.close_chunk()
-
-    def _append(self, chunk: Any, timestamp: int, records: list[tuple[int, bytes | memoryview, int]]) -> None:
-        """Records of one time into the pending chunk (rosbags' ``PendingChunk``), with their index."""
-        chunk.message_start_time = min(timestamp, chunk.message_start_time)
-        chunk.message_end_time = max(timestamp, chunk.message_end_time)
-        stats, counts, index, pack = self._storage.channel_stats, self._writer.counts, chunk.msgs, _MCAP_MESSAGE.pack
-        offset = chunk.bio.tell()
-        parts: list[bytes | memoryview] = []
-        for cid, data, size in records:
-            index[cid].append((timestamp, offset))
-            parts += (pack(0x05, 22 + size, cid, 0, timestamp, timestamp), data)
-            offset += 31 + size
-            stats[cid] += 1
-            counts[cid] += 1
-        chunk.bio.write(b''.join(parts))
 
 
 def _fsync_dir(path: Path) -> None:

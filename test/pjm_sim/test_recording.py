@@ -531,21 +531,18 @@ def _write_steps(path: Path, steps: list[list[tuple[str, bytes]]]) -> None:
         bag.write_step(T0 + len(steps) * DT, [])
 
 
-def test_write_step_gives_rosbags_own_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """The MCAP fast path writes the file rosbags' Writer.write writes, byte for byte (records,
-    chunk cuts by size and by flush, indexes, statistics, metadata.yaml)."""
-    import pjm_sim.recording as recording
-
+def test_write_step_gives_the_file_write_raw_gives(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """One state's messages in one write_step call make the same file, byte for byte, as write_raw
+    of each (records, chunk cuts by size and by flush, indexes, statistics, metadata.yaml)."""
     rng = np.random.default_rng(11)
     steps = [[(topic, _serialize(msg)) for topic, (msg, _) in _build_all(k, T0 + k * DT).items()] for k in range(60)]
     big = F.vector_msg(rng.normal(size=70_000))  # 560 kB: chunks are cut by size too
     for k in (5, 6, 40):
         steps[k] += [('/pjm/excitation', _serialize(big)), ('/velocity_controller/commands', _serialize(big))]
-    fast, slow = tmp_path / 'fast' / 'bag', tmp_path / 'rosbags' / 'bag'  # the name is in the file
-    # A new rosbags release turns the fast path off until this test has compared its files:
-    assert recording._rosbags_release() == recording._MCAP_ROSBAGS, 'check the fast path, then update _MCAP_ROSBAGS'
+    fast, slow = tmp_path / 'step' / 'bag', tmp_path / 'raw' / 'bag'  # the name is in the file
     _write_steps(fast, steps)
-    monkeypatch.setattr(recording._McapAppender, 'of', classmethod(lambda cls, writer: None))
+    monkeypatch.setattr(BagWriter, 'write_step',
+                        lambda self, t, messages: [self.write_raw(n, t, d) for n, d in messages])
     _write_steps(slow, steps)
     for name in ('bag.mcap', 'metadata.yaml'):
         assert (fast / name).read_bytes() == (slow / name).read_bytes(), name
