@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
+
+from pjm_control.controller import ControlOutput, PJMController
+from pjm_control.controller_params import ControllerParams
 
 # Mount offset and link lengths of a youBot-like arm (m), test values only.
 MOUNT = np.array([0.143, 0.0, 0.046 + 0.084 + 0.147])
@@ -31,3 +37,22 @@ def jacobian(q: np.ndarray, h: float = 1e-7) -> np.ndarray:
         dq[j] = h
         J[:, j] = (forward(q + dq) - forward(q - dq)) / (2 * h)
     return J
+
+
+def closed_loop(params: ControllerParams, seconds: float, *, q0: np.ndarray = Q0,
+                goal_offset: Sequence[float] = (0.0, 0.0, 0.0)) -> tuple[PJMController, np.ndarray, list[Any]]:
+    """Drive the model from ``q0`` to ``forward(q0) + goal_offset`` (a zero offset holds chi(0), the
+    identify scenario) for ``seconds``; the plant integrates q += omega Ts exactly.
+
+    Returns:
+        The controller, the final q and every step's :class:`~pjm_control.controller.ControlOutput`.
+    """
+    c = PJMController(params)
+    q = q0.copy()
+    goal = forward(q) + np.asarray(goal_offset, dtype=float)
+    outs: list[ControlOutput] = []
+    for _ in range(int(round(seconds / params.sample_time))):
+        out = c.step(q, forward(q), goal)
+        outs.append(out)
+        q = q + out.omega * params.sample_time
+    return c, q, outs

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kinematic_model import Q0, forward, jacobian
+from kinematic_model import Q0, closed_loop, forward, jacobian
 from pjm_control.controller import PJMController
 from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import InvalidInputError
@@ -14,18 +14,6 @@ from pjm_control.fren import fren_gains
 from pjm_control.law import control_law, damped_pinv, saturate
 
 GOAL_OFFSET = np.array([0.3, -0.25, -0.1])
-
-
-def run(params: ControllerParams, seconds: float, q0=Q0):
-    c = PJMController(params)
-    q = q0.copy()
-    goal = forward(q) + GOAL_OFFSET
-    outs = []
-    for _ in range(int(round(seconds / params.sample_time))):
-        out = c.step(q, forward(q), goal)
-        outs.append(out)
-        q = q + out.omega * params.sample_time
-    return c, q, outs
 
 
 def test_first_step_commands_omega_0_and_keeps_J0():
@@ -72,7 +60,7 @@ def test_commanded_source_feeds_the_previous_command():
 
 def test_closed_loop_regulates_to_the_goal():
     p = ControllerParams()
-    c, q, outs = run(p, 40.0)
+    c, q, outs = closed_loop(p, 40.0, goal_offset=GOAL_OFFSET)
     err = np.array([o.error for o in outs])
     assert np.all(np.abs(err[-200:]) < 0.01)
     assert np.abs(err[-1]).max() < 1e-4
@@ -81,8 +69,8 @@ def test_closed_loop_regulates_to_the_goal():
 
 
 def test_zero_initialization_is_worse():
-    _, _, paper = run(ControllerParams(), 40.0)
-    _, _, zero = run(ControllerParams(init_method='zero'), 40.0)
+    _, _, paper = closed_loop(ControllerParams(), 40.0, goal_offset=GOAL_OFFSET)
+    _, _, zero = closed_loop(ControllerParams(init_method='zero'), 40.0, goal_offset=GOAL_OFFSET)
     assert np.abs(zero[-1].error).max() > 10 * np.abs(paper[-1].error).max()
 
 

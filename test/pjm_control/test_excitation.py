@@ -8,8 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from kinematic_model import Q0, forward, jacobian
-from pjm_control.controller import PJMController
+from kinematic_model import closed_loop, jacobian
 from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import ParameterError
 from pjm_control.estimator import estimation_error
@@ -128,23 +127,10 @@ def test_adaptive_rule_starts_the_fade_once_the_residual_is_small() -> None:
     assert exc.fade_start is None
 
 
-def _identify(params: ControllerParams, seconds: float) -> tuple[PJMController, np.ndarray, list]:
-    """Hold chi(0) on the analytic model (the identify scenario)."""
-    c = PJMController(params)
-    q = Q0.copy()
-    goal = forward(q)
-    outs = []
-    for _ in range(int(round(seconds / params.sample_time))):
-        out = c.step(q, forward(q), goal)
-        outs.append(out)
-        q = q + out.omega * params.sample_time
-    return c, q, outs
-
-
 def test_excitation_at_least_halves_epsilon_on_the_model() -> None:
-    off_c, off_q, off = _identify(ControllerParams(), 10.0)
+    off_c, off_q, off = closed_loop(ControllerParams(), 10.0)
     p = ControllerParams(excitation='nullspace', excitation_duration=10.0)
-    on_c, on_q, on = _identify(p, 10.0)
+    on_c, on_q, on = closed_loop(p, 10.0)
     eps_off = estimation_error(jacobian(off_q), off_c.J_hat)
     eps_on = estimation_error(jacobian(on_q), on_c.J_hat)
     assert eps_on <= 0.5 * eps_off, (eps_on, eps_off)
@@ -157,10 +143,10 @@ def test_excitation_at_least_halves_epsilon_on_the_model() -> None:
 
 def test_excitation_is_deterministic_for_a_seed() -> None:
     p = ControllerParams(excitation='nullspace', excitation_seed=3)
-    a = np.array([o.omega for o in _identify(p, 1.0)[2]])
-    b = np.array([o.omega for o in _identify(p, 1.0)[2]])
+    a = np.array([o.omega for o in closed_loop(p, 1.0)[2]])
+    b = np.array([o.omega for o in closed_loop(p, 1.0)[2]])
     np.testing.assert_array_equal(a, b)
-    c = np.array([o.omega for o in _identify(p.replace(excitation_seed=4), 1.0)[2]])
+    c = np.array([o.omega for o in closed_loop(p.replace(excitation_seed=4), 1.0)[2]])
     assert not np.array_equal(a, c)
 
 
