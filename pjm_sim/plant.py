@@ -377,6 +377,11 @@ class Simulator:
         """Number of commanded joints ``n_c`` (the length of :meth:`step`'s ``omega``)."""
         return len(self.command_joints)
 
+    def commanded(self, values: FloatArray) -> FloatArray:
+        """The :attr:`command_joints` entries, in their order, of a vector over every movable joint
+        (``SimState.q``, the limits); ``values`` itself when every joint is commanded."""
+        return values if self._all_commanded else values[self._cmd_idx]
+
     @property
     def applied_command(self) -> FloatArray:
         """The last command after velocity-limit clipping, over every movable joint in URDF order
@@ -385,6 +390,11 @@ class Simulator:
         The position-limit stop may reduce it further within a sub-step.
         """
         return np.array(self._applied)
+
+    @property
+    def urdf_path(self) -> Path:
+        """The URDF the robot was loaded from (:data:`DEFAULT_URDF` unless ``config.urdf_path``)."""
+        return Path(self._urdf)
 
     @property
     def physics_client(self) -> int:

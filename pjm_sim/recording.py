@@ -258,6 +258,11 @@ class MessageFactory:
         return String(data=str(text))
 
     @staticmethod
+    def description_bytes(text: str) -> bytes:
+        """The CDR bytes of /robot_description carrying ``text`` (published and recorded alike)."""
+        return serialize(MessageFactory.string(text), topic(ROBOT_DESCRIPTION).msgtype)
+
+    @staticmethod
     def tf_message(stamp_ns: int, transforms: Iterable[Transform]) -> TFMessage:
         """``tf2_msgs/TFMessage`` of :class:`~pjm_sim.visualization.Transform` s, all stamped ``stamp_ns``."""
         sec, nanosec = ns_to_time(stamp_ns)

@@ -18,13 +18,10 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-import numpy as np
-from numpy.typing import NDArray
-
 from pjm_control import interface as itf
 from pjm_control.controller import ControlOutput, PJMController
 from pjm_sim.engines.common import RunResult, check_joint_names, check_sample_times
-from pjm_sim.plant import DEFAULT_URDF, SimState, Simulator, sim_config
+from pjm_sim.plant import SimState, Simulator, sim_config
 from pjm_sim.recording import (
     BagWriter,
     ClockSerializer,
@@ -37,16 +34,12 @@ from pjm_sim.recording import (
     TfSerializer,
     Vector3StampedSerializer,
     VectorSerializer,
-    serialize,
 )
 from pjm_sim.run_config import META_INTERRUPTED, META_STEPS, META_WALL, RunConfig
 from pjm_sim.scenarios import Reference, make_reference
 from pjm_sim.visualization import MarkerTrail, RobotModel, marker_every
 
 __all__ = ['run_core']
-
-FloatArray = NDArray[np.float64]
-_STRING = itf.topic(itf.ROBOT_DESCRIPTION).msgtype
 
 
 def run_core(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | None = None,
@@ -60,15 +53,13 @@ def run_core(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | No
     ts = config.sim.sample_time
     n_steps = config.step_count()
     controller = PJMController(config.controller)
-    plant = sim_config(config.sim)
-    record = _Recording(config, RobotModel.from_urdf(plant.urdf_path or DEFAULT_URDF,
-                                                     frame_id=config.sim.frame_id))
     interrupted = False
     k = 0
     t0 = time.perf_counter()
-    with Simulator(plant) as sim:
+    with Simulator(sim_config(config.sim)) as sim:
         check_joint_names(config, sim.command_joints)  # before the bag exists: a refusal leaves nothing behind
-        q_c = _commanded_positions(sim)
+        record = _Recording(config, RobotModel.from_urdf(sim.urdf_path, frame_id=config.sim.frame_id))
+        q_c = sim.commanded  # the controller's joints, as its node maps /joint_states by name
         state = sim.reset()
         reference = make_reference(config.scenario, state.ee_position, sample_time=ts)
         record.start(reference, n_steps)
@@ -95,15 +86,6 @@ def run_core(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | No
     if progress is not None:
         progress(1.0)
     return RunResult(k, k * ts, wall, interrupted)
-
-
-def _commanded_positions(sim: Simulator) -> Callable[[FloatArray], FloatArray]:
-    """q of the commanded joints (the controller's joint_names, checked equal) from every joint's q,
-    as the controller node maps /joint_states by name."""
-    if sim.command_joints == sim.joint_names:
-        return lambda q: q
-    index = np.array(sim.command_index, dtype=np.intp)
-    return lambda q: q[index]
 
 
 _StepMessage = Callable[[int, Sequence[str], SimState, object, object, ControlOutput], bytes]
@@ -171,7 +153,7 @@ class _Recording:
         """Add the viewer topics of one state (:mod:`pjm_sim.visualization`) to ``messages``."""
         f, model = self.factory, self.model
         if stamp == 0 and itf.ROBOT_DESCRIPTION in self.view:
-            messages.append((itf.ROBOT_DESCRIPTION, serialize(f.string(model.description), _STRING)))
+            messages.append((itf.ROBOT_DESCRIPTION, f.description_bytes(model.description)))
         if stamp == 0 and itf.TF_STATIC in self.view:
             messages.append((itf.TF_STATIC, self.tf_bytes(stamp, model.static_transforms())))
         if itf.TF in self.view:

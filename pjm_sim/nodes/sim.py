@@ -69,8 +69,8 @@ from pjm_control.nodes._ros import (
     steady_clock,
     tf_message_class,
 )
-from pjm_sim.plant import DEFAULT_URDF, SimState, Simulator, SimulatorError, sim_config
-from pjm_sim.recording import MessageFactory, TfSerializer, serialize
+from pjm_sim.plant import SimState, Simulator, SimulatorError, sim_config
+from pjm_sim.recording import MessageFactory, TfSerializer
 from pjm_sim.run_config import SIM_NODE, SimParams
 from pjm_sim.visualization import RobotModel
 
@@ -113,13 +113,12 @@ class SimNode(Node):
         self._lockstep = p.mode == 'lockstep'
         self._autostart = autostart
         self._republish = republish_period
-        config = sim_config(p)
-        self._sim = Simulator(config)
-        self._model = RobotModel.from_urdf(config.urdf_path or DEFAULT_URDF, frame_id=p.frame_id)
+        self._sim = Simulator(sim_config(p))
+        self._model = RobotModel.from_urdf(self._sim.urdf_path, frame_id=p.frame_id)
         self._names = list(self._sim.joint_names)
         self._commanded_names = list(self._sim.command_joints)
         self._n = self._sim.n_commands
-        self._cmd_limits = self._sim.velocity_limits[list(self._sim.command_index)]
+        self._cmd_limits = self._sim.commanded(self._sim.velocity_limits)
         self._zero = np.zeros(self._n)
         self._state: SimState = self._sim.reset()
         self._k = 0
@@ -334,7 +333,7 @@ class SimNode(Node):
         """Create the viewer publishers; publish /robot_description and /tf_static (latched)."""
         latched = qos_profile(itf.QOS_LATCHED)
         description = self.create_publisher(String, itf.topic(itf.ROBOT_DESCRIPTION).relative, latched)
-        description.publish(serialize(MessageFactory.string(self._model.description), 'std_msgs/msg/String'))
+        description.publish(MessageFactory.description_bytes(self._model.description))
         self._tf_pub: Any = None
         tf_class = tf_message_class()
         if tf_class is None:
