@@ -66,6 +66,18 @@ def test_excitation_flag_overrides_the_params_file_and_the_scenario(tmp_path):
         assert main(['run', scenario, '--engine', 'core', '--duration', '0.2', *extra, '--out', str(out)]) == 0
         assert RunConfig.load(out / 'params.yaml').controller.excitation == expected, extra
 
+
+def _assert_refused_before_anything_runs(tmp_path, capsys, text: str, words: str) -> None:
+    """pjm run with the params file ``text`` exits 2 with one line containing ``words``, writing nothing."""
+    params = tmp_path / 'p.yaml'
+    params.write_text(text)
+    out = tmp_path / 'run'
+    assert main(['run', 'regulation', '--engine', 'core', '--params', str(params), '--out', str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith('pjm: error: ') and words in err[0], err
+    assert not out.exists()
+
+
 @pytest.mark.parametrize('text, words', [
     ('pjm_controller:\n  ros__parameters:\n    etta: 0.5\n', 'etta: unknown parameter'),
     ('pjm_controller:\n  ros__parameters:\n    mu: 1\n', 'mu: expected a float'),
@@ -74,13 +86,7 @@ def test_excitation_flag_overrides_the_params_file_and_the_scenario(tmp_path):
     ('pjm_contoller:\n  ros__parameters:\n    mu: 1.0\n', 'pjm_contoller: unknown node section'),
 ])
 def test_bad_params_exit_before_anything_runs(tmp_path, capsys, text, words):
-    params = tmp_path / 'p.yaml'
-    params.write_text(text)
-    out = tmp_path / 'run'
-    assert main(['run', 'regulation', '--engine', 'core', '--params', str(params), '--out', str(out)]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith('pjm: error: ') and words in err[0]
-    assert not out.exists()
+    _assert_refused_before_anything_runs(tmp_path, capsys, text, words)
 
 
 PANDA_SIM = ('pjm_sim:\n  ros__parameters:\n    urdf_path: franka_panda/panda.urdf\n'
@@ -115,13 +121,7 @@ def _panda_controller(joint_names: str) -> str:
      "command_joints[1]: 'base_x' is given twice"),
 ])
 def test_joint_lists_are_checked_before_anything_runs(tmp_path, capsys, text, words):
-    params = tmp_path / 'p.yaml'
-    params.write_text(text)
-    out = tmp_path / 'run'
-    assert main(['run', 'regulation', '--engine', 'core', '--params', str(params), '--out', str(out)]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith('pjm: error: ') and words in err[0], err
-    assert not out.exists()
+    _assert_refused_before_anything_runs(tmp_path, capsys, text, words)
 
 
 def test_unknown_scenario_and_busy_folder_refused(tmp_path, capsys):
