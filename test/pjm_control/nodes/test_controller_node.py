@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 import subprocess
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -251,11 +252,19 @@ def test_bad_parameter_file_exits_with_one_line(tmp_path: Path) -> None:
     assert len(lines) == 1 and 'eta[0]' in lines[0] and 'Traceback' not in proc.stderr, proc.stderr
 
 
-def _change_state(ros: Harness, graph: FakeGraph, transition: int) -> bool:
+def _lifecycle_client(ros: Harness, graph: FakeGraph) -> Any:
+    """One /pjm_controller/change_state client, discovered once (a new client per call must be
+    discovered again, which under load could outlast the deadline)."""
     from lifecycle_msgs.srv import ChangeState
 
     client = graph.node.create_client(ChangeState, '/pjm_controller/change_state')
     assert ros.spin_until(client.service_is_ready)
+    return client
+
+
+def _change_state(ros: Harness, client: Any, transition: int) -> bool:
+    from lifecycle_msgs.srv import ChangeState
+
     request = ChangeState.Request()
     request.transition.id = transition
     future = client.call_async(request)
@@ -270,27 +279,28 @@ def test_lifecycle_configure_activate_deactivate_over_the_services(ros: Harness)
     node = _controller(ros, autostart=False)
     assert node.controller is None and not node.active
     graph.wait_matched()
+    client = _lifecycle_client(ros, graph)
     graph.send(0, Q0, CHI0, GOAL)
     ros.spin_for(0.2)
     assert graph.commands == []  # unconfigured: no step, no command
-    assert _change_state(ros, graph, Transition.TRANSITION_CONFIGURE)
+    assert _change_state(ros, client, Transition.TRANSITION_CONFIGURE)
     assert node.controller is not None and not node.active
     graph.send(1, Q0, CHI0, GOAL)
     ros.spin_for(0.2)
     assert graph.commands == []  # inactive: still nothing
-    assert _change_state(ros, graph, Transition.TRANSITION_ACTIVATE)
+    assert _change_state(ros, client, Transition.TRANSITION_ACTIVATE)
     graph.send(2, Q0, CHI0, GOAL)
     graph.send(3, Q0 + 0.01, CHI0 + 0.003, GOAL)
     assert ros.spin_until(lambda: len(graph.errors) == 2)
     assert graph.commands[0].tolist() == [0.2] * N  # activation starts at k = 0
     assert not np.array_equal(node.controller.J_hat, node.controller.J0)
-    assert _change_state(ros, graph, Transition.TRANSITION_DEACTIVATE)
+    assert _change_state(ros, client, Transition.TRANSITION_DEACTIVATE)
     assert ros.spin_until(lambda: len(graph.commands) == 3)
     assert graph.commands[2].tolist() == [0.0] * N  # deactivate commands zero once
     graph.send(4, Q0, CHI0, GOAL)
     ros.spin_for(0.2)
     assert len(graph.commands) == 3 and len(graph.errors) == 2
-    assert _change_state(ros, graph, Transition.TRANSITION_ACTIVATE)  # re-activation: J_hat(0) again
+    assert _change_state(ros, client, Transition.TRANSITION_ACTIVATE)  # re-activation: J_hat(0) again
     np.testing.assert_array_equal(node.controller.J_hat, node.controller.J0)
     assert node.controller.k == 0
 
