@@ -78,7 +78,9 @@ def rows(*, short: float = 10.0, long: float = 100.0, engines: tuple[str, ...] =
                 _, rss, text = _child([sys.executable, '-c', _CHILD, engine, str(duration), str(folder)])
                 runs[duration] = (rss, json.loads(text.strip().splitlines()[-1])['steps'], _bag_bytes(folder / 'bag'))
             (rss_s, n_s, bag_s), (rss_l, n_l, bag_l) = runs[short], runs[long]
-            growth = (rss_l - rss_s) / (n_l - n_s)
+            # A long run peaking a few pages below the short one (allocator noise) is no growth;
+            # the note keeps both peaks.
+            growth = max(rss_l - rss_s, 0) / (n_l - n_s)
             recorded = (bag_l - bag_s) / (n_l - n_s)
             out.append(Row(f'{engine} engine, peak RSS growth per step', growth, 'B', 'bag bytes per step', recorded,
                            1.0, note=f'peak RSS {rss_s / 2**20:.0f} MiB ({short:g} s, {n_s} steps) -> '
