@@ -3,7 +3,7 @@
 Every node, both engines, the recorder, the analysis and the tests take topic names, types,
 array layouts, QoS and the stamp rule from here; the README's interface table is generated
 from :data:`TOPICS` (and a test keeps it so). The rclpy side (QoS profiles, messages) is built
-from these values in :mod:`pjm_control.nodes._ros`; the rosbags side in
+from these values in :mod:`pjm_control.nodes.ros_adapters`; the rosbags side in
 :mod:`pjm_sim.recording`.
 
 Stamp rule: state k of a run with sample time Ts is stamped :func:`step_stamp_ns` ``(k, Ts)`` =

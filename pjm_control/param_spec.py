@@ -2,7 +2,7 @@
 
 A :class:`ParamSpec` describes one parameter; a :class:`ParamSet` is one node's parameters, a
 frozen dataclass whose fields carry their specs. Every node's set derives from it (see README,
-"Parameters"); the rclpy side is :mod:`pjm_control.nodes._ros`.
+"Parameters"); the rclpy side is :mod:`pjm_control.nodes.ros_adapters`.
 """
 
 from __future__ import annotations

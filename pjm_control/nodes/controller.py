@@ -43,7 +43,7 @@ from pjm_control import interface as itf
 from pjm_control.controller import ControlOutput, PJMController
 from pjm_control.controller_params import CONTROLLER_NODE, ControllerParams
 from pjm_control.errors import ControlError, InvalidInputError
-from pjm_control.nodes._ros import (
+from pjm_control.nodes.ros_adapters import (
     check_changes,
     declare_snapshot,
     matrix_msg,

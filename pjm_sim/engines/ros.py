@@ -44,7 +44,7 @@ from rclpy.node import Node
 
 from pjm_control import interface as itf
 from pjm_control.interface import ERROR, QOS_STATE, TOPICS
-from pjm_control.nodes._ros import overrides_of, qos_profile
+from pjm_control.nodes.ros_adapters import overrides_of, qos_profile
 from pjm_control.nodes.controller import ControllerNode
 from pjm_sim.engines.common import RunError, RunResult, check_joint_names, check_sample_times
 from pjm_sim.nodes.recorder import RecorderNode

@@ -33,7 +33,7 @@ from rclpy.node import Node
 
 from pjm_control import interface as itf
 from pjm_control.errors import ControlError, ParameterError
-from pjm_control.nodes._ros import declare_snapshot, qos_profile, spin_node, steady_clock, tf_message_class
+from pjm_control.nodes.ros_adapters import declare_snapshot, qos_profile, spin_node, steady_clock, tf_message_class
 from pjm_control.param_spec import parse_ros_yaml, to_ros_yaml
 from pjm_sim.recording import FLUSH_PERIOD_NS, BagWriter, RecordingError, TfSerializer, deserialize
 from pjm_sim.run_config import META_PARAMS, RECORDER_NODE, RecorderParams

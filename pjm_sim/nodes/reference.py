@@ -26,7 +26,7 @@ from visualization_msgs.msg import MarkerArray
 
 from pjm_control import interface as itf
 from pjm_control.errors import ControlError
-from pjm_control.nodes._ros import declare_snapshot, qos_profile, spin_node, stamp_ns, vector3
+from pjm_control.nodes.ros_adapters import declare_snapshot, qos_profile, spin_node, stamp_ns, vector3
 from pjm_sim.recording import MarkerSerializer
 from pjm_sim.run_config import REFERENCE_NODE, ScenarioParams
 from pjm_sim.scenarios import Reference, make_reference

@@ -59,7 +59,7 @@ from std_srvs.srv import Trigger
 
 from pjm_control import interface as itf
 from pjm_control.errors import ControlError
-from pjm_control.nodes._ros import (
+from pjm_control.nodes.ros_adapters import (
     declare_snapshot,
     float_array,
     matrix_msg,

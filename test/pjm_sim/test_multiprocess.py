@@ -25,7 +25,7 @@ from rclpy.executors import SingleThreadedExecutor
 
 from executables import executable
 from pjm_control.interface import TOPICS, VIEW_TOPICS
-from pjm_control.nodes._ros import stamp_ns
+from pjm_control.nodes.ros_adapters import stamp_ns
 from pjm_sim.analysis import analyse
 from pjm_sim.recording import read_bag
 

@@ -1,4 +1,4 @@
-"""One node, one parameter set: declaring, refusing and reading a snapshot (``nodes/_ros.py``).
+"""One node, one parameter set: declaring, refusing and reading a snapshot (``nodes/ros_adapters.py``).
 
 Each test runs in a fresh rclpy Context (the ``ros`` fixture); no topics are used.
 """
@@ -15,7 +15,7 @@ from rclpy.parameter import Parameter
 
 from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import ParameterError
-from pjm_control.nodes._ros import check_changes, overrides_of
+from pjm_control.nodes.ros_adapters import check_changes, overrides_of
 from pjm_control.nodes.controller import ControllerNode
 from pjm_sim.nodes.reference import ReferenceNode
 from pjm_sim.run_config import ScenarioParams

@@ -20,7 +20,7 @@ from geometry_msgs.msg import Vector3Stamped
 
 from executables import executable
 from pjm_control.interface import QOS_PUBLISH
-from pjm_control.nodes._ros import qos_profile, stamp_msg
+from pjm_control.nodes.ros_adapters import qos_profile, stamp_msg
 from pjm_sim.recording import OPEN_METADATA_FILE, RecordingError, read_bag, recover_bag, recovered_path
 from ros_harness import Harness
 

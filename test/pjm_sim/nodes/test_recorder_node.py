@@ -20,7 +20,7 @@ from pjm_control.interface import (
     QOS_PUBLISH,
     TOPICS,
 )
-from pjm_control.nodes._ros import matrix_msg, qos_profile, stamp_msg, vector_msg
+from pjm_control.nodes.ros_adapters import matrix_msg, qos_profile, stamp_msg, vector_msg
 from pjm_sim.nodes.recorder import META_PARAMS, RecorderNode
 from pjm_sim.recording import BagExistsError, read_bag
 from ros_harness import Harness

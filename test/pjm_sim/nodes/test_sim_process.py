@@ -20,7 +20,7 @@ from std_msgs.msg import Float64MultiArray
 
 from executables import executable
 from pjm_control.controller_params import YOUBOT_JOINT_NAMES
-from pjm_control.nodes._ros import stamp_ns
+from pjm_control.nodes.ros_adapters import stamp_ns
 from ros_harness import Harness
 
 SIM = executable('pjm_sim')

@@ -1,4 +1,4 @@
-"""rclpy helpers shared by every pjm node: parameters, QoS, messages and ``main()``.
+"""rclpy adapters shared by every pjm node: parameters, QoS, messages and ``main()``.
 
 Everything here turns a ROS-free fact into its rclpy form: a node's
 :class:`~pjm_control.param_spec.ParamSet` into declarations and one validated snapshot (the node
