@@ -78,7 +78,7 @@ def _recorder_node(path: Path, messages: list[Message]) -> float:
     try:
         t0 = time.perf_counter()
         overrides = [rclpy.parameter.Parameter('bag_path', value=str(path))]
-        node = RecorderNode(context=context, parameter_overrides=overrides, announce_when_matched=False)
+        node = RecorderNode(context=context, parameter_overrides=overrides, announce_ready=False)
         try:
             write = node._write
             for name, _, data in messages:

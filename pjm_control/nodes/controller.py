@@ -54,6 +54,7 @@ from pjm_control.nodes.ros_adapters import (
     vector3,
     vector_msg,
 )
+from pjm_control.synchronizer import StampSynchronizer
 
 __all__ = ['ControllerNode', 'main']
 
@@ -182,24 +183,19 @@ class ControllerNode(LifecycleNode):
     def _put(self, slot: int, msg: Any) -> None:
         if not self._active:
             return
-        t = stamp_ns(msg.header.stamp)
-        entry = self._pending.get(t)
-        if entry is None:
-            if len(self._pending) >= _MAX_PENDING:
-                del self._pending[min(self._pending)]
-                self.get_logger().warn(
-                    f'{_MAX_PENDING} stamps without a complete set (joint_states, ee_pose, reference, '
-                    f'reference_velocity of one stamp): dropping the oldest; do the publishers share stamps?',
-                    throttle_duration_sec=_THROTTLE_S)
-            entry = self._pending[t] = [None, None, None, None]
-        entry[slot] = msg
-        if None in entry:
+        evicted = self._sync.evicted
+        done = self._sync.put(slot, stamp_ns(msg.header.stamp), msg)
+        if self._sync.evicted != evicted:
+            self.get_logger().warn(
+                f'{self._sync.max_pending} stamps without a complete set (joint_states, ee_pose, reference, '
+                f'reference_velocity of one stamp): dropping the oldest; do the publishers share stamps?',
+                throttle_duration_sec=_THROTTLE_S)
+        if done is None:
             return
-        del self._pending[t]
+        t = done.stamp_ns
         if self._last_stamp is None or t > self._last_stamp:
-            self._step(t, *entry)
-            for old in [s for s in self._pending if s <= t]:
-                del self._pending[old]
+            self._step(t, *done.messages)
+            self._sync.drop_through(t)
         elif t == self._last_stamp and self._resend and self._last_out is not None:
             self._publish(*self._last_out)
 
@@ -250,7 +246,7 @@ class ControllerNode(LifecycleNode):
         return vector_msg(np.zeros(self._params.n_joints))
 
     def _reset_loop(self) -> None:
-        self._pending: dict[int, list[Any]] = {}
+        self._sync: StampSynchronizer[Any] = StampSynchronizer(slots=4, max_pending=_MAX_PENDING)
         self._last_stamp: int | None = None
         self._last_out: tuple[Any, ...] | None = None
         self._last_step_wall: float | None = None  # the watchdog is armed by the first step
@@ -259,9 +255,10 @@ class ControllerNode(LifecycleNode):
     def _restart(self) -> None:
         if self._controller is not None:
             self._controller.reset()
-        pending = self._pending
+        sync = self._sync
         self._reset_loop()
-        self._pending = {t: e for t, e in pending.items() if e[_JS] is None}
+        sync.clear_slot(_JS)
+        self._sync = sync
 
     def _joint_order(self, names: list[str]) -> np.ndarray | None:
         key = tuple(names)

@@ -14,8 +14,9 @@ Set for the graph, whatever the config says: the simulator in lockstep with ``du
 and no re-publication, ``use_sim_time`` true for the other three nodes, the controller's
 ``state_timeout`` 30 s (CPU load never inserts zero commands) and its lifecycle configured and
 activated, reliable state subscriptions, and the reference's ``sample_time`` = the simulator's.
-The simulator publishes t = 0 only when every publisher and subscription of the graph has
-matched, so nothing is lost and each topic carries exactly N + 1 messages.
+The simulator, a lifecycle node, is activated (publishes t = 0) only when every publisher and
+subscription of the graph has matched, so nothing is lost and each topic carries exactly N + 1
+messages.
 
 Same trajectory as :func:`pjm_sim.engines.core.run_core`, bit for bit: the stamp rule of
 :mod:`pjm_control.interface`, float64 all the way, one controller step per stamp.
@@ -44,8 +45,8 @@ from rclpy.node import Node
 
 from pjm_control import interface as itf
 from pjm_control.interface import ERROR, QOS_STATE, TOPICS
-from pjm_control.nodes.ros_adapters import overrides_of, qos_profile
 from pjm_control.nodes.controller import ControllerNode
+from pjm_control.nodes.ros_adapters import overrides_of, qos_profile
 from pjm_sim.engines.common import RunError, RunResult, check_joint_names, check_sample_times
 from pjm_sim.nodes.recorder import RecorderNode
 from pjm_sim.nodes.reference import ReferenceNode
@@ -138,7 +139,7 @@ def run_ros(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | Non
         check_joint_names(config, sim.command_joints)
         # Last, so that a refused parameter of another node leaves no bag behind.
         recorder = RecorderNode(context=context, parameter_overrides=overrides['recorder'],
-                                announce_when_matched=False)
+                                announce_ready=False)
         nodes.append(recorder)
         for key, value in (metadata or {}).items():
             recorder.set_custom_metadata(key, value)
@@ -178,7 +179,7 @@ def run_ros(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | Non
             _refuse_foreign(nodes)
             t0 = time.perf_counter()
             if not (interrupted or timed_out):
-                sim.start()
+                sim.trigger_activate()
             next_report = next_check = 0.0
             while not (interrupted or timed_out):
                 done = steps_done()

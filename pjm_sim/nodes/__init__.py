@@ -2,3 +2,9 @@
 
 They wrap the ROS-free :mod:`pjm_sim` modules and share :mod:`pjm_control.nodes.ros_adapters`.
 """
+
+__all__ = ['RECORDER_READY']
+
+RECORDER_READY = '/pjm_recorder/ready'
+"""std_msgs/Empty, depth 1, transient local: a recorder has heard every recorded topic's publisher
+(``pjm_sim`` with ``wait_for_recorder`` starts only after it)."""

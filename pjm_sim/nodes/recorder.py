@@ -25,23 +25,27 @@ from __future__ import annotations
 
 import importlib
 import os
+import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from rclpy.node import Node
+from std_msgs.msg import Empty
 
 from pjm_control import interface as itf
 from pjm_control.errors import ControlError, ParameterError
 from pjm_control.nodes.ros_adapters import declare_snapshot, qos_profile, spin_node, steady_clock, tf_message_class
 from pjm_control.param_spec import parse_ros_yaml, to_ros_yaml
+from pjm_sim.nodes import RECORDER_READY
 from pjm_sim.recording import FLUSH_PERIOD_NS, BagWriter, RecordingError, TfSerializer, deserialize
 from pjm_sim.run_config import META_PARAMS, RECORDER_NODE, RecorderParams
 from pjm_sim.visualization import RobotModel
 
-__all__ = ['META_PARAMS', 'RecorderNode', 'main']
+__all__ = ['META_PARAMS', 'SETTLE_S', 'RecorderNode', 'main']
 
 _ANNOUNCE_POLL_S = 0.05
+SETTLE_S = 0.5
 _MAX_WAITING = 1000  # joint states held for /tf until /robot_description comes (a driver may never send one)
 
 
@@ -54,8 +58,8 @@ class RecorderNode(Node):
     """The recorder node.
 
     Args:
-        announce_when_matched: Subscribe /pjm/true_jacobian (what a simulator with
-            ``wait_for_recorder`` waits for) only once every other recorded topic has a publisher
+        announce_ready: Publish :data:`~pjm_sim.nodes.RECORDER_READY` (what a simulator with
+            ``wait_for_recorder`` waits for) once every recorded topic has a publisher
             (:meth:`_announce`); the in-process graph, which checks every match itself, passes False.
         **kwargs: Passed to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``...).
 
@@ -64,7 +68,7 @@ class RecorderNode(Node):
         BagExistsError: ``bag_path`` exists.
     """
 
-    def __init__(self, *, announce_when_matched: bool = True, **kwargs: Any) -> None:
+    def __init__(self, *, announce_ready: bool = True, **kwargs: Any) -> None:
         super().__init__(RECORDER_NODE, automatically_declare_parameters_from_overrides=True, **kwargs)
         self._params = declare_snapshot(self, RecorderParams, read_only=True)
         p = self._params
@@ -74,8 +78,6 @@ class RecorderNode(Node):
         metadata = {META_PARAMS: _params_text(p.metadata_file)} if p.metadata_file else {}
         self._writer = BagWriter(p.bag_path, topics=topics, storage=p.storage, custom_metadata=metadata)
         self._topics = topics
-        self._announce_timer: Any = None
-        deferred = itf.TRUE_JACOBIAN if announce_when_matched and itf.TRUE_JACOBIAN in topics else None
         # Without tf2_msgs nobody publishes /tf: derive it from /joint_states and /robot_description.
         self._derive_tf = bool({itf.TF, itf.TF_STATIC} & set(topics)) and tf_message_class() is None
         self._model: RobotModel | None = None
@@ -86,9 +88,10 @@ class RecorderNode(Node):
             listened += [t for t in (itf.ROBOT_DESCRIPTION, itf.JOINT_STATES) if t not in listened]
         try:
             for topic in listened:
-                if topic != deferred:
-                    self._subscribe(topic)
-            if deferred is not None:
+                self._subscribe(topic)
+            if announce_ready:
+                self._heard_since: float | None = None
+                self._ready_pub = self.create_publisher(Empty, RECORDER_READY, qos_profile(itf.QOS_LATCHED))
                 self._announce_timer = self.create_timer(_ANNOUNCE_POLL_S, self._announce, clock=steady_clock())
             # The writer flushes by bag time; this also bounds what a kill loses when messages stop.
             self.create_timer(FLUSH_PERIOD_NS / 1e9, self._writer.flush, clock=steady_clock())
@@ -132,22 +135,23 @@ class RecorderNode(Node):
                                  lambda data, topic=topic: self._write(topic, data), qos, raw=True)
 
     def _announce(self) -> None:
-        """Subscribe /pjm/true_jacobian once every other recorded topic has a matched publisher.
-
-        A simulator with ``wait_for_recorder`` starts only when /pjm/true_jacobian has a subscriber,
-        so it cannot start before this recorder has discovered the controller's and the reference's
-        publishers: the bag holds every topic from t = 0, however slow discovery is.
-        """
+        """Publish :data:`~pjm_sim.nodes.RECORDER_READY` once every recorded topic has had a publisher
+        for ``SETTLE_S`` (so those publishers have discovered this recorder too): a simulator with
+        ``wait_for_recorder`` starts only then, and the bag holds every topic from t = 0."""
         experiment = {t.name for t in itf.TOPICS}  # a viewer topic nobody publishes delays nothing
-        waiting = [s.topic_name for s in self.subscriptions
-                   if s.get_publisher_count() == 0 and s.topic_name in experiment]
+        waiting = list(dict.fromkeys(s.topic_name for s in self.subscriptions
+                                     if s.get_publisher_count() == 0 and s.topic_name in experiment))
         if waiting:
+            self._heard_since = None
             self.get_logger().info(f'waiting for publishers on {", ".join(waiting)}', throttle_duration_sec=5.0)
             return
+        now = time.monotonic()
+        self._heard_since = self._heard_since or now
+        if now - self._heard_since < SETTLE_S:
+            return
         self.destroy_timer(self._announce_timer)
-        self._announce_timer = None
-        self._subscribe(itf.TRUE_JACOBIAN)
-        self.get_logger().info(f'every recorded topic has a publisher: subscribed {itf.TRUE_JACOBIAN}')
+        self._ready_pub.publish(Empty())
+        self.get_logger().info(f'every recorded topic has a publisher: published {RECORDER_READY}')
 
     def _write(self, topic: str, data: bytes) -> None:
         now = self.get_clock().now().nanoseconds

@@ -1,45 +1,27 @@
-"""``pjm_sim``: the PyBullet plant as an rclpy node, and the graph's clock source.
+"""``pjm_sim``: the PyBullet plant as a managed (lifecycle) rclpy node, and the graph's clock source.
 
-Publishes, for every state, /clock, /joint_states (position, velocity of every movable joint,
-commanded or held), /ee_pose (frame ``frame_id``) and /pjm/true_jacobian (3 x n_c over the
-``command_joints``, in their order; diagnostics only), all with the
-same stamp: the sim time of the state. State k is stamped ``round(k * Ts * 1e9)`` ns exactly
-(:func:`pjm_control.interface.step_stamp_ns`), the same stamps the ROS-free engine records; the node itself runs on its
-own sim time and ignores ``use_sim_time``.
+Every state k is published on /clock, /joint_states (every movable joint), /ee_pose (frame
+``frame_id``), /pjm/true_jacobian (3 x n_c over ``command_joints``) and, where ``tf2_msgs`` is
+importable, /tf, stamped ``round(k * Ts * 1e9)`` ns (:func:`pjm_control.interface.step_stamp_ns`)
+and as the CDR bytes the ROS-free engine records (:mod:`pjm_sim.recording`): both engines' bags
+hold the same bytes. /robot_description and /tf_static go out once, transient local. The node
+runs on its own sim time and ignores ``use_sim_time``.
 
-Modes:
+Lifecycle (doc/ros2_workflow.md): the node configures itself; *activate* publishes the current
+state and starts stepping; *deactivate* stops. ``realtime`` (the default, like a driver) activates
+at start-up and steps on a wall timer with the last command (zero once it is older than
+``command_timeout``). ``lockstep`` steps once per command and activates itself once the state
+topics have subscribers and the command topic a publisher -- with ``wait_for_recorder``, also only
+after a recorder published :data:`pjm_sim.nodes.RECORDER_READY` and every subscriber of the state
+topics has matched -- or is activated by the in-process graph (:mod:`pjm_sim.engines.ros`). Until
+the first command, t = 0 is re-published every ``REPUBLISH_PERIOD_S`` (a message lost while the
+graph discovers itself); a late answer to such a copy is dropped at k = 1. The plant never steps
+past ``duration`` (> 0).
 
-* ``realtime`` (default, what a driver does when started alone): a wall timer steps every
-  Ts / real_time_factor with the last command, or with zero velocity once the last command is
-  older than ``command_timeout`` (wall time; logged once per spell) -- so the state topics flow
-  with no controller at all.
-* ``lockstep`` (the experiment mode that ``pjm run``, the launch file and the README recipe
-  select): one ``Simulator.step`` per received command. The initial state (t = 0)
-  is published once the state topics have subscribers and the command topic a publisher (with
-  ``wait_for_recorder``: also a subscriber of /pjm/true_jacobian -- only a recorder subscribes
-  it -- and every subscriber the graph shows on the state topics has matched), and
-  re-published every 0.5 s of wall time until the first command arrives (a command lost
-  while the graph discovers itself). With ``duration`` > 0 the plant never steps past
-  t = duration; later commands are ignored (logged once). With ``wait_for_recorder`` the match
-  must also have held for ``SETTLE_S`` of wall time, so the other nodes have discovered the
-  recorder too and it records their outputs from t = 0.
-
-Viewer topics (:data:`pjm_control.interface.VIEW_TOPICS`, computed by :mod:`pjm_sim.visualization`):
-/robot_description once at start-up (transient local, so RViz or Foxglove joining later get it), and,
-where ``tf2_msgs`` is importable (a ROS install), /tf_static once and /tf with every state. The
-messages are published as the CDR bytes the ROS-free engine records (:mod:`pjm_sim.recording`), so
-both engines' bags hold the same bytes. Without ``tf2_msgs`` (the PyPI wheels) the recorder derives
-/tf and /tf_static from /joint_states and /robot_description instead.
-
-The command carries one value per ``command_joints`` entry, in that order (empty: every movable
-joint, URDF order); the other joints are held. A Float64MultiArray names no joints, so this node
-can check the command's length only; ``pjm run`` compares the controller's joint_names with
-command_joints before anything runs. A command with NaN/inf or the wrong length is logged
-(throttled) and replaced by zero velocity (in lockstep it still steps); an entry beyond a joint's
-velocity limit is clipped by the plant and logged (throttled). A command publisher whose QoS
-cannot match the reliable subscription (e.g. best effort) is logged through rclpy's
-incompatible-QoS event. ``~/reset`` (std_srvs/Trigger) rebuilds the plant and publishes t = 0
-again.
+A command with NaN/inf or the wrong length (one value per ``command_joints`` entry) is logged and
+replaced by zero velocity (lockstep still steps); values beyond a velocity limit are clipped by the
+plant and logged; an incompatible command QoS is logged. ``~/reset`` (std_srvs/Trigger) rebuilds
+the plant and publishes t = 0 again.
 """
 
 from __future__ import annotations
@@ -49,116 +31,99 @@ import time
 from typing import Any
 
 import numpy as np
-from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
+from geometry_msgs.msg import PoseStamped
 from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, Header, String
+from std_msgs.msg import Empty, Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from pjm_control import interface as itf
 from pjm_control.errors import ControlError
-from pjm_control.nodes.ros_adapters import (
-    declare_snapshot,
-    float_array,
-    matrix_msg,
-    qos_profile,
-    spin_node,
-    stamp_msg,
-    steady_clock,
-    tf_message_class,
-)
+from pjm_control.nodes.ros_adapters import declare_snapshot, qos_profile, spin_node, steady_clock, tf_message_class
+from pjm_sim.command_check import check_command
+from pjm_sim.nodes import RECORDER_READY
 from pjm_sim.plant import SimState, Simulator, SimulatorError, sim_config
-from pjm_sim.recording import MessageFactory, TfSerializer
+from pjm_sim.recording import (
+    ClockSerializer,
+    JointStateSerializer,
+    MatrixSerializer,
+    MessageFactory,
+    PoseStampedSerializer,
+    TfSerializer,
+)
 from pjm_sim.run_config import SIM_NODE, SimParams
 from pjm_sim.visualization import RobotModel
 
-__all__ = ['REPUBLISH_PERIOD_S', 'SETTLE_S', 'SimNode', 'main', 'max_steps']
-
+__all__ = ['REPUBLISH_PERIOD_S', 'SimNode', 'main', 'max_steps']
 
 REPUBLISH_PERIOD_S = 0.5
-SETTLE_S = 0.5
-_SUPERVISE_S = 0.05
+_START_POLL_S = 0.05
 _THROTTLE_S = 2.0
 
 
 def max_steps(duration: float, sample_time: float) -> int | None:
     """Steps that keep t <= duration (None: unlimited)."""
-    if duration <= 0.0:
-        return None
-    return int(math.floor(duration / sample_time + 1e-9))
+    return None if duration <= 0.0 else int(math.floor(duration / sample_time + 1e-9))
 
 
-class SimNode(Node):
+class SimNode(LifecycleNode):
     """The simulator node.
 
     Args:
-        autostart: In lockstep, publish t = 0 by itself once the topics have matched. The
-            in-process graph passes False and calls :meth:`start` when every endpoint has
-            matched.
-        republish_period: Wall seconds between re-publications of the state while no command
-            has arrived (lockstep); None never re-publishes.
-        **kwargs: Passed to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``...).
+        autostart: Activate itself (realtime: at start-up; lockstep: once the graph is ready). The
+            in-process graph passes False and calls ``trigger_activate()`` when every endpoint matched.
+        republish_period: Wall seconds between re-publications of t = 0 while no command has come
+            (lockstep); None never re-publishes.
+        **kwargs: Passed to :class:`rclpy.lifecycle.LifecycleNode` (``context``, ``parameter_overrides``...).
     """
 
     def __init__(self, *, autostart: bool = True, republish_period: float | None = REPUBLISH_PERIOD_S,
                  **kwargs: Any) -> None:
         super().__init__(SIM_NODE, automatically_declare_parameters_from_overrides=True, **kwargs)
-        self._params = declare_snapshot(self, SimParams, read_only=True)
-        p = self._params
-        self._ts = p.sample_time
-        self._max_steps = max_steps(p.duration, self._ts)
-        self._wait_for_recorder = p.wait_for_recorder
-        self._lockstep = p.mode == 'lockstep'
-        self._autostart = autostart
-        self._republish = republish_period
+        p = self._params = declare_snapshot(self, SimParams, read_only=True)
+        self._lockstep, self._autostart, self._republish = p.mode == 'lockstep', autostart, republish_period
+        self._max_steps = max_steps(p.duration, p.sample_time)
         self._sim = Simulator(sim_config(p))
         self._model = RobotModel.from_urdf(self._sim.urdf_path, frame_id=p.frame_id)
-        self._names = list(self._sim.joint_names)
-        self._commanded_names = list(self._sim.command_joints)
-        self._n = self._sim.n_commands
-        self._cmd_limits = self._sim.commanded(self._sim.velocity_limits)
-        self._zero = np.zeros(self._n)
-        self._state: SimState = self._sim.reset()
-        self._k = 0
-        self._started = False
-        self._commanded = False  # a command arrived since the start / last reset
-        self._extra_t0 = 0  # re-publications of t = 0 before the first command
-        self._first_cmd: np.ndarray | None = None
-        self._last_publish = 0.0
-        self._finished_logged = False
-        self._last_cmd: np.ndarray = self._zero
-        self._last_cmd_time = -math.inf
-        self._timed_out = True  # realtime: no fresh command (the first command is not a recovery)
-        self._matched_since: float | None = None
+        self._names, self._commanded_names = list(self._sim.joint_names), list(self._sim.command_joints)
+        self._limits = self._sim.commanded(self._sim.velocity_limits)
+        self._zero = np.zeros(self._sim.n_commands)
+        self._bytes = (ClockSerializer(), JointStateSerializer(), PoseStampedSerializer(), MatrixSerializer())
+        self._tf_bytes = TfSerializer()
+        self._active = self._recorder_ready = False
+        self._restart()
 
-        pub = qos_profile(itf.QOS_PUBLISH)
-        self._clock_pub = self.create_publisher(Clock, itf.topic(itf.CLOCK).relative, pub)
-        self._js_pub = self.create_publisher(JointState, itf.topic(itf.JOINT_STATES).relative, pub)
-        self._pose_pub = self.create_publisher(PoseStamped, itf.topic(itf.EE_POSE).relative, pub)
-        self._jac_pub = self.create_publisher(Float64MultiArray, itf.topic(itf.TRUE_JACOBIAN).relative, pub)
-        self._cmd_sub = self.create_subscription(Float64MultiArray, itf.topic(itf.COMMANDS).relative,
-                                                 self._on_command, qos_profile(itf.QOS_COMMAND),
-                                                 event_callbacks=SubscriptionEventCallbacks(
-                                                     incompatible_qos=self._on_incompatible_qos))
+        pub, latched = qos_profile(itf.QOS_PUBLISH), qos_profile(itf.QOS_LATCHED)
+        self._pubs = [self.create_publisher(cls, itf.topic(name).relative, pub) for cls, name in (
+            (Clock, itf.CLOCK), (JointState, itf.JOINT_STATES), (PoseStamped, itf.EE_POSE),
+            (Float64MultiArray, itf.TRUE_JACOBIAN))]
+        description = self.create_publisher(String, itf.topic(itf.ROBOT_DESCRIPTION).relative, latched)
+        tf_class = tf_message_class()
+        self._tf_pub = None if tf_class is None else self.create_publisher(tf_class, itf.topic(itf.TF).relative, pub)
+        static = None if tf_class is None else self.create_publisher(tf_class, itf.topic(itf.TF_STATIC).relative,
+                                                                      latched)
+        self._cmd_sub = self.create_subscription(
+            Float64MultiArray, itf.topic(itf.COMMANDS).relative, self._on_command, qos_profile(itf.QOS_COMMAND),
+            event_callbacks=SubscriptionEventCallbacks(incompatible_qos=self._on_incompatible_qos))
+        if p.wait_for_recorder:
+            self.create_subscription(Empty, RECORDER_READY, self._on_recorder_ready, latched)
         self.create_service(Trigger, '~/reset', self._on_reset)
-        self._publish_view()
-        if self._lockstep:
-            self._timer = self.create_timer(_SUPERVISE_S, self._supervise, clock=steady_clock())
-        else:
-            self._timer = self.create_timer(self._ts / p.real_time_factor, self._tick, clock=steady_clock())
+        period = _START_POLL_S if self._lockstep else p.sample_time / p.real_time_factor
+        self.create_timer(period, self._supervise if self._lockstep else self._tick, clock=steady_clock())
+
+        description.publish(MessageFactory.description_bytes(self._model.description))
+        if static is not None:
+            static.publish(TfSerializer()(0, self._model.static_transforms()))
         held = [n for n in self._names if n not in self._commanded_names]
-        self.get_logger().info(f'{self._n} commanded joints {self._commanded_names}'
-                               + (f', held {held}' if held else '') + f', Ts = {self._ts:g} s, {p.mode}'
-                               + (f', duration {p.duration:g} s' if self._max_steps is not None else ''))
-
-    # ------------------------------------------------------------------ API
-
-    @property
-    def params(self) -> SimParams:
-        """The parameter snapshot."""
-        return self._params
+        self.get_logger().info(f'{len(self._zero)} commanded joints {self._commanded_names}'
+                               + (f', held {held}' if held else '') + f', Ts = {p.sample_time:g} s, {p.mode}'
+                               + (f', duration {p.duration:g} s' if self._max_steps is not None else '')
+                               + ('' if tf_class else '; tf2_msgs is not importable: no live /tf'))
+        self.trigger_configure()
+        if autostart and not self._lockstep:
+            self.trigger_activate()
 
     @property
     def steps(self) -> int:
@@ -166,14 +131,14 @@ class SimNode(Node):
         return self._k
 
     @property
-    def state(self) -> SimState:
-        """The current plant state."""
-        return self._state
+    def republished(self) -> int:
+        """Re-publications of t = 0 (lockstep, before the first command) whose late answer has not come."""
+        return self._republished
 
     @property
     def sim_time(self) -> float:
         """Sim time of the current state, s."""
-        return self._k * self._ts
+        return self._k * self._params.sample_time
 
     @property
     def joint_names(self) -> list[str]:
@@ -185,10 +150,21 @@ class SimNode(Node):
         """The commanded joints, in the order of the command's values (``command_joints``)."""
         return list(self._commanded_names)
 
-    def start(self) -> None:
-        """Publish the current state now (idempotent start of the loop)."""
-        self._started = True
+    @property
+    def state(self) -> SimState:
+        """The current plant state."""
+        return self._state
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Publish the current state and start stepping."""
+        self._active = True
         self._publish_state()
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Stop stepping (the state stays where it is)."""
+        self._active = False
+        return super().on_deactivate(state)
 
     def destroy_node(self) -> None:
         """Close the physics client, then destroy the node."""
@@ -198,47 +174,37 @@ class SimNode(Node):
     # ------------------------------------------------------------------ callbacks
 
     def _on_command(self, msg: Float64MultiArray) -> None:
-        if not self._started:
+        if not self._active:
             return
-        omega = self._checked(msg.data)
+        verdict = check_command(msg.data, limits=self._limits, names=self._commanded_names)
+        if verdict.error or verdict.warning:
+            log = self.get_logger().error if verdict.error else self.get_logger().warn
+            log(verdict.error or verdict.warning, throttle_duration_sec=_THROTTLE_S)
+        omega = verdict.omega
         if not self._lockstep:
             self._last_cmd, self._last_cmd_time = omega, time.monotonic()
             return
-        if self._is_late_duplicate(omega):
-            return
-        if not self._commanded:
-            self._commanded = True
+        if self._first_cmd is None:
             self._first_cmd = omega
-        if self._done():
+        elif self._late_duplicate(omega):
             return
-        self._step(omega)
+        if not self._done():
+            self._step(omega)
 
-    def _is_late_duplicate(self, omega: np.ndarray) -> bool:
-        """A controller answers every re-published t = 0 state; when the first answer was only late,
-        the extra copies arrive after the first step. Stepping on them would leave the loop one
-        command behind for the rest of the run, so at k = 1 they are dropped (at most one per
-        re-publication, and only when bit-identical to the first command)."""
-        if self._k != 1 or self._extra_t0 <= 0 or not np.array_equal(omega, self._first_cmd):
-            return False
-        self._extra_t0 -= 1
-        self.get_logger().info('dropped a late duplicate of the first command (t = 0 was re-published)')
-        return True
+    def _on_recorder_ready(self, msg: Empty) -> None:
+        self._recorder_ready = True
 
     def _supervise(self) -> None:
-        if not self._started:
-            if self._autostart and self._settled():
-                self.start()
-            return
-        if (self._republish is not None and not self._commanded
-                and time.monotonic() - self._last_publish >= self._republish):
-            self._extra_t0 += 1
+        if not self._active:
+            if self._autostart and self._ready():
+                self.trigger_activate()
+        elif self._first_cmd is None and self._republish is not None \
+                and time.monotonic() - self._last_publish >= self._republish:
+            self._republished += 1
             self._publish_state()
 
     def _tick(self) -> None:
-        if not self._started:
-            self.start()
-            return
-        if self._done():
+        if not self._active or self._done():
             return
         fresh = time.monotonic() - self._last_cmd_time <= self._params.command_timeout
         if fresh == self._timed_out:
@@ -246,23 +212,16 @@ class SimNode(Node):
             if fresh:
                 self.get_logger().info('receiving commands')
             else:
-                self.get_logger().warn(f'no command for {self._params.command_timeout:g} s '
-                                       f'(command_timeout): applying zero velocity')
+                self.get_logger().warn(f'no command for {self._params.command_timeout:g} s (command_timeout): '
+                                       f'applying zero velocity')
         self._step(self._last_cmd if fresh else self._zero)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        self._state = self._sim.reset()
-        self._k = 0
-        self._commanded = False
-        self._extra_t0 = 0
-        self._finished_logged = False
-        self._last_cmd, self._last_cmd_time = self._zero, -math.inf
-        self._timed_out = True
-        if self._started:
+        self._restart()
+        if self._active:
             self._publish_state()
         self.get_logger().info('reset: t = 0')
-        response.success = True
-        response.message = 'simulator reset to t = 0'
+        response.success, response.message = True, 'simulator reset to t = 0'
         return response
 
     def _on_incompatible_qos(self, info: QoSRequestedIncompatibleQoSInfo) -> None:
@@ -274,27 +233,31 @@ class SimNode(Node):
 
     # ------------------------------------------------------------------ internals
 
-    def _settled(self) -> bool:
-        """Matched (and, waiting for a recorder, matched for ``SETTLE_S`` of wall time)."""
-        if not self._matched():
-            self._matched_since = None
-            return False
-        if not self._wait_for_recorder:
-            return True
-        now = time.monotonic()
-        if self._matched_since is None:
-            self._matched_since = now
-        return now - self._matched_since >= SETTLE_S
+    def _restart(self) -> None:
+        """t = 0: a fresh plant, no command yet."""
+        self._state = self._sim.reset()
+        self._k = self._republished = 0
+        self._first_cmd: np.ndarray | None = None
+        self._last_cmd, self._last_cmd_time, self._timed_out = self._zero, -math.inf, True
+        self._last_publish, self._finished_logged = 0.0, False
 
-    def _matched(self) -> bool:
-        if not (self._js_pub.get_subscription_count() > 0 and self._pose_pub.get_subscription_count() > 0
-                and self._cmd_sub.get_publisher_count() > 0):
+    def _ready(self) -> bool:
+        """Lockstep start: the controller and the reference listen (and a recorder, if waited for)."""
+        js, pose = self._pubs[1:3]
+        if not (js.get_subscription_count() and pose.get_subscription_count() and self._cmd_sub.get_publisher_count()):
             return False
-        if not self._wait_for_recorder:
-            return True
-        pubs = (self._clock_pub, self._js_pub, self._pose_pub, self._jac_pub)
-        return self._jac_pub.get_subscription_count() > 0 and all(
-            p.get_subscription_count() >= self.count_subscribers(p.topic_name) for p in pubs)
+        return not self._params.wait_for_recorder or self._recorder_ready and all(
+            p.get_subscription_count() >= self.count_subscribers(p.topic_name) for p in self._pubs)
+
+    def _late_duplicate(self, omega: np.ndarray) -> bool:
+        """A controller answers every re-published t = 0; when its first answer was only late, the
+        copies arrive after the first step and would leave the loop one command behind: at k = 1,
+        drop one bit-identical copy of the first command per re-publication."""
+        if self._k != 1 or self._republished <= 0 or not np.array_equal(omega, self._first_cmd):
+            return False
+        self._republished -= 1
+        self.get_logger().info('dropped a late duplicate of the first command (t = 0 was re-published)')
+        return True
 
     def _done(self) -> bool:
         if self._max_steps is None or self._k < self._max_steps:
@@ -304,62 +267,20 @@ class SimNode(Node):
             self.get_logger().info(f'duration reached at t = {self.sim_time:g} s: ignoring commands')
         return True
 
-    def _checked(self, data: Any) -> np.ndarray:
-        omega = np.asarray(data, dtype=np.float64)
-        if omega.shape != (self._n,):
-            self.get_logger().error(f'command has {omega.size} values, expected {self._n} '
-                                    f'(command_joints {self._commanded_names}): applying zero velocity',
-                                    throttle_duration_sec=_THROTTLE_S)
-            return self._zero
-        if not np.isfinite(omega).all():
-            self.get_logger().error(f'command {omega.tolist()} is not finite: applying zero velocity',
-                                    throttle_duration_sec=_THROTTLE_S)
-            return self._zero
-        limits = self._cmd_limits
-        over = np.flatnonzero(np.abs(omega) > limits)
-        if over.size:
-            self.get_logger().warn(
-                'command beyond the velocity limit, clipped: ' + ', '.join(
-                    f'{self._commanded_names[i]} {omega[i]:.6g} -> +-{limits[i]:g}' for i in over[:3])
-                + (f' (+{over.size - 3} more)' if over.size > 3 else ''), throttle_duration_sec=_THROTTLE_S)
-        return omega
-
     def _step(self, omega: np.ndarray) -> None:
         self._state = self._sim.step(omega)
         self._k += 1
         self._publish_state()
 
-    def _publish_view(self) -> None:
-        """Create the viewer publishers; publish /robot_description and /tf_static (latched)."""
-        latched = qos_profile(itf.QOS_LATCHED)
-        description = self.create_publisher(String, itf.topic(itf.ROBOT_DESCRIPTION).relative, latched)
-        description.publish(MessageFactory.description_bytes(self._model.description))
-        self._tf_pub: Any = None
-        tf_class = tf_message_class()
-        if tf_class is None:
-            self.get_logger().info('tf2_msgs is not importable: no live /tf (the recorder derives it for the bag)')
-            return
-        static = self.create_publisher(tf_class, itf.topic(itf.TF_STATIC).relative, latched)
-        transforms = self._model.static_transforms()
-        static.publish(TfSerializer()(0, transforms))
-        self._tf_bytes = TfSerializer()
-        self._tf_pub = self.create_publisher(tf_class, itf.topic(itf.TF).relative, qos_profile(itf.QOS_PUBLISH))
-
     def _publish_state(self) -> None:
-        s = self._state
-        stamp_ns = itf.step_stamp_ns(self._k, self._ts)
-        stamp = stamp_msg(stamp_ns)
-        self._clock_pub.publish(Clock(clock=stamp))
-        self._js_pub.publish(JointState(header=Header(stamp=stamp), name=self._names,
-                                        position=float_array(s.q), velocity=float_array(s.dq)))
-        x, y, z = s.ee_position.tolist()
-        qx, qy, qz, qw = s.ee_orientation.tolist()
-        self._pose_pub.publish(PoseStamped(
-            header=Header(stamp=stamp, frame_id=self._params.frame_id),
-            pose=Pose(position=Point(x=x, y=y, z=z), orientation=Quaternion(x=qx, y=qy, z=qz, w=qw))))
-        self._jac_pub.publish(matrix_msg(s.jacobian))
+        s, t = self._state, itf.step_stamp_ns(self._k, self._params.sample_time)
+        clock, js, pose, jac = self._bytes
+        for pub, data in zip(self._pubs, (clock(t), js(t, self._names, s.q, s.dq),
+                                          pose(t, self._params.frame_id, s.ee_position, s.ee_orientation),
+                                          jac(s.jacobian))):
+            pub.publish(data)
         if self._tf_pub is not None:
-            self._tf_pub.publish(self._tf_bytes(stamp_ns, self._model.transforms(dict(zip(self._names, s.q.tolist())))))
+            self._tf_pub.publish(self._tf_bytes(t, self._model.transforms(dict(zip(self._names, s.q.tolist())))))
         self._last_publish = time.monotonic()
 
 

@@ -25,8 +25,8 @@ from pjm_control import interface
 from pjm_control.controller import PJMController
 from pjm_control.controller_params import YOUBOT_JOINT_NAMES, ControllerParams
 from pjm_control.interface import QOS_PUBLISH, matrix_layout, vector_layout
-from pjm_control.nodes.ros_adapters import layout_msg, qos_profile, stamp_msg
 from pjm_control.nodes.controller import ControllerNode
+from pjm_control.nodes.ros_adapters import layout_msg, qos_profile, stamp_msg
 from ros_harness import Harness
 
 N = len(YOUBOT_JOINT_NAMES)

@@ -15,8 +15,8 @@ from rclpy.parameter import Parameter
 
 from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import ParameterError
-from pjm_control.nodes.ros_adapters import check_changes, overrides_of
 from pjm_control.nodes.controller import ControllerNode
+from pjm_control.nodes.ros_adapters import check_changes, overrides_of
 from pjm_sim.nodes.reference import ReferenceNode
 from pjm_sim.run_config import ScenarioParams
 from ros_harness import Harness

@@ -158,7 +158,7 @@ def test_late_first_command_does_not_leave_the_loop_one_behind(ros: Harness):
         slow.add_node(node)
     try:
         # Only the simulator runs: it re-publishes t = 0 a few times, unanswered.
-        assert ros.spin_until(lambda: sim._extra_t0 >= 3, timeout=20.0)
+        assert ros.spin_until(lambda: sim.republished >= 3, timeout=20.0)
         deadline = time.monotonic() + 20.0
         while sim.steps < 100 and time.monotonic() < deadline:
             ros.executor.spin_once(timeout_sec=0.0)

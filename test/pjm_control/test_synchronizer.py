@@ -1,0 +1,55 @@
+"""The controller's exact-stamp synchronizer, without DDS."""
+
+from __future__ import annotations
+
+import pytest
+
+from pjm_control.synchronizer import Complete, StampSynchronizer, SynchronizerError
+
+
+def test_a_set_completes_when_its_last_slot_arrives_in_any_order() -> None:
+    sync: StampSynchronizer[str] = StampSynchronizer(slots=3)
+    assert sync.put(2, 10, 'c') is None
+    assert sync.put(0, 10, 'a') is None
+    assert sync.put(0, 20, 'a2') is None  # another stamp does not complete this one
+    assert sync.put(1, 10, 'b') == Complete(10, ('a', 'b', 'c'))
+    assert list(sync.pending) == [20]
+
+
+def test_a_repeated_slot_replaces_the_earlier_message() -> None:
+    sync: StampSynchronizer[str] = StampSynchronizer(slots=2)
+    sync.put(0, 5, 'old')
+    sync.put(0, 5, 'new')
+    assert sync.put(1, 5, 'x') == Complete(5, ('new', 'x'))
+
+
+def test_the_oldest_incomplete_stamp_is_evicted_beyond_max_pending() -> None:
+    sync: StampSynchronizer[int] = StampSynchronizer(slots=2, max_pending=3)
+    for t in (30, 10, 20):
+        sync.put(0, t, t)
+    sync.put(0, 40, 40)
+    assert list(sync.pending) == [20, 30, 40] and sync.evicted == 1
+    assert sync.put(1, 10, 0) is None  # 10 was evicted: it starts again, evicting 20
+    assert list(sync.pending) == [10, 30, 40] and sync.evicted == 2
+
+
+def test_drop_through_and_clear_slot() -> None:
+    sync: StampSynchronizer[int] = StampSynchronizer(slots=2)
+    for t in (1, 2, 3):
+        sync.put(0, t, t)
+    sync.put(1, 4, 4)
+    sync.drop_through(2)
+    assert list(sync.pending) == [3, 4]
+    sync.clear_slot(0)
+    assert list(sync.pending) == [4]
+
+
+@pytest.mark.parametrize(('slots', 'max_pending'), [(0, 1), (1, 0)])
+def test_bad_bounds_are_refused(slots: int, max_pending: int) -> None:
+    with pytest.raises(SynchronizerError, match='must be >= 1'):
+        StampSynchronizer(slots=slots, max_pending=max_pending)
+
+
+def test_a_slot_out_of_range_is_refused() -> None:
+    with pytest.raises(SynchronizerError, match='slot 2 out of range 0..1'):
+        StampSynchronizer(slots=2).put(2, 0, None)
