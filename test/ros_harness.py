@@ -41,7 +41,7 @@ class Harness:
         self.context.try_shutdown()
 
     def spin_for(self, seconds: float) -> None:
-        """Spin for a while (only to show that something does NOT happen)."""
+        """Spin for a while (a poll interval inside a loop with its own deadline)."""
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             self.executor.spin_once(timeout_sec=0.02)

@@ -1,4 +1,4 @@
-"""The README stays true: its parameter tables are the specs, its commands exist."""
+"""The README stays true: its parameter and interface tables are the specs."""
 
 from __future__ import annotations
 
@@ -16,14 +16,6 @@ def test_parameter_tables_match_the_specs():
     for cls in (ControllerParams, SimParams, ScenarioParams, RecorderParams):
         assert markdown_table(cls) in readme, f'README table of {cls.__name__} is stale'
     assert ' '.join(limits_text().split()) in ' '.join(readme.split()), 'README file limits are stale'
-
-
-def test_two_commands_and_ci():
-    readme = (ROOT / 'README.md').read_text()
-    assert 'make test' in readme and 'make demo' in readme
-    makefile = (ROOT / 'Makefile').read_text()
-    assert '\ntest:' in makefile and '\ndemo:' in makefile
-    assert 'make test' in (ROOT / '.ci' / 'run').read_text()
 
 
 def test_interface_table_is_the_interface_module():

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import subprocess
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -91,6 +92,24 @@ def _controller(ros: Harness, **params: object) -> ControllerNode:
                                   state_qos=qos_profile(QOS_PUBLISH)))
 
 
+Rig = Callable[..., tuple[FakeGraph, ControllerNode]]
+
+
+@pytest.fixture
+def rig(ros: Harness) -> Rig:
+    """``rig(**params)``: a fake graph and a controller node with ``params``, matched."""
+    def start(**params: object) -> tuple[FakeGraph, ControllerNode]:
+        graph = FakeGraph(ros)
+        node = _arm_controller(ros, **params) if params.pop('arm', False) else _controller(ros, **params)
+        graph.wait_matched()
+        return graph, node
+    return start
+
+
+def _stamps(msgs: list[Vector3Stamped]) -> list[int]:
+    return [m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec for m in msgs]
+
+
 def test_parameters_are_declared_with_descriptors(ros: Harness) -> None:
     node = _controller(ros)
     assert node.params == ControllerParams(state_timeout=30.0, autostart=True)
@@ -116,10 +135,8 @@ def test_refused_parameter_change_keeps_the_old_value(ros: Harness) -> None:
     assert node.controller.params == ControllerParams(state_timeout=30.0, autostart=True)
 
 
-def test_accepted_parameter_change_applies_and_keeps_the_estimate(ros: Harness) -> None:
-    graph = FakeGraph(ros)
-    node = _controller(ros)
-    graph.wait_matched()
+def test_accepted_parameter_change_applies_and_keeps_the_estimate(ros: Harness, rig: Rig) -> None:
+    graph, node = rig()
     graph.send(0, Q0, CHI0, GOAL)
     graph.send(1, Q0 + 0.002, CHI0 + 0.001, GOAL)
     assert ros.spin_until(lambda: len(graph.errors) == 2)
@@ -131,10 +148,8 @@ def test_accepted_parameter_change_applies_and_keeps_the_estimate(ros: Harness) 
     assert node.controller.k == 2
 
 
-def test_one_step_per_complete_stamp_in_any_order_and_joint_order(ros: Harness) -> None:
-    graph = FakeGraph(ros)
-    _controller(ros)
-    graph.wait_matched()
+def test_one_step_per_complete_stamp_in_any_order_and_joint_order(ros: Harness, rig: Rig) -> None:
+    graph, _ = rig()
     core = PJMController(ControllerParams())
     perm = (3, 0, 7, 1, 5, 2, 6, 4)
     names = tuple(YOUBOT_JOINT_NAMES[i] for i in perm)
@@ -146,47 +161,45 @@ def test_one_step_per_complete_stamp_in_any_order_and_joint_order(ros: Harness) 
     assert ros.spin_until(lambda: len(graph.commands) == 2)
     graph.send(1, q1[list(perm)], CHI0 + 0.001, GOAL, names=names, order='pjvr')
     assert ros.spin_until(lambda: len(graph.commands) == 3)
-    ros.spin_for(0.1)
-    assert len(graph.commands) == 3 and len(graph.errors) == 3
+    graph.send(2, q1, CHI0 + 0.002, GOAL)  # sentinel: once its step is out, nothing earlier is in flight
+    assert ros.spin_until(lambda: len(graph.errors) == 4 and len(graph.commands) >= 4)
+    assert len(graph.commands) == 4
     np.testing.assert_array_equal(graph.commands[0], expected[0])
     np.testing.assert_array_equal(graph.commands[1], expected[0])
     np.testing.assert_array_equal(graph.commands[2], expected[1])
-    assert [e.header.stamp.nanosec for e in graph.errors] == [0, 0, 10_000_000]
+    assert _stamps(graph.errors) == [0, 0, 10_000_000, 20_000_000]
     jac = graph.jacobians[-1]
     assert jac.layout == layout_msg(matrix_layout(3, N)) and len(jac.data) == 3 * N
     assert graph.command_layouts[-1] == layout_msg(vector_layout(N))
 
 
-def test_missing_joint_or_no_reference_means_no_step(ros: Harness) -> None:
-    graph = FakeGraph(ros)
-    _controller(ros)
-    graph.wait_matched()
+def test_missing_joint_or_no_reference_means_no_step(ros: Harness, rig: Rig) -> None:
+    graph, node = rig()
     graph.send(0, Q0[:7], CHI0, GOAL, names=YOUBOT_JOINT_NAMES[:7])
     graph.send(1, Q0, CHI0, GOAL, order='jpv')  # no reference
-    ros.spin_for(0.3)
-    assert graph.commands == []
+    graph.send(2, Q0, CHI0, GOAL)  # sentinel: a complete set after both
+    assert ros.spin_until(lambda: len(graph.errors) == 1 and len(graph.commands) >= 1)
+    assert _stamps(graph.errors) == [20_000_000] and node.controller.k == 1 and len(graph.commands) == 1
+    assert graph.commands[0].tolist() == [0.2] * N  # the first step is k = 0: nothing stepped before
 
 
-def test_stale_input_gives_zero_commands(ros: Harness) -> None:
-    graph = FakeGraph(ros)
-    _controller(ros, state_timeout=0.3)
-    graph.wait_matched()
+def test_stale_input_gives_zero_commands_once_per_spell(ros: Harness, rig: Rig) -> None:
+    graph, node = rig(state_timeout=0.05)
     graph.send(0, Q0, CHI0, GOAL)
-    assert ros.spin_until(lambda: len(graph.commands) >= 1)
+    assert ros.spin_until(lambda: len(graph.commands) >= 2, timeout=10.0)
     assert graph.commands[0].tolist() == [0.2] * N  # omega_0
-    assert ros.spin_until(lambda: len(graph.commands) >= 2, timeout=5.0)
-    assert graph.commands[1].tolist() == [0.0] * N
-    ros.spin_for(0.4)
-    assert len(graph.commands) == 2  # once per stale spell
-    graph.send(1, Q0, CHI0, GOAL)  # a good step re-arms the watchdog
-    assert ros.spin_until(lambda: len(graph.commands) >= 4, timeout=5.0)
+    assert graph.commands[1].tolist() == [0.0] * N  # the watchdog
+    for _ in range(3):
+        node._check_stale()  # more watchdog ticks in the same spell
+    graph.send(1, Q0, CHI0, GOAL)  # sentinel: a good step, which re-arms the watchdog
+    assert ros.spin_until(lambda: len(graph.errors) == 2 and len(graph.commands) >= 3)
+    assert graph.commands[2].tolist() != [0.0] * N  # the step's command: no zero in between
+    assert ros.spin_until(lambda: len(graph.commands) >= 4, timeout=10.0)
     assert graph.commands[3].tolist() == [0.0] * N
 
 
-def test_nan_state_gives_zero_command(ros: Harness) -> None:
-    graph = FakeGraph(ros)
-    node = _controller(ros)
-    graph.wait_matched()
+def test_nan_state_gives_zero_command(ros: Harness, rig: Rig) -> None:
+    graph, node = rig()
     graph.send(0, Q0, CHI0, GOAL)
     assert ros.spin_until(lambda: len(graph.commands) == 1)
     bad = Q0.copy()
@@ -203,10 +216,8 @@ def test_nan_state_gives_zero_command(ros: Harness) -> None:
     assert np.isfinite(graph.commands[3]).all() and node.controller.k == 2
 
 
-def test_reset_service_restores_the_initial_estimate(ros: Harness) -> None:
-    graph = FakeGraph(ros)
-    node = _controller(ros)
-    graph.wait_matched()
+def test_reset_service_restores_the_initial_estimate(ros: Harness, rig: Rig) -> None:
+    graph, node = rig()
     graph.send(0, Q0, CHI0, GOAL)
     graph.send(1, Q0 + 0.01, CHI0 + 0.003, GOAL)
     assert ros.spin_until(lambda: len(graph.errors) == 2)
@@ -220,10 +231,8 @@ def test_reset_service_restores_the_initial_estimate(ros: Harness) -> None:
     np.testing.assert_array_equal(node.controller.J_hat, node.controller.J0)
 
 
-def test_time_going_back_restarts_the_controller(ros: Harness) -> None:
-    graph = FakeGraph(ros)
-    node = _controller(ros)
-    graph.wait_matched()
+def test_time_going_back_restarts_the_controller(ros: Harness, rig: Rig) -> None:
+    graph, node = rig()
     graph.send(0, Q0, CHI0, GOAL)
     graph.send(1, Q0 + 0.01, CHI0 + 0.003, GOAL)
     assert ros.spin_until(lambda: len(graph.errors) == 2)
@@ -272,37 +281,34 @@ def _change_state(ros: Harness, client: Any, transition: int) -> bool:
     return future.result().success
 
 
-def test_lifecycle_configure_activate_deactivate_over_the_services(ros: Harness) -> None:
+def test_lifecycle_configure_activate_deactivate_over_the_services(ros: Harness, rig: Rig) -> None:
     from lifecycle_msgs.msg import Transition
 
-    graph = FakeGraph(ros)
-    node = _controller(ros, autostart=False)
+    graph, node = rig(autostart=False)
     assert node.controller is None and not node.active
-    graph.wait_matched()
     client = _lifecycle_client(ros, graph)
-    graph.send(0, Q0, CHI0, GOAL)
-    ros.spin_for(0.2)
-    assert graph.commands == []  # unconfigured: no step, no command
+    graph.send(0, Q0, CHI0, GOAL)  # unconfigured
     assert _change_state(ros, client, Transition.TRANSITION_CONFIGURE)
     assert node.controller is not None and not node.active
-    graph.send(1, Q0, CHI0, GOAL)
-    ros.spin_for(0.2)
-    assert graph.commands == []  # inactive: still nothing
+    graph.send(1, Q0, CHI0, GOAL)  # inactive
     assert _change_state(ros, client, Transition.TRANSITION_ACTIVATE)
     graph.send(2, Q0, CHI0, GOAL)
     graph.send(3, Q0 + 0.01, CHI0 + 0.003, GOAL)
-    assert ros.spin_until(lambda: len(graph.errors) == 2)
-    assert graph.commands[0].tolist() == [0.2] * N  # activation starts at k = 0
+    assert ros.spin_until(lambda: len(graph.errors) == 2 and len(graph.commands) >= 2)
+    assert _stamps(graph.errors) == [20_000_000, 30_000_000]  # stamps 0 and 1 stepped nothing
+    assert graph.commands[0].tolist() == [0.2] * N and len(graph.commands) == 2  # activation starts at k = 0
     assert not np.array_equal(node.controller.J_hat, node.controller.J0)
     assert _change_state(ros, client, Transition.TRANSITION_DEACTIVATE)
     assert ros.spin_until(lambda: len(graph.commands) == 3)
     assert graph.commands[2].tolist() == [0.0] * N  # deactivate commands zero once
-    graph.send(4, Q0, CHI0, GOAL)
-    ros.spin_for(0.2)
-    assert len(graph.commands) == 3 and len(graph.errors) == 2
+    graph.send(4, Q0, CHI0, GOAL)  # inactive again
     assert _change_state(ros, client, Transition.TRANSITION_ACTIVATE)  # re-activation: J_hat(0) again
     np.testing.assert_array_equal(node.controller.J_hat, node.controller.J0)
     assert node.controller.k == 0
+    graph.send(5, Q0, CHI0, GOAL)  # sentinel
+    assert ros.spin_until(lambda: len(graph.errors) == 3 and len(graph.commands) >= 4)
+    assert _stamps(graph.errors)[2] == 50_000_000 and len(graph.commands) == 4  # stamp 4 stepped nothing
+    assert graph.commands[3].tolist() == [0.2] * N
 
 
 def test_configure_fails_on_a_rank_deficient_initial_jacobian(ros: Harness) -> None:
@@ -321,18 +327,16 @@ PANDA_ARM = tuple(f'panda_joint{i}' for i in range(1, 8))
 PANDA_STATE = PANDA_ARM + ('panda_finger_joint1', 'panda_finger_joint2')
 
 
-def _arm_controller(ros: Harness) -> ControllerNode:
+def _arm_controller(ros: Harness, **params: object) -> ControllerNode:
     return _controller(ros, joint_names=list(PANDA_ARM), init_joint_types=['revolute'] * 7,
                        init_joint_axes=['z', 'any', 'any', 'any', 'any', 'any', 'none'],
                        init_b0=[0.0, 0.05, 0.0, 0.03, 0.0, 0.02, 0.0], init_c0=[0.05, 0.0, 0.03, 0.0, 0.02, 0.0, 0.0],
-                       init_d0=[0.0, -0.05, 0.0, 0.05, 0.0, -0.01, 0.0])
+                       init_d0=[0.0, -0.05, 0.0, 0.05, 0.0, -0.01, 0.0], **params)
 
 
-def test_joint_states_with_held_joints_are_mapped_by_name(ros: Harness) -> None:
+def test_joint_states_with_held_joints_are_mapped_by_name(ros: Harness, rig: Rig) -> None:
     """/joint_states carries two held fingers beyond the 7 commanded joints: the command has 7 values."""
-    graph = FakeGraph(ros)
-    node = _arm_controller(ros)
-    graph.wait_matched()
+    graph, node = rig(arm=True)
     q = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
     graph.send(0, np.append(q, [0.02, 0.02]), CHI0, GOAL, names=PANDA_STATE)
     graph.send(1, np.append(q + 0.001, [0.02, 0.02]), CHI0 + 0.001, GOAL, names=PANDA_STATE)
@@ -344,12 +348,10 @@ def test_joint_states_with_held_joints_are_mapped_by_name(ros: Harness) -> None:
     assert graph.commands[0][6] == 0.0  # panda_joint7 has axis none: omega(0) = 0
 
 
-def test_joint_names_the_state_lacks_are_refused_naming_both_lists(ros: Harness, capfd) -> None:
+def test_joint_names_the_state_lacks_are_refused_naming_both_lists(ros: Harness, rig: Rig, capfd) -> None:
     """All a node can check: its joint_names against the names /joint_states carries (the command
     names no joints; pjm run compares joint_names with the simulator's command_joints)."""
-    graph = FakeGraph(ros)
-    _arm_controller(ros)
-    graph.wait_matched()
+    graph, _ = rig(arm=True)
     graph.send(0, Q0, CHI0, GOAL)  # a youBot's /joint_states
     seen: list[str] = []
     assert ros.spin_until(lambda: seen.append(capfd.readouterr().err) or 'no step' in ''.join(seen), timeout=5.0)
@@ -357,5 +359,7 @@ def test_joint_names_the_state_lacks_are_refused_naming_both_lists(ros: Harness,
     assert f"joint_names {list(PANDA_ARM)} differ from the joints /joint_states carries {list(YOUBOT_JOINT_NAMES)}" \
         in line and 'pjm_sim command_joints' in line
     graph.send(1, Q0, CHI0, GOAL)
-    ros.spin_for(0.2)
-    assert graph.commands == []
+    q = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785, 0.02, 0.02])
+    graph.send(2, q, CHI0, GOAL, names=PANDA_STATE)  # sentinel: an arm state steps
+    assert ros.spin_until(lambda: len(graph.errors) == 1 and len(graph.commands) >= 1)
+    assert _stamps(graph.errors) == [20_000_000] and len(graph.commands) == 1  # the youBot states did not

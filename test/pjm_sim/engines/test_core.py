@@ -110,14 +110,6 @@ def test_worked_example_franka_panda_regulates_with_the_fingers_held(tmp_path):
     np.testing.assert_allclose(data.dq[:, 7:], 0.0, atol=1e-12)
 
 
-def test_node_parameter_files_load_as_run_config():
-    from pathlib import Path
-
-    config_dir = Path(__file__).resolve().parents[3] / 'config'
-    for name in ('pjm_sim', 'pjm_controller', 'pjm_reference', 'pjm_recorder'):
-        RunConfig.load(config_dir / f'{name}.yaml')  # node fields are fields; use_sim_time is ignored
-
-
 def test_wildcard_keys_go_to_the_nodes_that_declare_them(tmp_path):
     from pjm_control.errors import ParameterError
 

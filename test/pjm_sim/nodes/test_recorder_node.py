@@ -129,6 +129,7 @@ def test_state_reliability_decides_whether_a_best_effort_driver_is_recorded(
     if recorded:
         assert ros.spin_until(lambda: pub.get_subscription_count() > 0)
         assert ros.spin_until(lambda: (pub.publish(msg), rec.message_count['/joint_states'] > 0)[1])
-    else:
-        ros.spin_for(0.5)
+    else:  # sentinel: a reliable writer of the same node, discovered with it, matches
+        reliable = driver.create_publisher(JointState, 'joint_states', QoSProfile(depth=10))
+        assert ros.spin_until(lambda: reliable.get_subscription_count() > 0)
         assert pub.get_subscription_count() == 0  # reliable readers do not match best-effort writers

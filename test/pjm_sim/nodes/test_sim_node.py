@@ -62,7 +62,7 @@ def test_stamps_and_step_count() -> None:
     assert max_steps(0.0, 0.01) is None and max_steps(2.0, 0.01) == 200 and max_steps(0.015, 0.01) == 1
 
 
-def test_lockstep_publishes_t0_then_one_state_per_command(ros: Harness) -> None:
+def test_lockstep_publishes_t0_then_one_state_per_command(ros: Harness, capfd) -> None:
     driver = Driver(ros)
     sim = _sim(ros, duration=0.03)
     assert ros.spin_until(lambda: driver.states and driver.poses)
@@ -73,22 +73,28 @@ def test_lockstep_publishes_t0_then_one_state_per_command(ros: Harness) -> None:
     states = [driver.step([0.1] + [0.0] * (N - 1)) for _ in range(3)]
     assert [stamp_ns(s.header.stamp) for s in states] == [10_000_000, 20_000_000, 30_000_000]
     assert states[-1].position[0] == pytest.approx(0.003, abs=1e-6)
-    # duration 0.03 s reached: further commands are ignored
+    # duration 0.03 s reached: the next command is ignored (the sim says so when it arrives)
     driver.send([0.1] + [0.0] * (N - 1))
-    ros.spin_for(0.2)
+    seen: list[str] = []
+    assert ros.spin_until(lambda: seen.append(capfd.readouterr().err) or 'duration reached' in ''.join(seen))
     assert stamp_ns(driver.states[-1].header.stamp) == 30_000_000 and sim.steps == 3
     assert max(driver.clocks) == 30_000_000
 
 
 def test_initial_state_is_republished_until_a_command_arrives(ros: Harness) -> None:
     driver = Driver(ros)
-    _sim(ros)
-    assert ros.spin_until(lambda: len(driver.states) >= 2, timeout=5.0)
+    sim = ros.add(SimNode(context=ros.context, republish_period=0.05,
+                          parameter_overrides=[Parameter('mode', value='lockstep')]))
+    assert ros.spin_until(lambda: len(driver.states) >= 2, timeout=10.0)
     assert all(stamp_ns(s.header.stamp) == 0 for s in driver.states)
-    driver.step([0.0] * N)
-    count = len(driver.states)
-    ros.spin_for(0.7)
-    assert len(driver.states) == count
+    # Step on for several re-publication periods (distinct commands: an equal one at k = 1 would be
+    # taken for a late answer to a copy): every state after the first step is the next stamp.
+    start = time.monotonic()
+    while time.monotonic() - start < 0.3 or sim.steps < 5:
+        driver.step([0.001 * (sim.steps + 1)] + [0.0] * (N - 1))
+    stamps = [stamp_ns(s.header.stamp) for s in driver.states]
+    after = stamps[stamps.index(10_000_000):]
+    assert after == [stamp_of(k, 0.01) for k in range(1, sim.steps + 1)]
 
 
 @pytest.mark.parametrize('bad', [[float('nan')] + [0.3] * (N - 1), [0.3] * (N - 1) + [float('inf')],
