@@ -4,8 +4,15 @@ The controller steps once per state stamp t, when every input stamped t is in: /
 /ee_pose, /pjm/reference and /pjm/reference_velocity (``message_filters``' exact-time policy,
 written here so that it can be tested without DDS and bounded as the node needs). Messages are
 filed by stamp (integer nanoseconds) into one slot each; :meth:`StampSynchronizer.put` returns the
-set once its last slot arrives. At most ``max_pending`` incomplete stamps are kept: a new stamp
-beyond that drops the oldest (counted in :attr:`StampSynchronizer.evicted`).
+set once its last slot arrives.
+
+Bounded in count and in time, so that a flood of messages with bogus stamps can neither grow it
+nor push out the sets the controller is waiting for. The *anchor* is the stamp last seen on
+``anchor_slot`` (/joint_states: the plant's clock). A stamp more than ``horizon_ns`` ahead of or
+behind the anchor is dropped on arrival (counted in :attr:`~StampSynchronizer.future` and
+:attr:`~StampSynchronizer.stale`); before the first anchor message every stamp is taken. At most
+``max_pending`` incomplete stamps are kept: beyond that the one farthest from the anchor is dropped
+(:attr:`~StampSynchronizer.evicted`), which is never the set the plant is at.
 """
 
 from __future__ import annotations
@@ -37,19 +44,38 @@ class StampSynchronizer(Generic[T]):
     Args:
         slots: Number of inputs (messages per set).
         max_pending: Incomplete stamps kept at most.
+        horizon_ns: Stamps farther than this from the anchor are dropped (None: no time bound).
+        anchor_slot: The slot whose stamps are the anchor.
 
     Raises:
-        SynchronizerError: ``slots`` or ``max_pending`` below 1.
+        SynchronizerError: ``slots``, ``max_pending`` or ``horizon_ns`` below 1, ``anchor_slot``
+            out of range.
     """
 
-    def __init__(self, *, slots: int, max_pending: int = 256) -> None:
-        if slots < 1 or max_pending < 1:
-            raise SynchronizerError(f'slots {slots} and max_pending {max_pending} must be >= 1')
+    def __init__(self, *, slots: int, max_pending: int = 256, horizon_ns: int | None = None,
+                 anchor_slot: int = 0) -> None:
+        if slots < 1 or max_pending < 1 or (horizon_ns is not None and horizon_ns < 1):
+            raise SynchronizerError(f'slots {slots}, max_pending {max_pending} and horizon_ns {horizon_ns} '
+                                    f'must be >= 1')
+        if not 0 <= anchor_slot < slots:
+            raise SynchronizerError(f'anchor_slot {anchor_slot} out of range 0..{slots - 1}')
         self._slots = slots
         self._max_pending = max_pending
+        self._horizon = horizon_ns
+        self._anchor_slot = anchor_slot
+        self._anchor: int | None = None
         self._pending: dict[int, list[T | None]] = {}
         self.evicted = 0
         """Incomplete stamps dropped to keep at most ``max_pending``."""
+        self.stale = 0
+        """Messages dropped on arrival: stamped more than ``horizon_ns`` behind the anchor."""
+        self.future = 0
+        """Messages dropped on arrival: stamped more than ``horizon_ns`` ahead of the anchor."""
+
+    @property
+    def dropped(self) -> int:
+        """Everything dropped so far: :attr:`evicted` + :attr:`stale` + :attr:`future`."""
+        return self.evicted + self.stale + self.future
 
     @property
     def max_pending(self) -> int:
@@ -71,10 +97,20 @@ class StampSynchronizer(Generic[T]):
         """
         if not 0 <= slot < self._slots:
             raise SynchronizerError(f'slot {slot} out of range 0..{self._slots - 1}')
+        if slot == self._anchor_slot:
+            self._anchor = stamp_ns
+        elif self._anchor is not None and self._horizon is not None \
+                and abs(stamp_ns - self._anchor) > self._horizon:
+            if stamp_ns > self._anchor:
+                self.future += 1
+            else:
+                self.stale += 1
+            return None
         entry = self._pending.get(stamp_ns)
         if entry is None:
             if len(self._pending) >= self._max_pending:
-                del self._pending[min(self._pending)]
+                anchor = stamp_ns if self._anchor is None else self._anchor
+                del self._pending[max(self._pending, key=lambda s: (abs(s - anchor), -s))]
                 self.evicted += 1
             entry = self._pending[stamp_ns] = [None] * self._slots
         entry[slot] = msg

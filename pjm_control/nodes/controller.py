@@ -8,11 +8,22 @@ The lifecycle states, as ros2_control controllers use them (README, "The control
 * activate: resets to J_hat(0), k = 0, and starts stepping and commanding;
 * deactivate: commands zero velocity once and stops stepping; cleanup drops the controller.
 
+Every way out of active commands zero velocity once: deactivate, shutdown, an error in a
+transition (``on_error``, back to unconfigured) and an exception in a control callback (the
+exception then ends the node, as before). A ``change_state`` request the current state has no
+transition for -- by label or by id, e.g. activate before configure or anything after shutdown --
+is refused (``success = False``, a warning) instead of ending the node
+(:func:`~pjm_control.nodes.ros_adapters.guard_change_state`).
+
 ``autostart`` configures and activates at start-up (what ``pjm run``, the launch file and the
 README's multi-process recipe use). While active, one control step runs per state stamp: the
 step for stamp t runs once /joint_states, /ee_pose, /pjm/reference and /pjm/reference_velocity
-stamped t are all in and t is newer than the last step (deterministic in lockstep). A complete
-set at the last step's stamp re-publishes that step's outputs; /joint_states stamped before the
+stamped t are all in and t is newer than the last step (deterministic in lockstep;
+:class:`~pjm_control.synchronizer.StampSynchronizer`). Inputs stamped more than
+``SYNC_HORIZON_NS`` (1 s) before or after the last /joint_states are dropped and counted, and at
+most 256 incomplete stamps are kept (the farthest from /joint_states goes first), so a flood of
+bogus stamps neither grows the buffer nor stops the loop; one throttled warning gives the counts.
+A complete set at the last step's stamp re-publishes that step's outputs; /joint_states stamped before the
 last step (the simulator was reset) restarts at J_hat(0). A wall-time watchdog commands zero
 velocity once when no step happened for ``state_timeout``; a non-finite state commands zero.
 Parameter changes are validated as one snapshot; a refused change keeps the old value.
@@ -34,6 +45,7 @@ import numpy as np
 from geometry_msgs.msg import PointStamped, PoseStamped, Vector3Stamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header
@@ -46,6 +58,7 @@ from pjm_control.errors import ControlError, InvalidInputError
 from pjm_control.nodes.ros_adapters import (
     check_changes,
     declare_snapshot,
+    guard_change_state,
     matrix_msg,
     qos_profile,
     spin_node,
@@ -61,6 +74,7 @@ __all__ = ['ControllerNode', 'main']
 
 _JS, _POSE, _REF, _REFV = range(4)
 _MAX_PENDING = 256  # buffered stamps (a few are in flight in lockstep)
+SYNC_HORIZON_NS = 1_000_000_000  # inputs stamped farther than 1 s from the last /joint_states are dropped
 _THROTTLE_S = 2.0
 
 
@@ -88,6 +102,7 @@ class ControllerNode(LifecycleNode):
         self._reset_loop()
         self._joint_map: tuple[tuple[str, ...], np.ndarray] | None = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        guard_change_state(self)
 
         pub = qos_profile(itf.QOS_PUBLISH)
         self._cmd_pub = self.create_lifecycle_publisher(Float64MultiArray, itf.topic(itf.COMMANDS).relative, pub)
@@ -166,10 +181,22 @@ class ControllerNode(LifecycleNode):
         self._controller = None
         return TransitionCallbackReturn.SUCCESS
 
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """A transition callback raised: command zero velocity if active, drop the controller."""
+        self._stop()
+        self._controller = None
+        self.get_logger().error(f'error while {state.label}: unconfigured (configure and activate again)')
+        return TransitionCallbackReturn.SUCCESS
+
     def _stop(self) -> None:
         if self._active:
-            self._cmd_pub.publish(self._zero_command())
+            self._command_zero('leaving the active state')
             self._active = False
+
+    def _command_zero(self, why: str) -> None:
+        """Publish zero velocity, even while the lifecycle publishers are deactivated."""
+        Publisher.publish(self._cmd_pub, self._zero_command())  # past the lifecycle gate
+        self.get_logger().info(f'{why}: commanded zero velocity')
 
     # ------------------------------------------------------------------ callbacks
 
@@ -183,21 +210,28 @@ class ControllerNode(LifecycleNode):
     def _put(self, slot: int, msg: Any) -> None:
         if not self._active:
             return
-        evicted = self._sync.evicted
-        done = self._sync.put(slot, stamp_ns(msg.header.stamp), msg)
-        if self._sync.evicted != evicted:
-            self.get_logger().warn(
-                f'{self._sync.max_pending} stamps without a complete set (joint_states, ee_pose, reference, '
-                f'reference_velocity of one stamp): dropping the oldest; do the publishers share stamps?',
-                throttle_duration_sec=_THROTTLE_S)
-        if done is None:
-            return
-        t = done.stamp_ns
-        if self._last_stamp is None or t > self._last_stamp:
-            self._step(t, *done.messages)
-            self._sync.drop_through(t)
-        elif t == self._last_stamp and self._resend and self._last_out is not None:
-            self._publish(*self._last_out)
+        sync = self._sync
+        dropped = sync.dropped
+        try:
+            done = sync.put(slot, stamp_ns(msg.header.stamp), msg)
+            if done is None:
+                return
+            t = done.stamp_ns
+            if self._last_stamp is None or t > self._last_stamp:
+                self._step(t, *done.messages)
+                sync.drop_through(t)
+            elif t == self._last_stamp and self._resend and self._last_out is not None:
+                self._publish(*self._last_out)
+        except Exception:
+            self._command_zero('an exception in a control callback')
+            raise
+        finally:
+            if sync.dropped != dropped:
+                self.get_logger().warn(
+                    f'inputs dropped so far: {sync.stale} stamped more than {SYNC_HORIZON_NS / 1e9:g} s before '
+                    f'and {sync.future} after the last /joint_states, {sync.evicted} stamps without a complete '
+                    f'set (joint_states, ee_pose, reference, reference_velocity) beyond {sync.max_pending}; '
+                    f'do the publishers share the simulator\'s stamps?', throttle_duration_sec=_THROTTLE_S)
 
     def _on_set_parameters(self, params: list[Any]) -> SetParametersResult:
         try:
@@ -246,7 +280,8 @@ class ControllerNode(LifecycleNode):
         return vector_msg(np.zeros(self._params.n_joints))
 
     def _reset_loop(self) -> None:
-        self._sync: StampSynchronizer[Any] = StampSynchronizer(slots=4, max_pending=_MAX_PENDING)
+        self._sync: StampSynchronizer[Any] = StampSynchronizer(slots=4, max_pending=_MAX_PENDING,
+                                                               horizon_ns=SYNC_HORIZON_NS, anchor_slot=_JS)
         self._last_stamp: int | None = None
         self._last_out: tuple[Any, ...] | None = None
         self._last_step_wall: float | None = None  # the watchdog is armed by the first step

@@ -37,6 +37,7 @@ __all__ = [
     'declare_snapshot',
     'descriptor_of',
     'float_array',
+    'guard_change_state',
     'layout_msg',
     'matrix_msg',
     'overrides_of',
@@ -252,6 +253,40 @@ def vector3(v: Any) -> Vector3:
     """A ``geometry_msgs/Vector3`` of three floats."""
     x, y, z = np.asarray(v, dtype=np.float64).tolist()
     return Vector3(x=x, y=y, z=z)
+
+
+# --------------------------------------------------------------------------- lifecycle
+
+def guard_change_state(node: Any) -> None:
+    """Make a lifecycle node refuse a ``change_state`` request its current state has no transition for.
+
+    rclpy 7.1.6 (Jazzy's wheel; fixed upstream later) refuses an unavailable transition given by
+    label, but one given by id (activate before configure, configure twice, anything after
+    shutdown, id 99) raises ``RCLError: Transition is not registered`` out of the service callback,
+    which ends the node. The guard answers ``success = False`` with a warning instead. It reaches
+    into rclpy 7.1.6's ``LifecycleNode._service_change_state`` and ``_state_machine``; where those
+    are missing (another rclpy) the node is left as it is.
+
+    Args:
+        node: An :class:`rclpy.lifecycle.LifecycleNode`.
+    """
+    service, machine = getattr(node, '_service_change_state', None), getattr(node, '_state_machine', None)
+    if service is None or machine is None:
+        return
+    handle = service.callback
+
+    def guarded(request: Any, response: Any) -> Any:
+        wanted = request.transition.label or request.transition.id
+        available = machine.available_transitions  # (id, label, start id, start label, goal id, goal label)
+        if not any(t[1] == wanted if request.transition.label else t[0] == wanted for t in available):
+            node.get_logger().warn(
+                f'change_state {wanted!r} refused: state {machine.current_state[1]!r} has no such transition '
+                f'(available: {", ".join(f"{t[1]} ({t[0]})" for t in available) or "none"})')
+            response.success = False
+            return response
+        return handle(request, response)
+
+    service.callback = guarded
 
 
 # --------------------------------------------------------------------------- main()

@@ -41,7 +41,14 @@ from std_srvs.srv import Trigger
 
 from pjm_control import interface as itf
 from pjm_control.errors import ControlError
-from pjm_control.nodes.ros_adapters import declare_snapshot, qos_profile, spin_node, steady_clock, tf_message_class
+from pjm_control.nodes.ros_adapters import (
+    declare_snapshot,
+    guard_change_state,
+    qos_profile,
+    spin_node,
+    steady_clock,
+    tf_message_class,
+)
 from pjm_sim.command_check import check_command
 from pjm_sim.nodes import RECORDER_READY
 from pjm_sim.plant import SimState, Simulator, SimulatorError, sim_config
@@ -121,6 +128,7 @@ class SimNode(LifecycleNode):
                                + (f', held {held}' if held else '') + f', Ts = {p.sample_time:g} s, {p.mode}'
                                + (f', duration {p.duration:g} s' if self._max_steps is not None else '')
                                + ('' if tf_class else '; tf2_msgs is not importable: no live /tf'))
+        guard_change_state(self)
         self.trigger_configure()
         if autostart and not self._lockstep:
             self.trigger_activate()

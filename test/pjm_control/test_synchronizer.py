@@ -53,3 +53,30 @@ def test_bad_bounds_are_refused(slots: int, max_pending: int) -> None:
 def test_a_slot_out_of_range_is_refused() -> None:
     with pytest.raises(SynchronizerError, match='slot 2 out of range 0..1'):
         StampSynchronizer(slots=2).put(2, 0, None)
+
+
+def test_stamps_beyond_the_horizon_of_the_anchor_are_dropped_and_counted() -> None:
+    sync: StampSynchronizer[str] = StampSynchronizer(slots=2, horizon_ns=100)
+    assert sync.put(1, 10**9, 'before any anchor: taken') is None
+    sync.put(0, 1000, 'state')
+    assert sync.put(1, 1101, 'future') is None and sync.put(1, 899, 'stale') is None
+    assert (sync.future, sync.stale, sync.dropped) == (1, 1, 2)
+    assert list(sync.pending) == [1000, 10**9]
+    assert sync.put(1, 1000, 'ref') == Complete(1000, ('state', 'ref'))
+    assert sync.put(1, 1100, 'within') is None and 1100 in sync.pending
+
+
+def test_a_flood_never_evicts_the_set_at_the_anchor() -> None:
+    sync: StampSynchronizer[int] = StampSynchronizer(slots=2, max_pending=8, horizon_ns=10**9)
+    done = []
+    for k in range(50):
+        t = k * 10_000_000
+        sync.put(0, t, k)
+        for j in range(1, 30):  # bogus stamps: near, far ahead and far behind
+            sync.put(1, t + j * 7_919_000 * (-1) ** j, -1)
+        complete = sync.put(1, t, k)
+        assert complete is not None, k
+        done.append(complete.stamp_ns)
+        sync.drop_through(t)
+    assert done == [k * 10_000_000 for k in range(50)]
+    assert sync.evicted > 0 and len(sync.pending) <= 8

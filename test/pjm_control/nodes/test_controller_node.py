@@ -363,3 +363,107 @@ def test_joint_names_the_state_lacks_are_refused_naming_both_lists(ros: Harness,
     graph.send(2, q, CHI0, GOAL, names=PANDA_STATE)  # sentinel: an arm state steps
     assert ros.spin_until(lambda: len(graph.errors) == 1 and len(graph.commands) >= 1)
     assert _stamps(graph.errors) == [20_000_000] and len(graph.commands) == 1  # the youBot states did not
+
+
+def _state_label(ros: Harness, graph: FakeGraph) -> str:
+    from lifecycle_msgs.srv import GetState
+
+    client = graph.node.create_client(GetState, '/pjm_controller/get_state')
+    assert ros.spin_until(client.service_is_ready)
+    future = client.call_async(GetState.Request())
+    assert ros.spin_until(future.done)
+    return future.result().current_state.label
+
+
+def _change_label(ros: Harness, client: Any, label: str) -> bool:
+    from lifecycle_msgs.srv import ChangeState
+
+    request = ChangeState.Request()
+    request.transition.label = label
+    future = client.call_async(request)
+    assert ros.spin_until(future.done)
+    return future.result().success
+
+
+def test_every_change_state_request_is_answered_and_leaving_active_commands_zero(ros: Harness, rig: Rig) -> None:
+    """By id, rclpy 7.1.6 raises 'Transition is not registered' for an unavailable transition: the
+    node refuses it instead, and stays up."""
+    from lifecycle_msgs.msg import Transition as T
+
+    graph, node = rig(autostart=False)
+    client = _lifecycle_client(ros, graph)
+    assert not _change_state(ros, client, T.TRANSITION_ACTIVATE)  # before configure
+    assert not _change_label(ros, client, 'activate')
+    assert _change_state(ros, client, T.TRANSITION_CONFIGURE)
+    assert not _change_state(ros, client, T.TRANSITION_CONFIGURE)  # twice
+    assert not _change_state(ros, client, 99)
+    assert _change_state(ros, client, T.TRANSITION_ACTIVATE)
+    graph.send(0, Q0, CHI0, GOAL)
+    assert ros.spin_until(lambda: len(graph.commands) == 1)
+    assert _change_state(ros, client, T.TRANSITION_ACTIVE_SHUTDOWN)
+    assert ros.spin_until(lambda: len(graph.commands) == 2)
+    assert graph.commands[1].tolist() == [0.0] * N  # shutdown from active commands zero
+    for transition in (T.TRANSITION_ACTIVATE, T.TRANSITION_CONFIGURE, 99):  # after shutdown
+        assert not _change_state(ros, client, transition)
+    assert not _change_label(ros, client, 'activate')
+    assert _state_label(ros, graph) == 'finalized' and node.controller is None
+
+
+def test_an_error_while_leaving_active_commands_zero(ros: Harness, rig: Rig, monkeypatch) -> None:
+    from lifecycle_msgs.msg import Transition as T
+
+    graph, node = rig()
+    client = _lifecycle_client(ros, graph)
+    graph.send(0, Q0, CHI0, GOAL)
+    assert ros.spin_until(lambda: len(graph.commands) == 1)
+    stop, calls = node._stop, []
+
+    def failing_once() -> None:
+        calls.append(1)
+        if len(calls) == 1:
+            raise RuntimeError('deactivation failed')
+        stop()
+
+    monkeypatch.setattr(node, '_stop', failing_once)
+    assert not _change_state(ros, client, T.TRANSITION_DEACTIVATE)  # on_deactivate raised: on_error
+    assert ros.spin_until(lambda: len(graph.commands) == 2)
+    assert graph.commands[1].tolist() == [0.0] * N
+    assert _state_label(ros, graph) == 'unconfigured' and not node.active
+
+
+def test_an_exception_in_a_control_step_commands_zero(ros: Harness, rig: Rig, monkeypatch) -> None:
+    graph, node = rig()
+    graph.send(0, Q0, CHI0, GOAL)
+    assert ros.spin_until(lambda: len(graph.commands) == 1)
+
+    def broken(*args: object) -> None:
+        raise RuntimeError('a bug in the step')
+
+    monkeypatch.setattr(node.controller, 'step', broken)
+    graph.send(1, Q0, CHI0, GOAL)
+    with pytest.raises(RuntimeError, match='a bug in the step'):
+        ros.spin_until(lambda: False, timeout=10.0)
+    assert ros.spin_until(lambda: len(graph.commands) == 2)
+    assert graph.commands[1].tolist() == [0.0] * N
+
+
+def test_a_flood_of_bogus_reference_stamps_does_not_stop_the_loop(ros: Harness, rig: Rig, capfd) -> None:
+    """Lockstep from t = 2 s with 28 /pjm/reference messages of bogus stamps (up to 4 s ahead, 1.5-2 s
+    behind) before every real one: every real stamp still steps, once, and the drops are counted."""
+    graph, node = rig()
+    rng = np.random.default_rng(7)
+    first, steps = 200, 12
+    for k in range(first, first + steps):
+        t = k * 10_000_000
+        graph.send(k, Q0 + 1e-4 * k, CHI0, GOAL, order='jp')
+        ahead, behind = rng.integers(2 * 10**7, 4 * 10**9, 24), rng.integers(-2 * 10**9, -15 * 10**8, 4)
+        for bogus in np.concatenate([ahead, behind]):  # 336 in all: more than max_pending
+            header = Header(stamp=stamp_msg(int(t + bogus)), frame_id='odom')
+            graph.ref.publish(PointStamped(header=header, point=Point(x=1.0)))
+        graph.send(k, Q0 + 1e-4 * k, CHI0, GOAL, order='rv')
+        assert ros.spin_until(lambda n=k - first + 1: len(graph.errors) == n), k  # the sentinel: its output
+    assert _stamps(graph.errors) == [k * 10_000_000 for k in range(first, first + steps)]
+    assert node.controller.k == steps
+    sync = node._sync
+    assert sync.future > 0 and sync.stale > 0
+    assert capfd.readouterr().err.count('inputs dropped so far') < steps  # throttled

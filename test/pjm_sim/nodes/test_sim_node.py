@@ -199,3 +199,22 @@ def test_command_joints_set_the_command_and_the_others_are_held(ros: Harness) ->
     state = driver.step([0.3] * 9)  # every movable joint: the wrong length, refused (zero velocity)
     np.testing.assert_allclose(state.velocity, 0.0, atol=1e-9)
     assert sim.state.jacobian.shape == (3, 7)
+
+
+def test_an_unavailable_lifecycle_transition_by_id_is_refused(ros: Harness) -> None:
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState
+
+    driver = Driver(ros)
+    _sim(ros, mode='realtime')  # active from the start
+    client = driver.node.create_client(ChangeState, '/pjm_sim/change_state')
+    assert ros.spin_until(client.service_is_ready)
+    answers = []
+    for transition in (Transition.TRANSITION_ACTIVATE, Transition.TRANSITION_CONFIGURE, 99,
+                       Transition.TRANSITION_DEACTIVATE):
+        request = ChangeState.Request()
+        request.transition.id = transition
+        future = client.call_async(request)
+        assert ros.spin_until(future.done)
+        answers.append(future.result().success)
+    assert answers == [False, False, False, True]  # the node survived the refusals and deactivates
