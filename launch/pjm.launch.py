@@ -5,10 +5,11 @@
 Parameters come from share/pjm_youbot/config: pjm_sim.yaml, pjm_controller.yaml,
 pjm_reference.yaml overlaid by <scenario>.yaml, pjm_recorder.yaml. The controller, reference
 and recorder run on the simulator's clock (use_sim_time true); the controller (a lifecycle node)
-configures and activates itself (autostart); the simulator runs in lockstep for the scenario's
-duration and, when recording, starts once the recorder listens, so the bag holds every step from
-t = 0 and, in its metadata, the parameter files (stop with Ctrl-C once the run is over; the
-recorder closes its bag on the way out). It is the README's four-process recipe.
+configures and activates itself (autostart); the simulator (a lifecycle node too) runs in
+lockstep for the scenario's duration and, when recording, activates once the recorder has
+published /pjm_recorder/ready, so the bag holds every step from t = 0 and, in its metadata, the
+parameter files (stop with Ctrl-C once the run is over; the recorder closes its bag on the way
+out). It is the README's four-process recipe (doc/ros2_workflow.md).
 """
 
 import os
