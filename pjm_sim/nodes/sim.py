@@ -205,6 +205,7 @@ class SimNode(LifecycleNode):
     def _supervise(self) -> None:
         if not self._active:
             if self._autostart and self._ready():
+                self._autostart = False  # once: a later deactivate is the operator's
                 self.trigger_activate()
         elif self._first_cmd is None and self._republish is not None \
                 and time.monotonic() - self._last_publish >= self._republish:
