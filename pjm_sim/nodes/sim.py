@@ -1,27 +1,21 @@
 """``pjm_sim``: the PyBullet plant as a managed (lifecycle) rclpy node, and the graph's clock source.
 
-Every state k is published on /clock, /joint_states (every movable joint), /ee_pose (frame
-``frame_id``), /pjm/true_jacobian (3 x n_c over ``command_joints``) and, where ``tf2_msgs`` is
-importable, /tf, stamped ``round(k * Ts * 1e9)`` ns (:func:`pjm_control.interface.step_stamp_ns`)
-and as the CDR bytes the ROS-free engine records (:mod:`pjm_sim.recording`): both engines' bags
-hold the same bytes. /robot_description and /tf_static go out once, transient local. The node
-runs on its own sim time and ignores ``use_sim_time``.
+State k goes out on /clock, /joint_states (every movable joint), /ee_pose (frame ``frame_id``),
+/pjm/true_jacobian (3 x n_c over ``command_joints``) and, where ``tf2_msgs`` is importable, /tf,
+stamped ``round(k * Ts * 1e9)`` ns (:func:`pjm_control.interface.step_stamp_ns`), as the CDR bytes
+the ROS-free engine records (:mod:`pjm_sim.recording`); /robot_description and /tf_static once,
+transient local. The node runs on its own sim time and ignores ``use_sim_time``.
 
-Lifecycle (doc/ros2_workflow.md): the node configures itself; *activate* publishes the current
-state and starts stepping; *deactivate* stops. ``realtime`` (the default, like a driver) activates
-at start-up and steps on a wall timer with the last command (zero once it is older than
-``command_timeout``). ``lockstep`` steps once per command and activates itself once the state
-topics have subscribers and the command topic a publisher -- with ``wait_for_recorder``, also only
-after a recorder published :data:`pjm_sim.nodes.RECORDER_READY` and every subscriber of the state
-topics has matched -- or is activated by the in-process graph (:mod:`pjm_sim.engines.ros`). Until
-the first command, t = 0 is re-published every ``REPUBLISH_PERIOD_S`` (a message lost while the
-graph discovers itself); a late answer to such a copy is dropped at k = 1. The plant never steps
-past ``duration`` (> 0).
+Lifecycle and start (doc/ros2_workflow.md): the node configures itself; *activate* publishes the
+current state and starts stepping. ``realtime`` (the default, like a driver) activates at start-up
+and steps on a wall timer (zero velocity once the last command is older than ``command_timeout``).
+``lockstep`` steps once per command and activates itself once its topics have matched (with
+``wait_for_recorder``: also after :data:`pjm_sim.nodes.RECORDER_READY`), or is activated by the
+in-process graph; until the first command it re-publishes t = 0 every ``REPUBLISH_PERIOD_S`` and
+drops a late answer to such a copy at k = 1; it never steps past ``duration`` (> 0).
 
-A command with NaN/inf or the wrong length (one value per ``command_joints`` entry) is logged and
-replaced by zero velocity (lockstep still steps); values beyond a velocity limit are clipped by the
-plant and logged; an incompatible command QoS is logged. ``~/reset`` (std_srvs/Trigger) rebuilds
-the plant and publishes t = 0 again.
+Bad commands (:mod:`pjm_sim.command_check`) apply zero velocity and are logged, clipped ones are
+logged, an incompatible command QoS is logged. ``~/reset`` (std_srvs/Trigger) restarts at t = 0.
 """
 
 from __future__ import annotations
@@ -132,6 +126,11 @@ class SimNode(LifecycleNode):
         self.trigger_configure()
         if autostart and not self._lockstep:
             self.trigger_activate()
+
+    @property
+    def params(self) -> SimParams:
+        """The parameter snapshot."""
+        return self._params
 
     @property
     def steps(self) -> int:
