@@ -32,7 +32,7 @@ from pjm_sim.analysis import NEVER, AnalysisError, peak_joint_velocity
 from pjm_sim.engines import ENGINES, INIT_CHOICES, RunError, apply_init, init_label, metadata_for, preflight, run
 from pjm_sim.plant import SimulatorError
 from pjm_sim.recording import OPEN_METADATA_FILE, RecordingError, recover_bag, recovered_path, unclosed_storage
-from pjm_sim.run_config import SCENARIOS, RunConfig
+from pjm_sim.run_config import META_INTERRUPTED, SCENARIOS, RunConfig
 
 __all__ = ['main']
 
@@ -333,7 +333,7 @@ def _recovered(bag: Path) -> Path:
     if (target / 'metadata.yaml').is_file():
         print(f'pjm: {bag} was never closed; using the bag recovered from it earlier, {target}', file=sys.stderr)
         return target
-    recovery = recover_bag(bag, out=target)
+    recovery = recover_bag(bag, out=target, metadata={META_INTERRUPTED: 'true'})
     steps = min(recovery.message_count.values())
     until = 'nothing' if recovery.end_ns is None else f'up to {recovery.end_ns / 1e9:g} s'
     print(f'pjm: {bag} was never closed (the run was killed or crashed): recovered {steps} message(s) per '

@@ -114,7 +114,7 @@ def run_ros(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | Non
     if executor_kind not in EXECUTORS:
         raise RunError(f'executor_kind {executor_kind!r}: use one of {", ".join(EXECUTORS)}')
     if bag_path.exists():
-        raise BagExistsError(f'bag path {str(bag_path)!r} exists already; bags are never overwritten')
+        raise BagExistsError.at(bag_path)
     n = config.step_count()
     overrides = graph_overrides(config, bag_path)
     deadline = math.inf if timeout_s is None else time.monotonic() + timeout_s

@@ -504,13 +504,20 @@ def test_fast_matrix_refuses_what_the_factory_refuses() -> None:
         MatrixSerializer()(np.zeros(3))
 
 
+def test_a_packer_refuses_values_of_another_length_than_its_layout() -> None:
+    point = PointStampedSerializer()
+    point(0, 'odom', np.zeros(3))
+    with pytest.raises(RecordingError, match='wrong length'):
+        point(0, 'odom', np.zeros(4))
+
+
 def test_a_packer_that_disagrees_with_rosbags_falls_back_for_its_layout() -> None:
     """The one mechanism: a layout whose first message differs is served by rosbags from then on."""
 
     class Broken(VectorSerializer):
-        def _compile(self, key: int) -> Any:
-            good = super()._compile(key)
-            return (lambda data: good(data) + b'\0') if key == 2 else good  # one byte too many
+        def _compile(self, key: Any, lengths: tuple[int, ...]) -> Any:
+            good = super()._compile(key, lengths)
+            return (lambda stamp, runs: good(stamp, runs) + b'\0') if key == 2 else good  # one byte too many
 
     fast = Broken()
     for k in range(3):

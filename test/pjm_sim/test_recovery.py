@@ -69,7 +69,7 @@ def test_a_kill_at_any_step_loses_less_than_the_flush_period(tmp_path: Path, sto
                 snapshots[k] = _snapshot(bag, tmp_path / f'kill{k}')
     full = read_bag(bag)
     for k, cut in snapshots.items():
-        recovery = recover_bag(cut)
+        recovery = recover_bag(cut, metadata={'pjm/interrupted': 'true'})
         assert recovery.path == recovered_path(cut) and recovery.has_open_metadata
         got = read_bag(recovery.path)
         last = got['/pjm/error'].stamps_ns[-1]

@@ -1,0 +1,170 @@
+"""Recovery of a bag a kill, crash or power loss left unclosed (no metadata.yaml).
+
+:func:`recover_bag` rewrites the messages of every complete MCAP chunk (read with the ``mcap``
+library's reader) or committed sqlite3 transaction as a new, closed bag; the original is only read.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sqlite3
+import struct
+import tempfile
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, cast
+
+import yaml
+from mcap.exceptions import EndOfFile, McapError
+from mcap.reader import NonSeekingReader
+
+from pjm_control.interface import TOPICS, VIEW_TOPICS
+from pjm_sim.recording.bag import OPEN_METADATA_FILE, BagWriter
+from pjm_sim.recording.errors import BagExistsError, RecordingError
+
+__all__ = ['META_RECOVERED_FROM', 'Recovery', 'recover_bag', 'recovered_path', 'unclosed_storage']
+
+META_RECOVERED_FROM = 'pjm/recovered_from'
+"""Custom metadata of a recovered bag: the unclosed storage file it was rewritten from."""
+STORAGE_SUFFIXES = {'.mcap': 'mcap', '.db3': 'sqlite3'}
+
+
+@dataclass(frozen=True)
+class Recovery:
+    """What :func:`recover_bag` rewrote.
+
+    Attributes:
+        source: The unclosed storage file (left untouched).
+        path: The recovered bag directory.
+        message_count: Messages per topic in the recovered bag.
+        end_ns: Bag time of its last message (None if none was recoverable).
+        has_open_metadata: Whether the custom metadata known at open was found.
+    """
+
+    source: Path
+    path: Path
+    message_count: dict[str, int]
+    end_ns: int | None
+    has_open_metadata: bool
+
+
+def unclosed_storage(path: str | Path) -> Path | None:
+    """The storage file of a bag directory that was never closed (no metadata.yaml), else None."""
+    path = Path(path)
+    if not path.is_dir() or (path / 'metadata.yaml').exists():
+        return None
+    files = sorted(f for f in path.iterdir() if f.suffix in STORAGE_SUFFIXES and f.is_file())
+    return files[0] if len(files) == 1 else None
+
+
+def recovered_path(path: str | Path) -> Path:
+    """Where :func:`recover_bag` writes the bag recovered from ``path``: ``<path>-recovered`` beside it."""
+    path = Path(path)
+    return path.with_name(path.name + '-recovered')
+
+
+def recover_bag(path: str | Path, *, out: str | Path | None = None,
+                metadata: Mapping[str, str] | None = None) -> Recovery:
+    """Rewrite the complete part of an unclosed bag as a new, closed bag; the original is only read.
+
+    The messages of every complete MCAP chunk (sqlite3: every committed transaction) are written
+    again, bytes and bag times unchanged, with the custom metadata the bag had at the kill
+    (:data:`~pjm_sim.recording.OPEN_METADATA_FILE`), then ``metadata`` and :data:`META_RECOVERED_FROM`.
+    Only interface topics are kept (pjm's bags have no others).
+
+    Args:
+        path: The unclosed bag directory.
+        out: The bag to create (default :func:`recovered_path`); it must not exist.
+        metadata: Custom metadata the recovered bag carries besides (``pjm report`` marks it interrupted).
+
+    Raises:
+        RecordingError: ``path`` is not an unclosed bag, or nothing in it is recoverable.
+        BagExistsError: ``out`` exists.
+    """
+    path = Path(path)
+    source = unclosed_storage(path)
+    if source is None:
+        raise RecordingError(f'{str(path)!r} is not an unclosed bag (a directory with one .mcap or .db3 file '
+                             f'and no metadata.yaml): nothing to recover')
+    target = Path(out) if out is not None else recovered_path(path)
+    if target.exists():
+        raise BagExistsError.at(target, fix=f'delete it to recover {str(path)!r} again')
+    custom, has_meta = _open_metadata(path)
+    messages = list(_mcap_messages(source) if source.suffix == '.mcap' else _sqlite_messages(source))
+    interface = {t.name for t in (*TOPICS, *VIEW_TOPICS)}
+    messages = [m for m in messages if m[0] in interface]
+    if not messages:
+        raise RecordingError(f'bag {str(path)!r} holds no complete chunk of interface messages: it was killed '
+                             f'before its first flush, nothing is recoverable')
+    topics = list(dict.fromkeys(m[0] for m in messages))
+    custom.update({**(metadata or {}), META_RECOVERED_FROM: f'{path.name}/{source.name}'})
+    with BagWriter(target, topics=topics, storage=STORAGE_SUFFIXES[source.suffix], custom_metadata=custom) as bag:
+        for name, timestamp, data in messages:
+            bag.write_raw(name, timestamp, data)
+        counts = bag.message_count
+    return Recovery(source, target, counts, max(m[1] for m in messages), has_meta)
+
+
+def _open_metadata(path: Path) -> tuple[dict[str, str], bool]:
+    file = path / OPEN_METADATA_FILE
+    try:
+        loaded = yaml.safe_load(file.read_text(encoding='utf-8'))
+    except FileNotFoundError:
+        return {}, False
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise RecordingError(f'{str(file)!r} cannot be read ({exc}): move it away to recover without it'
+                             ) from None
+    if not isinstance(loaded, dict) or not all(isinstance(k, str) and isinstance(v, str)
+                                               for k, v in loaded.items()):
+        raise RecordingError(f'{str(file)!r} is not a mapping of strings: move it away to recover without it')
+    return dict(loaded), True
+
+
+class _WholeReads:
+    """A file whose reads give every byte asked for or raise :class:`~mcap.exceptions.EndOfFile`: a
+    record cut by the kill ends the reading instead of parsing as a shorter one."""
+
+    def __init__(self, file: IO[bytes]) -> None:
+        self._file = file
+
+    def read(self, size: int = -1) -> bytes:
+        data = self._file.read(size)
+        if size > 0 and len(data) < size:
+            raise EndOfFile()
+        return data
+
+
+def _mcap_messages(source: Path) -> Iterator[tuple[str, int, bytes]]:
+    """(topic, log time, data) of every message in a complete chunk, in file order, by the ``mcap``
+    library's reader (a chunk's messages come once the whole chunk is read); reading stops at the
+    first incomplete record."""
+    with source.open('rb') as f:
+        try:
+            reader = NonSeekingReader(cast(IO[bytes], _WholeReads(f)), validate_crcs=True)
+            for _, channel, message in reader.iter_messages(log_time_order=False):
+                yield channel.topic, message.log_time, message.data
+        except (McapError, struct.error, ValueError):
+            return
+
+
+def _sqlite_messages(source: Path) -> Iterator[tuple[str, int, bytes]]:
+    """(topic, timestamp, data) of every committed message, in insertion order.
+
+    The database and its journal are copied first, so that sqlite's rollback of the transaction
+    cut by the kill happens on the copy and the original stays untouched.
+    """
+    with tempfile.TemporaryDirectory(dir=source.parent.parent) as tmp:
+        copy = Path(tmp) / source.name
+        for suffix in ('', '-journal', '-wal'):
+            if (src := source.with_name(source.name + suffix)).exists():
+                shutil.copyfile(src, copy.with_name(copy.name + suffix))
+        conn = sqlite3.connect(copy)
+        try:
+            rows = conn.execute('SELECT topics.name, messages.timestamp, messages.data FROM messages '
+                                'JOIN topics ON messages.topic_id = topics.id ORDER BY messages.id').fetchall()
+        except sqlite3.DatabaseError as exc:
+            raise RecordingError(f'{str(source)!r}: {exc}; nothing is recoverable') from None
+        finally:
+            conn.close()
+    yield from ((name, int(ts), bytes(data)) for name, ts, data in rows)
