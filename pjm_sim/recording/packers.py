@@ -44,7 +44,7 @@ _NS_PER_S = 1_000_000_000
 _STAMP = struct.Struct('<iI')  # builtin_interfaces/Time: sec, nanosec
 _PROBE_NS = 1_234_567_890 * _NS_PER_S + 987_654_321  # a stamp no real message of a template has
 Runs = tuple[Any, ...]
-"""The float64 runs of one message, in message order: 1-D float64 arrays or sequences of floats."""
+"""The float64 runs of one message, in message order: float64 arrays (row-major) or sequences of floats."""
 
 
 @dataclass(frozen=True)
@@ -63,33 +63,37 @@ class Layout:
 
 
 class _Template:
-    """rosbags' bytes of one layout, and the offsets of the stamps and runs to write over."""
+    """rosbags' bytes of one layout cut at the stamps and runs: the constant pieces around them."""
 
-    __slots__ = ('data', 'runs', 'stamps')
+    __slots__ = ('head', 'size', 'slots', 'stamped')
 
-    def __init__(self, data: bytes, stamps: tuple[int, ...],
-                 runs: tuple[tuple[int, int, int, struct.Struct], ...]) -> None:
-        self.data = data
-        self.stamps = stamps
-        self.runs = runs  # (index in Runs, start, end, struct of its floats), non-empty runs only
+    def __init__(self, data: bytes, stamps: tuple[int, ...], runs: tuple[tuple[int, int, int], ...]) -> None:
+        spans = sorted([(start, start + _STAMP.size, -1) for start in stamps] + [(a, b, i) for i, a, b in runs])
+        ends = [a for a, _, _ in spans[1:]] + [len(data)]
+        self.head = data[:spans[0][0]] if spans else data
+        # (run index or -1 for the stamp, struct of the run's floats, the constant bytes after it)
+        self.slots = tuple((i, struct.Struct(f'<{(b - a) // 8}d'), data[b:end]) for (a, b, i), end in zip(spans, ends))
+        self.size = len(data)
+        self.stamped = bool(stamps)
 
     def fill(self, stamp_ns: int, runs: Runs) -> bytes:
         """The message of ``stamp_ns`` and ``runs`` (their lengths are the template's)."""
-        buf = bytearray(self.data)
-        if self.stamps:
-            sec_nsec = divmod(int(stamp_ns), _NS_PER_S)
-            for offset in self.stamps:
-                _STAMP.pack_into(buf, offset, *sec_nsec)
-        for i, start, end, floats in self.runs:
-            values = runs[i]
-            if type(values) is np.ndarray:
-                buf[start:end] = values.astype('<f8', copy=False).tobytes()  # every bit kept (-0.0, nan)
+        stamp = _STAMP.pack(*divmod(int(stamp_ns), _NS_PER_S)) if self.stamped else b''
+        out = [self.head]
+        append = out.append
+        for i, floats, after in self.slots:
+            if i < 0:
+                append(stamp)
             else:
-                floats.pack_into(buf, start, *values)
-        if len(buf) != len(self.data):  # an array of another length than the layout's
-            raise RecordingError(f'{len(self.data)}-byte message layout: a float array has the wrong length '
+                values = runs[i]
+                append(values.astype('<f8', copy=False).tobytes() if type(values) is np.ndarray  # every bit kept
+                       else floats.pack(*values))
+            append(after)
+        data = b''.join(out)
+        if len(data) != self.size:  # an array of another length than the layout's
+            raise RecordingError(f'{self.size}-byte message layout: a float array has the wrong length '
                                  f'({[len(r) for r in runs]}); give the lengths of the first message')
-        return bytes(buf)
+        return data
 
 
 def _template(layout: Layout, key: Hashable, lengths: tuple[int, ...]) -> _Template | None:
@@ -111,7 +115,7 @@ def _template(layout: Layout, key: Hashable, lengths: tuple[int, ...]) -> _Templ
             if data.count(raw) != 1:
                 return None
             start = data.index(raw)
-            runs.append((i, start, start + len(raw), struct.Struct(f'<{values.size}d')))
+            runs.append((i, start, start + len(raw)))
     return _Template(data, tuple(stamps), tuple(runs))
 
 
@@ -132,12 +136,13 @@ class Packer:
             cls.MSGTYPE = cls.LAYOUT.msgtype
 
     def __init__(self) -> None:
+        self._split = self.LAYOUT.split
         self._fills: dict[Hashable, Callable[[int, Runs], bytes]] = {}
         self._slow: set[Hashable] = set()  # the keys rosbags serves
 
     def __call__(self, *args: Any) -> bytes:
         """The CDR bytes of the factory's message of ``args``."""
-        key, stamp, runs = self.LAYOUT.split(*args)
+        key, stamp, runs = self._split(*args)
         fill = self._fills.get(key)
         if fill is None:
             fill = self._checked(key, stamp, runs)
@@ -145,7 +150,7 @@ class Packer:
 
     def _checked(self, key: Hashable, stamp: int, runs: Runs) -> Callable[[int, Runs], bytes]:
         """The packer of a new key: its template if it gives rosbags' bytes of this message, else rosbags."""
-        fast = self._compile(key, tuple(len(r) for r in runs))
+        fast = self._compile(key, tuple(int(np.size(r)) for r in runs))
         fill = fast if fast is not None and fast(stamp, runs) == self._fallback(stamp, runs, key=key) else None
         if fill is None:
             self._slow.add(key)
@@ -181,7 +186,7 @@ def _matrix(matrix: object) -> tuple[Hashable, int, Runs]:
     m = np.asarray(matrix, dtype=np.float64)
     if m.ndim != 2:
         raise RecordingError(f'matrix_msg: give a 2-D array, got shape {m.shape}')
-    return m.shape, 0, (_floats(m),)  # row-major
+    return m.shape, 0, (m,)  # tobytes() is row-major
 
 
 def _tf(stamp_ns: int, transforms: Iterable[TransformLike]) -> tuple[Hashable, int, Runs]:
