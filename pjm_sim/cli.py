@@ -31,7 +31,15 @@ from pjm_control.excitation import EXCITATIONS
 from pjm_sim.analysis import NEVER, AnalysisError, peak_joint_velocity
 from pjm_sim.engines import ENGINES, INIT_CHOICES, RunError, apply_init, init_label, metadata_for, preflight, run
 from pjm_sim.plant import SimulatorError
-from pjm_sim.recording import OPEN_METADATA_FILE, RecordingError, recover_bag, recovered_path, unclosed_storage
+from pjm_sim.recording import (
+    OPEN_METADATA_FILE,
+    Damage,
+    RecordingError,
+    check_storage,
+    recover_bag,
+    recovered_path,
+    unclosed_storage,
+)
 from pjm_sim.run_config import META_INTERRUPTED, SCENARIOS, RunConfig
 
 __all__ = ['main']
@@ -317,8 +325,11 @@ def _report(args: argparse.Namespace) -> int:
     out = args.out or default
     if args.out is not None and out.resolve() != default.resolve():  # the default rewrites its own report
         _check_new_or_empty(out)
-    if unclosed_storage(bag) is not None:
-        bag = _recovered(bag)
+    check = check_storage(bag)
+    for note in check.notes:
+        print(f'pjm: note: {note}', file=sys.stderr)
+    if unclosed_storage(bag) is not None or check.damage is not None:
+        bag = _recovered(bag, check.damage)
     from pjm_sim.report import write_report
     report = write_report(bag, out, tolerance=args.tolerance)
     print(_summary(report, out))
@@ -326,17 +337,19 @@ def _report(args: argparse.Namespace) -> int:
     return 0
 
 
-def _recovered(bag: Path) -> Path:
-    """The closed bag rewritten from the unclosed ``bag`` (:func:`~pjm_sim.recording.recover_bag`),
+def _recovered(bag: Path, damage: Damage | None) -> Path:
+    """The closed bag rewritten from the unclosed or damaged ``bag`` (:func:`~pjm_sim.recording.recover_bag`),
     made now or found from an earlier ``pjm report``."""
     target = recovered_path(bag)
+    why = 'was never closed' if damage is None else f'is damaged ({damage.describe()})'
     if (target / 'metadata.yaml').is_file():
-        print(f'pjm: {bag} was never closed; using the bag recovered from it earlier, {target}', file=sys.stderr)
+        print(f'pjm: {bag} {why}; using the bag recovered from it earlier, {target}', file=sys.stderr)
         return target
     recovery = recover_bag(bag, out=target, metadata={META_INTERRUPTED: 'true'})
     steps = min(recovery.message_count.values())
     until = 'nothing' if recovery.end_ns is None else f'up to {recovery.end_ns / 1e9:g} s'
-    print(f'pjm: {bag} was never closed (the run was killed or crashed): recovered {steps} message(s) per '
+    cause = '(the run was killed or crashed)' if damage is None else '(the whole chunks before the damage)'
+    print(f'pjm: {"" if damage is None else "note: "}{bag} {why} {cause}: recovered {steps} message(s) per '
           f'topic, {until}, into {target}; {recovery.source} is untouched', file=sys.stderr)
     if not recovery.has_open_metadata:
         print(f'pjm: warning: {bag} has no {OPEN_METADATA_FILE}: its parameters are unknown', file=sys.stderr)

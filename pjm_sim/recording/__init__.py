@@ -9,7 +9,8 @@ One job per module:
 - :mod:`~pjm_sim.recording.bag`: :class:`BagWriter`, a :class:`rosbags.rosbag2.Writer` (version 9,
   MCAP or sqlite3) with every interface topic registered and the durability described below.
 - :mod:`~pjm_sim.recording.reader`: :func:`read_bag`, the arrays the analysis needs.
-- :mod:`~pjm_sim.recording.recovery`: :func:`recover_bag` for a bag left unclosed.
+- :mod:`~pjm_sim.recording.integrity`: whether an MCAP storage is whole (chunk CRCs, cuts).
+- :mod:`~pjm_sim.recording.recovery`: :func:`recover_bag` for a bag left unclosed or damaged.
 
 The recorder node writes the bytes of its raw subscriptions (:meth:`~BagWriter.write_raw`), the
 core engine each state's messages at once (:meth:`~BagWriter.write_step`); for the same content
@@ -26,7 +27,8 @@ A bag left unclosed by a kill, crash or power loss is rewritten by :func:`recove
 from __future__ import annotations
 
 from pjm_sim.recording.bag import FLUSH_PERIOD_NS, OPEN_METADATA_FILE, BagWriter, offered_qos
-from pjm_sim.recording.errors import BagExistsError, RecordingError
+from pjm_sim.recording.errors import BagExistsError, DiskFullError, RecordingError
+from pjm_sim.recording.integrity import Damage
 from pjm_sim.recording.messages import MessageFactory, _typestore, deserialize, serialize
 from pjm_sim.recording.packers import (
     ClockSerializer,
@@ -40,7 +42,15 @@ from pjm_sim.recording.packers import (
     VectorSerializer,
 )
 from pjm_sim.recording.reader import BagContents, TopicSeries, read_bag, read_robot_description
-from pjm_sim.recording.recovery import META_RECOVERED_FROM, Recovery, recover_bag, recovered_path, unclosed_storage
+from pjm_sim.recording.recovery import (
+    META_RECOVERED_FROM,
+    Recovery,
+    StorageCheck,
+    check_storage,
+    recover_bag,
+    recovered_path,
+    unclosed_storage,
+)
 
 __all__ = [
     'FLUSH_PERIOD_NS',
@@ -49,6 +59,8 @@ __all__ = [
     'BagContents',
     'BagExistsError',
     'BagWriter',
+    'Damage',
+    'DiskFullError',
     'ClockSerializer',
     'JointStateSerializer',
     'MarkerSerializer',
@@ -58,6 +70,7 @@ __all__ = [
     'PoseStampedSerializer',
     'RecordingError',
     'Recovery',
+    'StorageCheck',
     'TfSerializer',
     'TopicSeries',
     'Vector3StampedSerializer',
@@ -70,5 +83,6 @@ __all__ = [
     'recover_bag',
     'recovered_path',
     'serialize',
+    'check_storage',
     'unclosed_storage',
 ]

@@ -5,16 +5,24 @@ fail") needs one thing rosbags' public API does not offer, putting the pending m
 before the bag closes: :func:`_flush_storage` does it with rosbags' storage internals
 (``McapWriter.close_chunk`` and ``.bio``, ``Sqlite3Writer.conn``), written for rosbags
 :data:`ROSBAGS_INTERNALS` and checked when a bag opens, so that another rosbags fails with one
-clear line instead of losing data quietly. That function is the only place that touches them.
+clear line instead of losing data quietly. That function is the only place that touches them;
+it also writes each MCAP chunk's CRC-32 (rosbags writes 0) and gives the way to abandon the file
+when the disk is full (:class:`~pjm_sim.recording.DiskFullError`: the bag stays unclosed, recoverable).
 """
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import os
 import shutil
+import sqlite3
+import struct
+import zlib
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from types import TracebackType
+from typing import NamedTuple
 
 import yaml
 from rosbags.interfaces import Connection as BagConnection
@@ -24,7 +32,7 @@ from rosbags.rosbag2.storage_mcap import McapWriter
 from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 
 from pjm_control.interface import TOPICS, QosSpec, topic
-from pjm_sim.recording.errors import BagExistsError, RecordingError
+from pjm_sim.recording.errors import BagExistsError, DiskFullError, RecordingError
 from pjm_sim.recording.messages import _typestore
 
 __all__ = ['FLUSH_PERIOD_NS', 'OPEN_METADATA_FILE', 'ROSBAGS_INTERNALS', 'BagWriter', 'offered_qos']
@@ -36,6 +44,8 @@ OPEN_METADATA_FILE = 'custom_data.open.yaml'
 ROSBAGS_INTERNALS = '0.11'
 """The rosbags release whose storage internals :func:`_flush_storage` was written for (0.10 and 0.11 have them)."""
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+_CHUNK_CRC_OFFSET = 1 + 8 + 8 + 8 + 8  # MCAP chunk record: opcode, length, start, end, uncompressed size
+_CRC = struct.Struct('<I')
 _INFINITE = QosTime(sec=9223372036, nsec=854775807)  # rmw's "infinite" duration as Jazzy writes it
 
 
@@ -49,23 +59,43 @@ def offered_qos(spec: QosSpec) -> Qos:
                avoid_ros_namespace_conventions=False)
 
 
-def _flush_storage(storage: object) -> Callable[[], None]:
-    """The function that puts everything written to ``storage`` on disk, fsynced: MCAP closes its
-    pending chunk, sqlite3 commits (its default synchronous=FULL syncs the commit).
+class _Storage(NamedTuple):
+    flush: Callable[[], None]  # put every message written so far on disk, fsynced
+    abandon: Callable[[], None]  # close the file as it is, unclosed (a full disk): recoverable
+
+
+def _flush_storage(storage: object) -> _Storage:
+    """How to flush ``storage`` and how to abandon it. Flushing puts everything written on disk,
+    fsynced: MCAP closes its pending chunk, sqlite3 commits (its default synchronous=FULL syncs the
+    commit). Every MCAP chunk gets its CRC-32 written (rosbags leaves it 0), the check
+    :mod:`~pjm_sim.recording.integrity` reads. Abandoning closes the file without its summary.
 
     The only use of rosbags' storage internals (written for rosbags :data:`ROSBAGS_INTERNALS`).
 
     Raises:
         RecordingError: this rosbags' storage writer lacks them (another rosbags version).
     """
-    if isinstance(storage, McapWriter) and callable(getattr(storage, 'close_chunk', None)) and hasattr(storage, 'bio'):
+    if isinstance(storage, McapWriter) and all(hasattr(storage, name) for name in ('close_chunk', 'bio', 'chunk')):
+        close_chunk = storage.close_chunk
+
+        def close_chunk_with_crc() -> None:  # rosbags writes the chunk's uncompressed_crc as 0
+            data = storage.chunk.bio.getvalue()
+            start = storage.bio.tell()
+            close_chunk()
+            end = storage.bio.tell()
+            storage.bio.seek(start + _CHUNK_CRC_OFFSET)
+            storage.bio.write(_CRC.pack(zlib.crc32(data)))
+            storage.bio.seek(end)
+
+        storage.close_chunk = close_chunk_with_crc  # type: ignore[method-assign]  # every chunk: flush, size, close
+
         def flush_mcap() -> None:
             storage.close_chunk()
             storage.bio.flush()
             os.fsync(storage.bio.fileno())
-        return flush_mcap
+        return _Storage(flush_mcap, storage.bio.close)
     if isinstance(storage, Sqlite3Writer) and hasattr(storage, 'conn'):
-        return lambda: storage.conn.commit()
+        return _Storage(storage.conn.commit, storage.conn.close)
     import rosbags
     raise RecordingError(f'rosbags {getattr(rosbags, "__version__", "?")}: its {type(storage).__name__} has no '
                          f'close_chunk/bio (MCAP) or conn (sqlite3), which the bag flush was written for '
@@ -107,23 +137,32 @@ class BagWriter:
         self._flushed = False
         for key, value in (custom_metadata or {}).items():
             self.set_custom_metadata(key, value)
+        self._broken = False  # the disk filled up: nothing more is written
         try:
             self._writer.open()
         except WriterError:  # the path appeared meanwhile
             raise BagExistsError.at(self.path) from None
+        except OSError as exc:
+            shutil.rmtree(self.path, ignore_errors=True)  # it did not exist: nothing half-written stays
+            raise (DiskFullError.at(self.path) if _full(exc) else exc) from None
         self._open = True
         try:
-            self._flush_storage = _flush_storage(self._writer.storage)
-        except RecordingError:
-            self._writer.close()
-            shutil.rmtree(self.path)  # it did not exist: nothing half-written stays
-            raise
-        self._store = _typestore()
-        self._connections = {t.name: self._writer.add_connection(t.name, t.msgtype, typestore=self._store,
-                                                                 offered_qos_profiles=[offered_qos(t.qos)])
-                             for t in specs}
-        self._counts = dict.fromkeys(self._connections, 0)
-        self._save_open_metadata()
+            self._storage = _flush_storage(self._writer.storage)
+            self._store = _typestore()
+            self._connections = {t.name: self._writer.add_connection(t.name, t.msgtype, typestore=self._store,
+                                                                     offered_qos_profiles=[offered_qos(t.qos)])
+                                 for t in specs}
+            self._counts = dict.fromkeys(self._connections, 0)
+            self._save_open_metadata()
+        except (RecordingError, OSError) as exc:
+            self._closed = True
+            with contextlib.suppress(Exception):
+                self._writer.close()
+            if hasattr(self, '_storage'):
+                with contextlib.suppress(OSError, sqlite3.Error):
+                    self._storage.abandon()  # the file is closed even where the close above failed
+            shutil.rmtree(self.path, ignore_errors=True)  # it did not exist: nothing half-written stays
+            raise (DiskFullError.at(self.path) if isinstance(exc, OSError) and _full(exc) else exc) from None
 
     @property
     def message_count(self) -> dict[str, int]:
@@ -144,7 +183,10 @@ class BagWriter:
             raise RecordingError(f'custom metadata {key!r}: the value must be a string, got '
                                  f'{type(value).__name__}; convert it first (e.g. json.dumps)') from None
         if self._open:
-            self._save_open_metadata()
+            try:
+                self._save_open_metadata()
+            except OSError as exc:
+                raise self._failed(exc) from None
 
     def _save_open_metadata(self) -> None:
         """Write the custom metadata so far beside the storage file, atomically and fsynced."""
@@ -180,6 +222,8 @@ class BagWriter:
         stay together)."""
         if not items:
             return
+        if self._broken:
+            raise DiskFullError.at(self.path)
         start = self._chunk_start
         if start is not None and timestamp != start and (not self._flushed or
                                                           timestamp - start >= FLUSH_PERIOD_NS):
@@ -187,8 +231,11 @@ class BagWriter:
         if self._chunk_start is None:
             self._chunk_start = timestamp
         write = self._writer.write
-        for connection, _, data in items:
-            write(connection, timestamp, data)
+        try:
+            for connection, _, data in items:
+                write(connection, timestamp, data)
+        except OSError as exc:  # a chunk cut by size
+            raise self._failed(exc) from None
         counts = self._counts
         for _, name, _ in items:
             counts[name] += 1
@@ -200,9 +247,14 @@ class BagWriter:
         when nothing is pending or the bag is closed."""
         if self._closed or not self._pending:
             return
-        self._flush_storage()
-        if not self._flushed:
-            _fsync_dir(self.path)  # the storage file's directory entry
+        if self._broken:
+            raise DiskFullError.at(self.path)
+        try:
+            self._storage.flush()
+            if not self._flushed:
+                _fsync_dir(self.path)  # the storage file's directory entry
+        except (OSError, sqlite3.OperationalError) as exc:
+            raise self._failed(exc) from None
         self._flushed = True
         self._pending = 0
         self._chunk_start = None
@@ -216,12 +268,38 @@ class BagWriter:
             raise RecordingError(f'{topic_name!r} is not registered in bag {str(self.path)!r}; give it in '
                                  f'topics= (registered: {", ".join(self._connections)})') from None
 
+    def _failed(self, exc: OSError | sqlite3.OperationalError) -> BaseException:
+        """``exc`` as :class:`DiskFullError` (the writer writes nothing more) if the disk is full."""
+        if not _full(exc):
+            return exc
+        self._broken = True
+        return DiskFullError.at(self.path)
+
     def close(self) -> None:
-        """Write ``metadata.yaml`` (counts, custom metadata) and close the storage; idempotent."""
-        if not self._closed:
-            self._closed = True
-            self._writer.close()
+        """Write ``metadata.yaml`` (counts, custom metadata) and close the storage; idempotent. After a
+        :class:`DiskFullError` the storage is closed as it is, unclosed, for recovery.
+
+        Raises:
+            DiskFullError: the disk filled up while closing (the bag is left unclosed, recoverable).
+        """
+        if self._closed:
+            return
+        self._closed = True
+        if not self._broken:
+            try:
+                self._writer.close()
+            except (OSError, sqlite3.OperationalError) as exc:
+                failed = self._failed(exc)
+                if not self._broken:
+                    raise
+                (self.path / 'metadata.yaml').unlink(missing_ok=True)  # half-written: the bag stays unclosed
+                with contextlib.suppress(OSError, sqlite3.Error):
+                    self._storage.abandon()
+                raise failed from None
             (self.path / OPEN_METADATA_FILE).unlink(missing_ok=True)
+            return
+        with contextlib.suppress(OSError, sqlite3.Error):
+            self._storage.abandon()
 
     def __enter__(self) -> BagWriter:
         """The open writer."""
@@ -231,6 +309,13 @@ class BagWriter:
                  tb: TracebackType | None) -> None:
         """Close the bag, also when an exception (or Ctrl-C) is propagating."""
         self.close()
+
+
+def _full(exc: BaseException) -> bool:
+    """Whether ``exc`` says the disk is full (sqlite3 says so in words)."""
+    if isinstance(exc, OSError):
+        return exc.errno in (errno.ENOSPC, errno.EDQUOT)
+    return isinstance(exc, sqlite3.OperationalError) and 'full' in str(exc)
 
 
 def _fsync_dir(path: Path) -> None:

@@ -1,19 +1,27 @@
-"""Reading a closed bag back: the interface topics as arrays (:func:`read_bag`), through rosbags' Reader."""
+"""Reading a closed bag back: the interface topics as arrays (:func:`read_bag`).
+
+rosbags' Reader gives the metadata and connections (and sqlite3's messages); MCAP messages come
+from whole, CRC-checked chunks (:mod:`~pjm_sim.recording.integrity`), so a damaged bag is named,
+never read as different numbers.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import struct
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 from numpy.typing import NDArray
 from rosbags.interfaces import Connection as BagConnection
 from rosbags.rosbag2 import Reader, ReaderError
 
 from pjm_control.interface import JOINT_STATES, ROBOT_DESCRIPTION, TOPICS, layout_shape, time_to_ns, topic
 from pjm_sim.recording.errors import RecordingError
+from pjm_sim.recording.integrity import Damage, mcap_messages, mcap_storage
 from pjm_sim.recording.messages import deserialize
 from pjm_sim.recording.recovery import recovered_path, unclosed_storage
 
@@ -82,12 +90,14 @@ class BagContents:
         custom_metadata: rosbag2 ``custom_data``.
         topics: Interface topic -> series, for every interface topic in the bag (empty ones too).
         joint_names: The names of the first /joint_states message (empty if there is none).
+        notes: What in the bag disagrees with itself (message counts of metadata.yaml), one line each.
     """
 
     path: Path
     custom_metadata: dict[str, str]
     topics: dict[str, TopicSeries]
     joint_names: tuple[str, ...]
+    notes: tuple[str, ...] = ()
 
     @property
     def message_count(self) -> dict[str, int]:
@@ -132,11 +142,14 @@ def _interface_connections(reader: Reader) -> list[BagConnection]:
 def read_bag(path: str | Path) -> BagContents:
     """Read the interface topics of a rosbag2 bag (MCAP or sqlite3, recorded by either engine).
 
-    Other topics are ignored.
+    Other topics are ignored. MCAP messages come from whole, checksummed chunks only
+    (:mod:`~pjm_sim.recording.integrity`); message counts that disagree with metadata.yaml are
+    named in :attr:`BagContents.notes`.
 
     Raises:
-        RecordingError: No bag at ``path``, an unreadable bag, an interface topic of another type,
-            or a message that does not decode (or whose array layout is not the interface's).
+        RecordingError: No bag at ``path``, an unreadable or damaged bag (the damage named), an
+            interface topic of another type, or a message that does not decode (or whose array
+            layout is not the interface's).
     """
     bag_path = Path(path)
     _check_closed(bag_path)
@@ -145,7 +158,7 @@ def read_bag(path: str | Path) -> BagContents:
             connections = _interface_connections(reader)
             stamps: dict[str, list[int]] = {c.topic: [] for c in connections}
             messages: dict[str, list[Any]] = {c.topic: [] for c in connections}
-            for conn, timestamp, raw in (reader.messages(connections=connections) if connections else ()):
+            for conn, timestamp, raw in _records(reader, bag_path, connections):
                 try:
                     msg = deserialize(raw, conn.msgtype)
                 except RecordingError as exc:
@@ -154,12 +167,57 @@ def read_bag(path: str | Path) -> BagContents:
                 stamps[conn.topic].append(timestamp if stamp is None else time_to_ns(stamp.sec, stamp.nanosec))
                 messages[conn.topic].append(msg)
             custom = dict(reader.storage.metadata.custom or {})
-    except (ReaderError, OSError) as exc:
-        raise RecordingError(f'cannot read bag {str(bag_path)!r}: {exc}; its storage file is damaged or was '
-                             f'changed after the bag closed: record the run again') from None
+    except _READ_ERRORS as exc:
+        raise _unreadable(bag_path, exc) from None
+    notes = tuple(f'{c.topic}: metadata.yaml counts {c.msgcount} messages, the storage holds '
+                  f'{len(messages[c.topic])} (the bag was changed after it closed)'
+                  for c in connections if c.msgcount != len(messages[c.topic]))
     joint_states = messages.get(JOINT_STATES) or []
     topics = {c.topic: _series(c.msgtype, stamps[c.topic], messages[c.topic], c.topic) for c in connections}
-    return BagContents(bag_path, custom, topics, tuple(joint_states[0].name) if joint_states else ())
+    return BagContents(bag_path, custom, topics, tuple(joint_states[0].name) if joint_states else (), notes)
+
+
+_READ_ERRORS = (ReaderError, OSError, ValueError, OverflowError, struct.error, KeyError, IndexError, TypeError,
+                AttributeError, yaml.YAMLError)
+"""What rosbags' Reader raises on a damaged bag (metadata.yaml or MCAP summary)."""
+
+
+def _records(reader: Reader, bag_path: Path, connections: list[BagConnection],
+             ) -> Iterator[tuple[BagConnection, int, bytes | memoryview]]:
+    """(connection, bag time, CDR bytes) of the interface messages: MCAP from the whole chunks in file
+    order (:func:`~pjm_sim.recording.integrity.mcap_messages`), sqlite3 through rosbags."""
+    storage = mcap_storage(bag_path)
+    if storage is None:
+        yield from (reader.messages(connections=connections) if connections else ())
+        return
+    by_topic = {c.topic: c for c in connections}
+    damage: list[Damage] = []
+    for name, timestamp, data in mcap_messages(storage, damage):
+        conn = by_topic.get(name)
+        if conn is not None:
+            yield conn, timestamp, data
+    if damage:
+        raise RecordingError(damaged_message(bag_path, damage[0]))
+
+
+def damaged_message(bag_path: Path, damage: Damage) -> str:
+    """The one line of a closed bag whose storage is damaged, and what to do."""
+    return (f'bag {str(bag_path)!r} is damaged: {damage.describe()}: `pjm report` analyses the whole chunks '
+            f'before it (recovered into {str(recovered_path(bag_path))!r}); the bag itself is not changed')
+
+
+def _unreadable(bag_path: Path, exc: BaseException) -> RecordingError:
+    if isinstance(exc, RecordingError):
+        return exc
+    storage = mcap_storage(bag_path)
+    if storage is not None:
+        damage: list[Damage] = []
+        for _ in mcap_messages(storage, damage):
+            pass
+        if damage:
+            return RecordingError(damaged_message(bag_path, damage[0]))
+    return RecordingError(f'cannot read bag {str(bag_path)!r}: {type(exc).__name__}: {exc}; its metadata.yaml '
+                          f'or storage file is damaged or was changed after the bag closed')
 
 
 def read_robot_description(path: str | Path) -> str | None:
@@ -175,8 +233,8 @@ def read_robot_description(path: str | Path) -> str | None:
             connections = [c for c in reader.connections if c.topic == ROBOT_DESCRIPTION]
             for conn, _, raw in (reader.messages(connections=connections) if connections else ()):
                 return str(deserialize(raw, conn.msgtype).data)
-    except (ReaderError, OSError) as exc:
-        raise RecordingError(f'cannot read bag {str(bag_path)!r}: {exc}') from None
+    except _READ_ERRORS as exc:
+        raise _unreadable(bag_path, exc) from None
     return None
 
 

@@ -8,22 +8,27 @@ from __future__ import annotations
 
 import shutil
 import sqlite3
-import struct
 import tempfile
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, cast
 
 import yaml
-from mcap.exceptions import EndOfFile, McapError
-from mcap.reader import NonSeekingReader
 
 from pjm_control.interface import TOPICS, VIEW_TOPICS
 from pjm_sim.recording.bag import OPEN_METADATA_FILE, BagWriter
 from pjm_sim.recording.errors import BagExistsError, RecordingError
+from pjm_sim.recording.integrity import Damage, mcap_messages, mcap_storage
 
-__all__ = ['META_RECOVERED_FROM', 'Recovery', 'recover_bag', 'recovered_path', 'unclosed_storage']
+__all__ = [
+    'META_RECOVERED_FROM',
+    'Recovery',
+    'StorageCheck',
+    'check_storage',
+    'recover_bag',
+    'recovered_path',
+    'unclosed_storage',
+]
 
 META_RECOVERED_FROM = 'pjm/recovered_from'
 """Custom metadata of a recovered bag: the unclosed storage file it was rewritten from."""
@@ -58,6 +63,44 @@ def unclosed_storage(path: str | Path) -> Path | None:
     return files[0] if len(files) == 1 else None
 
 
+@dataclass(frozen=True)
+class StorageCheck:
+    """What :func:`check_storage` found.
+
+    Attributes:
+        damage: Where the MCAP storage stops being whole (None: it is whole).
+        notes: metadata.yaml message counts that disagree with the whole chunks, one line each.
+    """
+
+    damage: Damage | None
+    notes: tuple[str, ...]
+
+
+def check_storage(path: str | Path) -> StorageCheck:
+    """Check the MCAP storage of a closed bag against its CRCs and its metadata.yaml counts (a bag
+    that is not closed, or sqlite3, gives an empty check)."""
+    path = Path(path)
+    storage = mcap_storage(path) if (path / 'metadata.yaml').is_file() else None
+    if storage is None:
+        return StorageCheck(None, ())
+    damage: list[Damage] = []
+    counts: dict[str, int] = {}
+    for name, _, _ in mcap_messages(storage, damage):
+        counts[name] = counts.get(name, 0) + 1
+    notes = () if damage else tuple(
+        f'{name}: metadata.yaml counts {n} messages, the storage holds {counts.get(name, 0)} (the bag was '
+        f'changed after it closed)' for name, n in _metadata_counts(path).items() if n != counts.get(name, 0))
+    return StorageCheck(damage[0] if damage else None, notes)
+
+
+def _metadata_counts(path: Path) -> dict[str, int]:
+    try:
+        info = yaml.safe_load((path / 'metadata.yaml').read_text(encoding='utf-8'))['rosbag2_bagfile_information']
+        return {str(t['topic_metadata']['name']): int(t['message_count']) for t in info['topics_with_message_count']}
+    except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError, ValueError):
+        return {}  # read_bag names an unreadable metadata.yaml
+
+
 def recovered_path(path: str | Path) -> Path:
     """Where :func:`recover_bag` writes the bag recovered from ``path``: ``<path>-recovered`` beside it."""
     path = Path(path)
@@ -66,7 +109,7 @@ def recovered_path(path: str | Path) -> Path:
 
 def recover_bag(path: str | Path, *, out: str | Path | None = None,
                 metadata: Mapping[str, str] | None = None) -> Recovery:
-    """Rewrite the complete part of an unclosed bag as a new, closed bag; the original is only read.
+    """Rewrite the complete part of an unclosed or damaged bag as a new, closed bag; the original is only read.
 
     The messages of every complete MCAP chunk (sqlite3: every committed transaction) are written
     again, bytes and bag times unchanged, with the custom metadata the bag had at the kill
@@ -84,14 +127,17 @@ def recover_bag(path: str | Path, *, out: str | Path | None = None,
     """
     path = Path(path)
     source = unclosed_storage(path)
+    closed = source is None and check_storage(path).damage is not None
+    if closed:
+        source = mcap_storage(path)
     if source is None:
-        raise RecordingError(f'{str(path)!r} is not an unclosed bag (a directory with one .mcap or .db3 file '
-                             f'and no metadata.yaml): nothing to recover')
+        raise RecordingError(f'{str(path)!r} is neither an unclosed bag (a directory with one .mcap or .db3 file '
+                             f'and no metadata.yaml) nor a damaged one: nothing to recover')
     target = Path(out) if out is not None else recovered_path(path)
     if target.exists():
         raise BagExistsError.at(target, fix=f'delete it to recover {str(path)!r} again')
-    custom, has_meta = _open_metadata(path)
-    messages = list(_mcap_messages(source) if source.suffix == '.mcap' else _sqlite_messages(source))
+    custom, has_meta = _closed_metadata(path) if closed else _open_metadata(path)
+    messages = _mcap_messages(source) if source.suffix == '.mcap' else list(_sqlite_messages(source))
     interface = {t.name for t in (*TOPICS, *VIEW_TOPICS)}
     messages = [m for m in messages if m[0] in interface]
     if not messages:
@@ -99,11 +145,28 @@ def recover_bag(path: str | Path, *, out: str | Path | None = None,
                              f'before its first flush, nothing is recoverable')
     topics = list(dict.fromkeys(m[0] for m in messages))
     custom.update({**(metadata or {}), META_RECOVERED_FROM: f'{path.name}/{source.name}'})
-    with BagWriter(target, topics=topics, storage=STORAGE_SUFFIXES[source.suffix], custom_metadata=custom) as bag:
-        for name, timestamp, data in messages:
-            bag.write_raw(name, timestamp, data)
-        counts = bag.message_count
+    bag = BagWriter(target, topics=topics, storage=STORAGE_SUFFIXES[source.suffix], custom_metadata=custom)
+    try:
+        with bag:
+            for name, timestamp, data in messages:
+                bag.write_raw(name, timestamp, data)
+            counts = bag.message_count
+    except BaseException:
+        shutil.rmtree(target, ignore_errors=True)  # no half bag that blocks the next try (a full disk)
+        raise
     return Recovery(source, target, counts, max(m[1] for m in messages), has_meta)
+
+
+def _closed_metadata(path: Path) -> tuple[dict[str, str], bool]:
+    """The custom metadata of a closed bag's metadata.yaml (none if it cannot be read)."""
+    try:
+        info = yaml.safe_load((path / 'metadata.yaml').read_text(encoding='utf-8'))['rosbag2_bagfile_information']
+        custom = info.get('custom_data') or {}
+    except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError, AttributeError):
+        return {}, False
+    if not isinstance(custom, dict):
+        return {}, False
+    return {str(k): str(v) for k, v in custom.items()}, True
 
 
 def _open_metadata(path: Path) -> tuple[dict[str, str], bool]:
@@ -121,31 +184,10 @@ def _open_metadata(path: Path) -> tuple[dict[str, str], bool]:
     return dict(loaded), True
 
 
-class _WholeReads:
-    """A file whose reads give every byte asked for or raise :class:`~mcap.exceptions.EndOfFile`: a
-    record cut by the kill ends the reading instead of parsing as a shorter one."""
-
-    def __init__(self, file: IO[bytes]) -> None:
-        self._file = file
-
-    def read(self, size: int = -1) -> bytes:
-        data = self._file.read(size)
-        if size > 0 and len(data) < size:
-            raise EndOfFile()
-        return data
-
-
-def _mcap_messages(source: Path) -> Iterator[tuple[str, int, bytes]]:
-    """(topic, log time, data) of every message in a complete chunk, in file order, by the ``mcap``
-    library's reader (a chunk's messages come once the whole chunk is read); reading stops at the
-    first incomplete record."""
-    with source.open('rb') as f:
-        try:
-            reader = NonSeekingReader(cast(IO[bytes], _WholeReads(f)), validate_crcs=True)
-            for _, channel, message in reader.iter_messages(log_time_order=False):
-                yield channel.topic, message.log_time, message.data
-        except (McapError, struct.error, ValueError):
-            return
+def _mcap_messages(source: Path) -> list[tuple[str, int, bytes]]:
+    """(topic, log time, data) of every message in a whole chunk, in file order (reading stops at the
+    first record that is cut or damaged, :func:`~pjm_sim.recording.integrity.mcap_messages`)."""
+    return list(mcap_messages(source, []))
 
 
 def _sqlite_messages(source: Path) -> Iterator[tuple[str, int, bytes]]:
