@@ -346,11 +346,11 @@ def _recovered(bag: Path, damage: Damage | None) -> Path:
         print(f'pjm: {bag} {why}; using the bag recovered from it earlier, {target}', file=sys.stderr)
         return target
     recovery = recover_bag(bag, out=target, metadata={META_INTERRUPTED: 'true'})
-    steps = min(recovery.message_count.values())
+    steps = max(recovery.message_count.values())  # the per-step topics (the viewer's static ones have 1)
     until = 'nothing' if recovery.end_ns is None else f'up to {recovery.end_ns / 1e9:g} s'
     cause = '(the run was killed or crashed)' if damage is None else '(the whole chunks before the damage)'
-    print(f'pjm: {"" if damage is None else "note: "}{bag} {why} {cause}: recovered {steps} message(s) per '
-          f'topic, {until}, into {target}; {recovery.source} is untouched', file=sys.stderr)
+    print(f'pjm: {"" if damage is None else "note: "}{bag} {why} {cause}: recovered {steps} message(s) on each '
+          f'per-step topic, {until}, into {target}; {recovery.source} is untouched', file=sys.stderr)
     if not recovery.has_open_metadata:
         print(f'pjm: warning: {bag} has no {OPEN_METADATA_FILE}: its parameters are unknown', file=sys.stderr)
     return target

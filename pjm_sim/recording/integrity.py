@@ -40,12 +40,13 @@ class Damage:
     reason: str
 
     def describe(self) -> str:
-        """One phrase naming the damage, e.g. ``bag.mcap is cut at byte 10 of 20 (50 %)``."""
-        where = f'at byte {self.offset} of {self.size} ({100 * self.offset / max(self.size, 1):.0f} %)'
-        what = {'end': 'ends before its footer', 'cut': 'ends inside a record',
-                'crc': 'has a chunk whose CRC does not match its bytes',
-                'garbled': 'has a record that does not parse'}[self.reason]
-        return f'{self.file.name} {what} {where}'
+        """One phrase naming the damage, e.g. ``bag.mcap ends inside a record (cut at byte 10)``."""
+        if self.reason in ('end', 'cut'):
+            inside = 'before its footer' if self.reason == 'end' else 'inside a record'
+            return f'{self.file.name} ends {inside} (cut at byte {self.size})'
+        what = 'a chunk whose CRC does not match its bytes' if self.reason == 'crc' else 'a record that does not parse'
+        share = 100 * self.offset / max(self.size, 1)
+        return f'{self.file.name} has {what}, read up to byte {self.offset} of {self.size} ({share:.0f} %)'
 
 
 class _Counted:

@@ -212,8 +212,8 @@ def test_a_truncated_bag_is_refused_then_recovered_like_an_unclosed_one(tmp_path
     cut = _copy(bag, tmp_path / 'cut')
     data = (cut / 'bag.mcap').read_bytes()
     (cut / 'bag.mcap').write_bytes(data[:int(fraction * len(data))])
-    with pytest.raises(RecordingError, match=r'is damaged: bag.mcap (ends inside a record|ends before its footer) '
-                                             r'at byte .*`pjm report` analyses the whole chunks'):
+    with pytest.raises(RecordingError, match=r'is damaged: bag.mcap ends (inside a record|before its footer) '
+                                             r'\(cut at byte \d+\): `pjm report` analyses the whole chunks'):
         read_bag(cut)
     recovery = recover_bag(cut, metadata={'pjm/interrupted': 'true'})
     got = read_bag(recovery.path)
