@@ -44,16 +44,20 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pjm_control.errors import ParameterError, RankDeficientError
+from pjm_control.law import damped_pinv
 
 __all__ = [
     'INIT_METHODS',
     'NO_AXIS',
     'PAPER_D0',
+    'P0_MAX',
     'Criterion',
     'InitReport',
     'InitSpec',
+    'P0Condition',
     'build_initial_jacobian',
     'initial_jacobian',
+    'p0_condition',
     'paper_literal_jacobian',
     'random_jacobian',
     'validate_initial_jacobian',
@@ -324,3 +328,50 @@ def initial_jacobian(method: str, spec: InitSpec, *, seed: int = 0,
                                  f'joints non-zero d0 (eq. 9) or describe the prismatic axes; joints with '
                                  f'axis none add nothing to the rank.')
     return J, report
+
+
+P0_MAX = 1.85
+"""P_k^max of eq. (11): the upper value of ||I - J* J_hat^+|| the paper obtained by simulation."""
+
+
+@dataclass(frozen=True)
+class P0Condition:
+    """The paper's P_0 = J*(q0) J_hat(0)^+ (eq. 11 / A6) for one J_hat(0).
+
+    Attributes:
+        eigenvalues: Eigenvalues of P_0 (complex in general: P_0 is not symmetric).
+        min_real_eigenvalue: Smallest real part of them.
+        min_symmetric_eigenvalue: Smallest eigenvalue of (P_0 + P_0^T)/2; P_0 is positive
+            definite (x^T P_0 x > 0 for every x != 0, what (A6) asks) iff it is > 0.
+        deviation: ||I - P_0||_2, the quantity eq. (11) bounds by P_k^max.
+    """
+
+    eigenvalues: tuple[complex, ...]
+    min_real_eigenvalue: float
+    min_symmetric_eigenvalue: float
+    deviation: float
+
+    @property
+    def positive_definite(self) -> bool:
+        """(A6): x^T P_0 x > 0 for every x != 0."""
+        return self.min_symmetric_eigenvalue > 0.0
+
+    @property
+    def within_eq11(self) -> bool:
+        """Eq. (11) at k = 0: ||I - P_0|| <= :data:`P0_MAX`."""
+        return self.deviation <= P0_MAX
+
+
+def p0_condition(J_true: FloatArray, J_hat0: FloatArray, *, xi: float) -> P0Condition:
+    """P_0 = J*(q0) J_hat(0)^+ with the damped pseudo-inverse of eq. (12) and its tests (eq. 11, A6).
+
+    Args:
+        J_true: The plant's Jacobian J*(q0), m x n.
+        J_hat0: The initial estimate J_hat(0), m x n.
+        xi: Damping factor of eq. (12).
+    """
+    P = np.asarray(J_true, dtype=np.float64) @ damped_pinv(np.asarray(J_hat0, dtype=np.float64), xi)
+    eig = np.linalg.eigvals(P)
+    sym = np.linalg.eigvalsh(0.5 * (P + P.T))
+    deviation = float(np.linalg.norm(np.eye(P.shape[0]) - P, 2))
+    return P0Condition(tuple(complex(v) for v in eig), float(np.min(eig.real)), float(sym[0]), deviation)

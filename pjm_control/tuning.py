@@ -25,13 +25,40 @@ from pjm_control.errors import TuningError
 if TYPE_CHECKING:
     from pjm_control.controller_params import ControllerParams
 
-__all__ = ['check', 'eta_bound']
+__all__ = ['MARGIN', 'check', 'eta_bound', 'upper_bound']
+
+MARGIN = 1.0 - 1e-9
+"""Factor on an open upper bound (``C2 < C1``, ``Ts * beta < 2``) so a value drawn at it is admissible."""
 
 
 def eta_bound(mu: float, omega_sat: float, n_joints: int) -> float:
     """Upper bound of eta from eq. (24)."""
     sat_sq = n_joints * omega_sat ** 2
     return 2.0 * (mu + sat_sq) / sat_sq
+
+
+def upper_bound(name: str, p: ControllerParams, *, index: int | None = None) -> float:
+    """The largest admissible value of parameter ``name`` (entry ``index`` of a list) given the rest of ``p``.
+
+    This is the one home of the tuning bounds as numbers (``pjm tune`` draws inside them):
+    ``eta`` by eq. (24) with ``p.mu``; ``c2`` below ``p.c1`` (A12); each ``beta_x/y/z`` entry by
+    (A10) ``beta_bound`` and the discrete (A14) ``Ts * beta < 2``. Any other name: ``inf`` (no
+    tuning bound above; field bounds such as ``xi < 1`` are the parameter's own).
+
+    Args:
+        name: A :class:`~pjm_control.controller_params.ControllerParams` field.
+        p: The other values (e.g. the ``mu`` and ``c1`` already drawn).
+        index: List entry (unused: every entry of a list shares its bound).
+    """
+    del index  # every entry of eta and of a beta list has the same bound
+    if name == 'eta':
+        return eta_bound(p.mu, p.omega_sat, p.n_joints)
+    if name == 'c2':
+        return p.c1 * MARGIN
+    if name in ('beta_x', 'beta_y', 'beta_z'):
+        axis = 'xyz'.index(name[-1])
+        return min(p.beta_bound[axis], 2.0 / p.sample_time * MARGIN)
+    return math.inf
 
 
 def check(p: ControllerParams) -> list[TuningError]:

@@ -171,8 +171,14 @@ def _add_sweep_parsers(sub: Any) -> None:
                            description='J_hat(0) methods over goals and scenarios, a d0 domain map and the '
                                        'tuning bounds tested; resumable (rerun with the same --out).')
     study.add_argument('--out', type=Path, metavar='DIR', help='results folder (default: runs/init-study-<size>)')
-    study.add_argument('--size', choices=('full', 'small', 'smoke'), default='full',
-                       help='full: the study as documented; small: fewer goals, shorter runs; smoke: seconds')
+    study.add_argument('--size', choices=('full', 'small', 'quick', 'smoke'), default='full',
+                       help='full: 441-point d0 map of 30 s runs; small: 400 points of 15 s, fewer goals; '
+                            'quick: 81 points of 15 s; smoke: seconds, proves nothing')
+    study.add_argument('--part', action='append', choices=('methods', 'd0_map', 'bounds'), dest='parts',
+                       help='run and report only this part (repeatable; default: all three)')
+    study.add_argument('--d-i', type=float, nargs=2, metavar=('LOW', 'HIGH'), default=(-0.1, 0.1),
+                       help="the D_i box of Corollary 1 (iii) the d0 map is judged with; the paper gives no "
+                            "number, the default is the package's choice (default: -0.1 0.1)")
     _add_cluster_arguments(study)
     tune = sub.add_parser('tune', help='tune eta, mu, beta, C1, C2 with Optuna on a Dask cluster',
                           description='Seeded TPE search over the spec\'s parameters within the tuning '

@@ -49,8 +49,10 @@ def init_study(args: argparse.Namespace) -> int:
     from pjm_sim.sweep.study import run_study
 
     out = args.out or Path('runs') / f'init-study-{args.size}'
-    return EXIT_INTERRUPTED if run_study(out, size=args.size, scheduler=args.scheduler,
-                                         workers=args.workers) else 0
+    parts = tuple(getattr(args, 'parts', None) or ('methods', 'd0_map', 'bounds'))
+    domain = tuple(getattr(args, 'd_i', (-0.1, 0.1)))
+    return EXIT_INTERRUPTED if run_study(out, size=args.size, scheduler=args.scheduler, workers=args.workers,
+                                         parts=parts, domain=(domain[0], domain[1])) else 0
 
 
 def tune(args: argparse.Namespace) -> int:

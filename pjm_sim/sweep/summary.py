@@ -68,16 +68,30 @@ def _numeric_axes(table: pd.DataFrame, keys: Sequence[str]) -> list[str]:
 
 
 def _axis_figure(table: pd.DataFrame, key: str, path: Path) -> None:
-    fig, ax = plt.subplots(figsize=(6, 3.6))
+    """Settling time against ``key``: every run is a marker; runs that did not settle sit in a band
+    above the run length, spread out (seeded jitter) and counted per value, so none hides another."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
     settle = settle_max(table)
     ok = settle.notna()
-    ax.scatter(table.loc[ok, key], settle[ok], s=14, c='tab:blue', label='settled')
-    top = float(pd.to_numeric(_col(table, 'duration_s'), errors='coerce').max() or 0.0)
-    ax.scatter(table.loc[~ok, key], np.full(int((~ok).sum()), top), s=14, marker='x', c='tab:red',
-               label='not settled / refused / failed (drawn at the run length)')
+    x = pd.to_numeric(table[key], errors='coerce')
+    top = float(pd.to_numeric(_col(table, 'duration_s'), errors='coerce').max() or 0.0) or 1.0
+    values = np.unique(x.dropna())
+    step = float(np.min(np.diff(values))) if values.size > 1 else 1.0
+    rng = np.random.default_rng(0)
+    ax.scatter(x[ok], settle[ok], s=16, c='tab:blue', alpha=0.7, label=f'settled ({int(ok.sum())})')
+    bad = ~ok
+    jx = x[bad] + rng.uniform(-0.3, 0.3, int(bad.sum())) * step
+    jy = top * (1.06 + rng.uniform(0.0, 0.12, int(bad.sum())))
+    ax.scatter(jx, jy, s=16, marker='x', c='tab:red', alpha=0.8,
+               label=f'not settled / refused / failed ({int(bad.sum())}), spread above the run length')
+    for v, n in x[bad].value_counts().sort_index().items():
+        ax.annotate(str(n), (v, top * 1.2), ha='center', va='bottom', fontsize=7, color='tab:red')
+    ax.axhline(top, c='0.5', lw=0.8, ls=':', label=f'run length {top:g} s')
+    ax.set_ylim(0.0, top * 1.32)
     ax.set_xlabel(key)
     ax.set_ylabel('slowest-axis settling time [s]')
-    ax.legend(fontsize=7)
+    ax.set_title(f'{len(table)} runs; red numbers: runs not settled at that value', fontsize=9)
+    ax.legend(fontsize=7, loc='lower left')
     ax.grid(alpha=0.3)
     save_figure(fig, path)
 

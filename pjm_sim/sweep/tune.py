@@ -22,7 +22,7 @@ import yaml
 
 from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import ParameterError
-from pjm_control.tuning import eta_bound
+from pjm_control.tuning import upper_bound
 from pjm_sim.run_config import RunConfig
 from pjm_sim.sweep.executor import dask_client, execute, worker_count
 from pjm_sim.sweep.results import ResultStore
@@ -33,9 +33,14 @@ __all__ = ['Dim', 'Objective', 'TuneSpec', 'load_tune_spec', 'run_tuning']
 
 TUNE_KEYS = ('held_out', 'search', 'objective', 'trials', 'seed', 'startup_trials')
 METRICS = ('iae', 'settling', 'rms')
+_WEIGHTS = ('saturation_penalty', 'unsettled_penalty', 'failed_value', 'estimation_weight')
+TRIALS_PER_DIM = 10
+"""Default budget: 10 trials per searched value (``trials`` and ``startup_trials`` unset in the spec).
+A search with fewer completed trials than this says it cannot conclude."""
+STARTUP_PER_DIM = 2
+"""Default random (TPE start-up) trials per searched value."""
 _FIRST = ('mu', 'omega_sat', 'c1')
 """Drawn before the values their bounds depend on."""
-_MARGIN = 1.0 - 1e-9
 
 
 @dataclass(frozen=True)
@@ -60,12 +65,15 @@ class Objective:
         saturation_penalty: Times the fraction of steps with a saturated joint.
         unsettled_penalty: Per axis that does not settle.
         failed_value: Cost of a run that failed or was refused.
+        estimation_weight: Times the run's final estimation error ||epsilon|| = ||J* - J_hat||
+            (Frobenius, report.json ``estimation_error_final``): 0 tunes for control alone.
     """
 
     metric: str = 'iae'
     saturation_penalty: float = 0.0
     unsettled_penalty: float = 1.0
     failed_value: float = 100.0
+    estimation_weight: float = 0.0
 
     def cost(self, row: Mapping[str, Any]) -> float:
         """The cost of one results row."""
@@ -79,7 +87,18 @@ class Objective:
             value = float(row['duration_s']) if unsettled else max(float(v) for v in settle if v is not None)
         else:
             value = sum(float(row[f'rms_error_m.{a}']) for a in 'xyz')
-        return value + self.saturation_penalty * float(row['saturated_fraction']) + self.unsettled_penalty * unsettled
+        eps = row.get('estimation_error_final') if self.estimation_weight else 0.0
+        if eps is None or (isinstance(eps, float) and math.isnan(eps)):
+            return self.failed_value
+        return (value + self.saturation_penalty * float(row['saturated_fraction']) + self.unsettled_penalty * unsettled
+                + self.estimation_weight * float(eps))
+
+    def describe(self) -> str:
+        """The objective in words, for the summary."""
+        text = (f'`{self.metric}` + {self.unsettled_penalty:g} per unsettled axis'
+                + (f' + {self.saturation_penalty:g} x saturated share' if self.saturation_penalty else ''))
+        return text + (f' + {self.estimation_weight:g} x final ||epsilon||' if self.estimation_weight else
+                       ' (control error only: estimation_weight 0)')
 
 
 @dataclass(frozen=True)
@@ -93,6 +112,11 @@ class TuneSpec:
     trials: int = 20
     seed: int = 0
     startup_trials: int = 8
+
+    @property
+    def enough_trials(self) -> int:
+        """Completed trials needed to draw a conclusion: :data:`TRIALS_PER_DIM` per searched value."""
+        return TRIALS_PER_DIM * len(self.dims)
 
 
 def _dims(raw: Any, base: ControllerParams) -> tuple[Dim, ...]:
@@ -128,13 +152,12 @@ def _objective(raw: Any) -> Objective:
     raw = raw or {}
     if not isinstance(raw, Mapping):
         raise SpecError('objective', 'expected {metric: iae|settling|rms, saturation_penalty, unsettled_penalty}')
-    extra = sorted(set(raw) - {'metric', 'saturation_penalty', 'unsettled_penalty', 'failed_value'})
+    extra = sorted(set(raw) - {'metric', *_WEIGHTS})
     if extra:
-        raise SpecError(f'objective.{extra[0]}', 'unknown key; use metric, saturation_penalty, unsettled_penalty, '
-                                                 'failed_value')
+        raise SpecError(f'objective.{extra[0]}', f'unknown key; use metric, {", ".join(_WEIGHTS)}')
     if raw.get('metric', 'iae') not in METRICS:
         raise SpecError('objective.metric', f'{raw.get("metric")!r} is not one of {", ".join(METRICS)}')
-    for key in ('saturation_penalty', 'unsettled_penalty', 'failed_value'):
+    for key in _WEIGHTS:
         if key in raw and not (isinstance(raw[key], (int, float)) and raw[key] >= 0):
             raise SpecError(f'objective.{key}', f'expected a number >= 0, got {raw[key]!r}')
     kwargs: dict[str, Any] = {k: (float(v) if k != 'metric' else v) for k, v in raw.items()}
@@ -164,9 +187,10 @@ def load_tune_spec(path: str | Path) -> TuneSpec:
     if held is None:
         raise SpecError('held_out', 'give held-out goals: {method, n, seed, axes} like sample')
     base = _base_config(train).controller
-    return TuneSpec(train, replace(train, sample=held), _dims(doc.get('search'), base),
-                    _objective(doc.get('objective')), _count(doc, 'trials', 20, 1), _count(doc, 'seed', 0, 0),
-                    _count(doc, 'startup_trials', 8, 1))
+    dims = _dims(doc.get('search'), base)
+    return TuneSpec(train, replace(train, sample=held), dims, _objective(doc.get('objective')),
+                    _count(doc, 'trials', TRIALS_PER_DIM * len(dims), 1), _count(doc, 'seed', 0, 0),
+                    _count(doc, 'startup_trials', STARTUP_PER_DIM * len(dims), 1))
 
 
 def _base_config(spec: SweepSpec) -> RunConfig:
@@ -175,19 +199,9 @@ def _base_config(spec: SweepSpec) -> RunConfig:
 
 
 def _upper(dim: Dim, values: Mapping[str, Any], base: ControllerParams) -> float:
-    """The tuning bound ``dim`` is subject to, given the values drawn so far."""
-    def get(name: str) -> float:
-        return values.get(name, getattr(base, name))
-
+    """The bound ``dim`` is subject to (:func:`pjm_control.tuning.upper_bound`), given the values drawn so far."""
     name = resolve_key(dim.key)[0].name
-    top = math.inf
-    if name == 'eta':
-        top = eta_bound(get('mu'), get('omega_sat'), base.n_joints) * _MARGIN
-    elif name == 'c2':
-        top = get('c1') * _MARGIN
-    elif name.startswith('beta_') and name != 'beta_bound':
-        axis = 'xyz'.index(name[-1])
-        top = min(base.beta_bound[axis], 2.0 / base.sample_time * _MARGIN)
+    top = upper_bound(name, base.replace(allow_unsafe_tuning=True, **values))
     if dim.scale and math.isfinite(top):
         top /= max(abs(v) for v in getattr(base, name)) or 1.0
     return top

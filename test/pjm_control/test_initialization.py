@@ -159,3 +159,33 @@ def test_axis_errors_mention_none(kind, axis, words):
         dataclasses.replace(PASSIVE, joint_types=PASSIVE.joint_types[:8] + (kind,),
                             joint_axes=PASSIVE.joint_axes[:8] + (axis,))
     assert words in str(info.value)
+
+
+# --- P_0 = J* J_hat(0)^+ (eq. 11 / A6), hand-computed: with J_hat = I (2 x 2) and xi = 1 the damped
+# pseudo-inverse is I (I + I)^-1 = I / 2, so P_0 = J* / 2.
+
+def _p0(J_true):
+    from pjm_control.initialization import p0_condition
+
+    return p0_condition(np.asarray(J_true, dtype=float), np.eye(2), xi=1.0)
+
+
+def test_p0_of_a_matching_estimate():
+    c = _p0([[1.0, 0.0], [0.0, 1.0]])  # P_0 = I/2: eigenvalues 1/2, ||I - P_0|| = 1/2
+    assert c.min_real_eigenvalue == pytest.approx(0.5) and c.min_symmetric_eigenvalue == pytest.approx(0.5)
+    assert c.deviation == pytest.approx(0.5) and c.positive_definite and c.within_eq11
+
+
+def test_p0_of_a_sign_flipped_axis():
+    c = _p0([[1.0, 0.0], [0.0, -1.0]])  # P_0 = diag(1/2, -1/2): ||I - P_0|| = 3/2 <= 1.85
+    assert c.min_symmetric_eigenvalue == pytest.approx(-0.5) and not c.positive_definite
+    assert c.deviation == pytest.approx(1.5) and c.within_eq11
+    c = _p0([[1.0, 0.0], [0.0, -4.0]])  # P_0 = diag(1/2, -2): ||I - P_0|| = 3 > 1.85
+    assert c.deviation == pytest.approx(3.0) and not c.within_eq11
+
+
+def test_p0_positive_eigenvalues_are_not_positive_definiteness():
+    # P_0 = [[1/2, 2], [0, 1/2]]: both eigenvalues 1/2, but (P + P^T)/2 = [[1/2, 1], [1, 1/2]] has -1/2
+    c = _p0([[1.0, 4.0], [0.0, 1.0]])
+    assert c.min_real_eigenvalue == pytest.approx(0.5)
+    assert c.min_symmetric_eigenvalue == pytest.approx(-0.5) and not c.positive_definite

@@ -47,3 +47,15 @@ def test_field_bounds_refused(changes, key):
 def test_override_runs_and_lists_the_violation():
     p = ControllerParams(eta=(3.0, 0.5, 0.1), allow_unsafe_tuning=True)
     assert [v.key for v in p.tuning_violations()] == ['eta[0]']
+
+
+def test_upper_bound_is_the_home_of_every_bound():
+    from pjm_control.tuning import MARGIN, upper_bound
+
+    p = ControllerParams(mu=2.0, c1=0.9)
+    assert upper_bound('eta', p) == eta_bound(2.0, p.omega_sat, p.n_joints)
+    assert upper_bound('c2', p) == pytest.approx(0.9) and upper_bound('c2', p) < 0.9
+    assert upper_bound('beta_x', p) == 1.06 and upper_bound('beta_z', p) == 8.16  # A10; A14 allows 200
+    assert upper_bound('beta_z', p.replace(sample_time=0.3, allow_unsafe_tuning=True)) == 2.0 / 0.3 * MARGIN
+    assert upper_bound('mu', p) == float('inf')
+

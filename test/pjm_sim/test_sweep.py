@@ -211,8 +211,10 @@ def test_tune_a_few_trials(tmp_path, capsys):
     assert main(['tune', str(spec), '--out', str(out), '--workers', '2']) == 0
     trials = pd.read_parquet(out / 'trials.parquet')
     assert len(trials) == 3 and set(trials['state']) == {'complete'}
-    best = ControllerParams.load(out / 'best_params.yaml')
-    assert not best.tuning_violations()
+    summary = (out / 'summary.md').read_text()
+    name = 'best_params.yaml' if 'has the lower mean objective' in summary else 'best_trial_not_better.yaml'
+    best = ControllerParams.load(out / name)  # named by whether it beat the defaults on the held-out goals
+    assert not best.tuning_violations() and 'Not enough trials to conclude: 3 completed' in summary
     assert (out / 'figures' / 'optimisation_history.png').exists()
     assert 'Held-out goals' in (out / 'summary.md').read_text() and 'held-out' in capsys.readouterr().out
 
@@ -224,3 +226,5 @@ def test_init_study_smoke(tmp_path):
                  'd0_map/results.parquet', 'bounds/results.parquet'):
         assert (out / name).exists(), name
     assert len(pd.read_parquet(out / 'd0_map' / 'results.parquet')) == 9
+    summary = (out / 'summary.md').read_text()
+    assert 'proves nothing' in summary and '| (ii) full rank | 9 |' in summary
