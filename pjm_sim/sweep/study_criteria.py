@@ -38,12 +38,12 @@ EPS_ABSOLUTE = 0.16
 HOLD_S = 5.0
 EPS_RELATIVE = 0.5
 OUTCOMES = {'control': f'control converged (every axis within tolerance for at least the last {HOLD_S:g} s)',
-            'eps_abs': f'final ||epsilon|| <= {EPS_ABSOLUTE:g}',
-            'eps_rel': f'final ||epsilon|| <= {EPS_RELATIVE:g} ||epsilon(0)||'}
+            'eps_abs': f'final ‖ε‖ <= {EPS_ABSOLUTE:g}',
+            'eps_rel': f'final ‖ε‖ <= {EPS_RELATIVE:g} ‖ε(0)‖'}
 PREDICTORS = {'cor1.i': '(i) kinematic constraints', 'cor1.ii': '(ii) full rank',
               'cor1.iii': '(iii) J_hat(0) in D_i', 'cor1.iv': '(iv) D_i and J_hat(0) in D',
               'cor1.all': '(i)-(iv) all', 'cor1.ii-iv': '(ii)-(iv)',
-              'p0.pd': '(A6) P_0 positive definite', 'p0.eq11': f'(11) ||I - P_0|| <= {P0_MAX:g}'}
+              'p0.pd': '(A6) P_0 positive definite', 'p0.eq11': f'(11) ‖I - P_0‖ <= {P0_MAX:g}'}
 
 
 @dataclass(frozen=True)
@@ -127,7 +127,7 @@ def p0_lines(merged: pd.DataFrame) -> list[str]:
     lines = ['| P_0 quantity | control converged: min / median / max | not converged: min / median / max |',
              '|---|---|---|']
     for col, name in (('p0.min_sym_eig', 'min eigenvalue of (P_0 + P_0^T)/2'),
-                      ('p0.min_real_eig', 'min real part of eig(P_0)'), ('p0.deviation', '||I - P_0||_2')):
+                      ('p0.min_real_eig', 'min real part of eig(P_0)'), ('p0.deviation', '‖I - P_0‖₂')):
         cells = []
         for mask in (outs['control'], ~outs['control']):
             v = merged.loc[mask, col].astype(float)

@@ -97,7 +97,7 @@ class Objective:
         """The objective in words, for the summary."""
         text = (f'`{self.metric}` + {self.unsettled_penalty:g} per unsettled axis'
                 + (f' + {self.saturation_penalty:g} x saturated share' if self.saturation_penalty else ''))
-        return text + (f' + {self.estimation_weight:g} x final ||epsilon||' if self.estimation_weight else
+        return text + (f' + {self.estimation_weight:g} x final ‖ε‖' if self.estimation_weight else
                        ' (control error only: estimation_weight 0)')
 
 

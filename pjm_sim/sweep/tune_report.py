@@ -98,7 +98,7 @@ def held_out_lines(objective: Any, held: Mapping[str, Sequence[Mapping[str, Any]
              '| measure | paper defaults | best trial | change |', '|---|---|---|---|']
     rows = [('objective (mean)', md, mb), ('IAE [m s] (mean)', _metric_mean(d_rows, 'iae_m_s'),
                                           _metric_mean(b_rows, 'iae_m_s')),
-            ('final ||epsilon|| (mean)', _metric_mean(d_rows, 'estimation_error_final'),
+            ('final ‖ε‖ (mean)', _metric_mean(d_rows, 'estimation_error_final'),
              _metric_mean(b_rows, 'estimation_error_final'))]
     for scenario in dict.fromkeys(r['scenario'] for r in d_rows):
         ds = [r for r in d_rows if r['scenario'] == scenario]
