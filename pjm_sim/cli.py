@@ -182,11 +182,14 @@ def _add_sweep_parsers(sub: Any) -> None:
     _add_cluster_arguments(study)
     tune = sub.add_parser('tune', help='tune eta, mu, beta, C1, C2 with Optuna on a Dask cluster',
                           description='Seeded TPE search over the spec\'s parameters within the tuning '
-                                      'bounds; writes best_params.yaml, trials.parquet and figures/.')
+                                      'bounds; writes trials.parquet, figures/, and best_params.yaml only when '
+                                      'the best trial beats the defaults on the held-out goals '
+                                      '(else best_trial_not_better.yaml).')
     tune.add_argument('spec', type=Path, help='tuning spec YAML (see config/sweeps/tune_youbot.yaml)')
     tune.add_argument('--out', type=Path, metavar='DIR', help='results folder, new or empty (default: '
                                                                'runs/tune-<spec name>-<time>)')
-    tune.add_argument('--trials', type=int, metavar='N', help='number of trials (default: the spec\'s)')
+    tune.add_argument('--trials', type=int, metavar='N',
+                      help='number of trials (default: the spec\'s, else 10 per searched value)')
     _add_cluster_arguments(tune)
 
 

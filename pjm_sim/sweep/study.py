@@ -2,13 +2,14 @@
 
 * ``methods/``: the paper's J_hat(0) against zero, seeded random and the true Jacobian at q0, over
   Latin-hypercube goals in the reachable workspace and every scenario;
-* ``d0_map/``: a 2-D slice of the d0 domain (arm_joint_2 and arm_joint_3 entries), coloured by
-  convergence and settling time, with the region Corollary 1's validator accepts drawn over it;
+* ``d0_map/``: a 2-D slice of the d0 domain (arm_joint_2 and arm_joint_3 entries): control and
+  estimation convergence, with each criterion of Corollary 1 and the P_0 condition of eq. (11) /
+  (A6) as a predictor (:mod:`pjm_sim.sweep.study_criteria`);
 * ``bounds/``: eta across eq. (24), C2 across (A12) and beta across (A10) and the discrete (A14),
   all with ``allow_unsafe_tuning`` so the closed loop shows where it really breaks.
 
 Each part is a resumable sweep folder; ``summary.md`` and ``figures/`` at the top hold the
-headline table and maps. Sizes: see :data:`SIZES` (README, "The initialization study").
+headline table and maps. Sizes: see :data:`SIZES`; measured results: doc/studies.md.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """``pjm tune``: seeded Optuna (TPE) search for eta, mu, beta, C1, C2 on the Dask executor.
 
 A tuning spec is a sweep spec (its runs are the training set of every trial) plus ``search``,
-``objective``, ``held_out``, ``trials``, ``seed`` and ``startup_trials`` (README, "Tuning";
+``objective``, ``held_out``, ``trials``, ``seed`` and ``startup_trials`` (doc/studies.md;
 example: ``config/sweeps/tune_youbot.yaml``). Only admissible configurations are proposed: each
 searched value is drawn inside its own range cut down by the tuning bound it is subject to, given
 the values drawn before it -- eta by eq. (24) with the drawn mu, C2 < C1 (A12), beta by (A10) and
@@ -273,7 +273,7 @@ def _refusal(spec: TuneSpec, assignments: tuple[tuple[str, Any], ...]) -> str | 
 
 def run_tuning(spec_path: Path, out: Path, *, trials: int | None = None, scheduler: str | None = None,
                workers: int | None = None) -> bool:
-    """Tune, write the outputs to ``out`` (see README, "Tuning"); True when interrupted."""
+    """Tune, write the outputs to ``out`` (doc/studies.md); True when interrupted."""
     import optuna
 
     spec = load_tune_spec(spec_path)
