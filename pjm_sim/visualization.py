@@ -40,6 +40,8 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from pjm_control.rotation import IDENTITY, Quat, Vec3, compose, quat_from_rpy, quat_mul
+
 __all__ = [
     'BASE_CHAIN_COMMENT',
     'MAX_PATH_POINTS',
@@ -57,8 +59,8 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-_Quat = tuple[float, float, float, float]
-_Vec = tuple[float, float, float]
+_Quat = Quat
+_Vec = Vec3
 _Point = Sequence[float] | NDArray[np.float64]  # a position as numpy or plain floats
 
 MAX_PATH_POINTS = 200
@@ -70,7 +72,6 @@ MARKER_GOAL, MARKER_PATH, MARKER_TRACE = 'goal', 'reference_path', 'ee_trace'
 BASE_CHAIN_COMMENT = 'pjm_base_chain'
 """First word of the description's comment that keeps the joints composed into ``frame_id -> root``."""
 _MOVING = ('revolute', 'continuous', 'prismatic')
-_IDENTITY: _Quat = (0.0, 0.0, 0.0, 1.0)
 
 
 class UrdfError(ValueError):
@@ -95,36 +96,6 @@ class Transform(NamedTuple):
     rotation: _Quat
 
 
-def _qmul(a: _Quat, b: _Quat) -> _Quat:
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return (aw * bx + bw * ax + ay * bz - az * by, aw * by + bw * ay + az * bx - ax * bz,
-            aw * bz + bw * az + ax * by - ay * bx, aw * bw - ax * bx - ay * by - az * bz)
-
-
-def _qrot(q: _Quat, v: _Vec) -> _Vec:
-    x, y, z, w = q
-    vx, vy, vz = v
-    tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
-    return (vx + w * tx + (y * tz - z * ty), vy + w * ty + (z * tx - x * tz), vz + w * tz + (x * ty - y * tx))
-
-
-def compose(a: tuple[_Vec, _Quat], b: tuple[_Vec, _Quat]) -> tuple[_Vec, _Quat]:
-    """``a * b`` of two poses ``(translation, quaternion)``: ``b`` expressed in ``a``'s parent."""
-    (ta, qa), (tb, qb) = a, b
-    r = _qrot(qa, tb)
-    return (ta[0] + r[0], ta[1] + r[1], ta[2] + r[2]), _qmul(qa, qb)
-
-
-def _rpy_quat(roll: float, pitch: float, yaw: float) -> _Quat:
-    """URDF ``rpy`` (fixed axes x, y, z: R = Rz(yaw) Ry(pitch) Rx(roll)) as a quaternion."""
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
-
-
 # --------------------------------------------------------------------------- URDF
 
 @dataclass(frozen=True)
@@ -139,18 +110,18 @@ class _Joint:
     def motion(self, q: float) -> tuple[_Vec, _Quat]:
         """The joint's motion at position ``q`` (rad or m), in the joint frame."""
         if self.kind == 'prismatic':
-            return (self.axis[0] * q, self.axis[1] * q, self.axis[2] * q), _IDENTITY
+            return (self.axis[0] * q, self.axis[1] * q, self.axis[2] * q), IDENTITY
         if self.kind in ('revolute', 'continuous'):
             s = math.sin(q / 2)
             return (0.0, 0.0, 0.0), (self.axis[0] * s, self.axis[1] * s, self.axis[2] * s, math.cos(q / 2))
-        return (0.0, 0.0, 0.0), _IDENTITY
+        return (0.0, 0.0, 0.0), IDENTITY
 
     def pose(self, q: float) -> tuple[_Vec, _Quat]:
         """Child frame in the parent frame at position ``q``."""
         if self.kind in ('revolute', 'continuous'):  # a pure rotation after the origin
             s = math.sin(q / 2)
             ax, ay, az = self.axis
-            return self.origin[0], _qmul(self.origin[1], (ax * s, ay * s, az * s, math.cos(q / 2)))
+            return self.origin[0], quat_mul(self.origin[1], (ax * s, ay * s, az * s, math.cos(q / 2)))
         return compose(self.origin, self.motion(q)) if self.kind == 'prismatic' else self.origin
 
 
@@ -178,7 +149,7 @@ def _parse_joint(element: ET.Element) -> _Joint:
     axis = _floats(axis_el.get('xyz') if axis_el is not None else None, (1.0, 0.0, 0.0), f'joint {name!r} axis')
     norm = math.sqrt(sum(a * a for a in axis)) or 1.0
     return _Joint(name, element.get('type', 'fixed'), parent.get('link', ''), child.get('link', ''),
-                  (xyz, _rpy_quat(*rpy)), (axis[0] / norm, axis[1] / norm, axis[2] / norm))
+                  (xyz, quat_from_rpy(*rpy)), (axis[0] / norm, axis[1] / norm, axis[2] / norm))
 
 
 def _resolve_meshes(root: ET.Element, base: Path) -> None:
@@ -309,7 +280,7 @@ class RobotModel:
     def link_poses(self, positions: Mapping[str, float]) -> dict[str, tuple[_Vec, _Quat]]:
         """Pose of every link of the description in ``frame_id``, composed as a TF listener would."""
         tree = {t.child: t for t in [*self.static_transforms(), *self.transforms(positions)]}
-        poses: dict[str, tuple[_Vec, _Quat]] = {self.frame_id: ((0.0, 0.0, 0.0), _IDENTITY)}
+        poses: dict[str, tuple[_Vec, _Quat]] = {self.frame_id: ((0.0, 0.0, 0.0), IDENTITY)}
 
         def pose(frame: str) -> tuple[_Vec, _Quat]:
             if frame not in poses:
@@ -322,7 +293,7 @@ class RobotModel:
         return poses
 
     def _base(self, positions: Mapping[str, float]) -> Transform:
-        pose: tuple[_Vec, _Quat] = ((0.0, 0.0, 0.0), _IDENTITY)
+        pose: tuple[_Vec, _Quat] = ((0.0, 0.0, 0.0), IDENTITY)
         for j in self.base_joints:
             pose = compose(pose, j.pose(float(positions.get(j.name, 0.0))))
         return Transform(self.frame_id, self.root, *pose)
