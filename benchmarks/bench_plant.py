@@ -32,7 +32,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from _rows import Row, emit, median_time
 
-from pjm_sim.plant import SimConfig, Simulator
+from pjm_sim.plant import Simulator
+from pjm_sim.run_config import SimParams
 
 __all__ = ['main', 'rows', 'run']
 
@@ -45,14 +46,13 @@ def run(
     Args:
         steps: Calls per timed run.
         repeats: Timed runs; the median is reported.
-        sample_time: ``SimConfig.sample_time`` [s].
-        substeps: ``SimConfig.substeps``.
+        sample_time: ``SimParams.sample_time`` [s].
+        substeps: ``SimParams.substeps``.
 
     Returns:
         A dict of the figures (times in microseconds).
     """
-    config = SimConfig(sample_time=sample_time, substeps=substeps)
-    with Simulator(config) as sim:
+    with Simulator(SimParams(sample_time=sample_time, substeps=substeps)) as sim:
         rng = np.random.default_rng(0)
         # Every joint moving: one sine period per run (zero mean), so from q0 no joint moves more
         # than 2 * 0.2 * steps * Ts / (2 pi) (0.32 rad for 500 steps) and none reaches a limit.

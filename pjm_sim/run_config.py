@@ -69,8 +69,8 @@ META_INTERRUPTED = 'pjm/interrupted'
 
 @dataclass(frozen=True)
 class SimParams(ParamSet):
-    """Parameters of the ``pjm_sim`` node (the PyBullet plant); its specs are also the plant's
-    bounds (:class:`pjm_sim.plant.SimConfig`)."""
+    """Parameters of the ``pjm_sim`` node; the PyBullet plant (:class:`pjm_sim.plant.Simulator`)
+    takes this set as its configuration."""
 
     node_name: ClassVar[str] = SIM_NODE
 
@@ -109,7 +109,8 @@ class SimParams(ParamSet):
 
     def validate(self) -> None:
         """``q0_joints`` pairs with ``q0``; joint names are distinct and non-empty. Whether they are
-        joints of the robot is checked when the URDF is loaded (:class:`pjm_sim.plant.Simulator`)."""
+        joints of the robot, and ``q0`` inside its limits, is checked when the URDF is loaded
+        (:class:`pjm_sim.plant.joints.JointSet`)."""
         for key in ('q0_joints', 'command_joints'):
             names = getattr(self, key)
             for i, name in enumerate(names):

@@ -17,7 +17,7 @@ from typing import IO
 import numpy as np
 
 from pjm_control.controller import PJMController
-from pjm_sim.plant import Simulator, sim_config
+from pjm_sim.plant import Simulator
 from pjm_sim.run_config import META_ENGINE, META_INIT, META_PARAMS, RunConfig
 
 __all__ = [
@@ -88,7 +88,7 @@ def apply_init(config: RunConfig, init: str | None, *, seed: int | None = None) 
 
 def true_jacobian(config: RunConfig) -> tuple[float, ...]:
     """The plant's Jacobian at q0 over the commanded joints, row-major, as ``init_matrix`` takes it."""
-    with Simulator(sim_config(config.sim.replace(gui=False))) as sim:
+    with Simulator(config.sim.replace(gui=False)) as sim:
         J = np.asarray(sim.reset().jacobian)
     return tuple(float(v) for v in J.reshape(-1))
 
@@ -157,7 +157,7 @@ def preflight(config: RunConfig) -> None:
     """
     check_sample_times(config)
     check_topics(config)
-    with Simulator(sim_config(config.sim.replace(gui=False))) as sim:
+    with Simulator(config.sim.replace(gui=False)) as sim:
         sim.reset()
         names = tuple(sim.command_joints)
     check_joint_names(config, names)

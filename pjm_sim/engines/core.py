@@ -21,7 +21,7 @@ from pathlib import Path
 from pjm_control import interface as itf
 from pjm_control.controller import ControlOutput, PJMController
 from pjm_sim.engines.common import RunResult, check_joint_names, check_sample_times
-from pjm_sim.plant import SimState, Simulator, sim_config
+from pjm_sim.plant import SimState, Simulator
 from pjm_sim.recording import (
     BagWriter,
     ClockSerializer,
@@ -56,7 +56,7 @@ def run_core(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | No
     interrupted = False
     k = 0
     t0 = time.perf_counter()
-    with Simulator(sim_config(config.sim)) as sim:
+    with Simulator(config.sim) as sim:
         check_joint_names(config, sim.command_joints)  # before the bag exists: a refusal leaves nothing behind
         record = _Recording(config, RobotModel.from_urdf(sim.urdf_path, frame_id=config.sim.frame_id))
         q_c = sim.commanded  # the controller's joints, as its node maps /joint_states by name

@@ -69,7 +69,7 @@ from pjm_control.nodes._ros import (
     steady_clock,
     tf_message_class,
 )
-from pjm_sim.plant import SimState, Simulator, SimulatorError, sim_config
+from pjm_sim.plant import SimState, Simulator, SimulatorError
 from pjm_sim.recording import MessageFactory, TfSerializer
 from pjm_sim.run_config import SIM_NODE, SimParams
 from pjm_sim.visualization import RobotModel
@@ -113,7 +113,7 @@ class SimNode(Node):
         self._lockstep = p.mode == 'lockstep'
         self._autostart = autostart
         self._republish = republish_period
-        self._sim = Simulator(sim_config(p))
+        self._sim = Simulator(p)
         self._model = RobotModel.from_urdf(self._sim.urdf_path, frame_id=p.frame_id)
         self._names = list(self._sim.joint_names)
         self._commanded_names = list(self._sim.command_joints)

@@ -17,6 +17,7 @@ import pybullet_data
 import pytest
 
 from pjm_control.controller_params import YOUBOT_JOINT_NAMES
+from pjm_control.errors import ParameterError
 from pjm_sim.plant import (
     DEFAULT_EE_LINK,
     DEFAULT_URDF,
@@ -24,11 +25,12 @@ from pjm_sim.plant import (
     InvalidCommandError,
     InvalidConfigError,
     ModelError,
-    SimConfig,
+    PhysicsParams,
     Simulator,
     SimulatorClosedError,
     SimulatorError,
 )
+from pjm_sim.run_config import SimParams
 
 DEG = math.pi / 180.0
 N = 8
@@ -97,7 +99,7 @@ def sim() -> Iterator[Simulator]:
 
 @pytest.fixture
 def iiwa() -> Iterator[Simulator]:
-    s = Simulator(SimConfig(urdf_path=IIWA_URDF, ee_link='lbr_iiwa_link_7'))
+    s = Simulator(SimParams(urdf_path=IIWA_URDF, ee_link='lbr_iiwa_link_7'))
     yield s
     s.close()
 
@@ -310,17 +312,45 @@ def test_errors_are_value_errors() -> None:
         ({'substeps': 2.5}, 'substeps'),
         ({'sample_time': 2.0}, 'sample_time'),  # SimParams' bound (0, 1]
         ({'substeps': 1001}, 'substeps'),
-        ({'max_force_scale': 0.0}, 'max_force_scale'),
-        ({'gravity': -1.0}, 'gravity'),
         ({'gui': 'yes'}, 'gui'),
-        ({'ee_link': ''}, 'ee_link'),
-        ({'q0': (0.0, math.nan)}, 'q0'),
-        ({'urdf_path': ''}, 'urdf_path'),
+        ({'q0': (0.0, math.nan)}, r'q0\[1\]'),
     ],
 )
-def test_config_validation_names_the_field(kwargs: dict, field: str) -> None:
-    with pytest.raises(InvalidConfigError, match=field):
-        SimConfig(**kwargs)
+def test_plant_parameters_are_the_pjm_sim_parameters(kwargs: dict, field: str) -> None:
+    """The plant takes SimParams: a bad value is refused by the parameter set, naming the field."""
+    with pytest.raises(ParameterError, match=f'^{field}: '):
+        SimParams(**kwargs)
+
+
+@pytest.mark.parametrize(
+    ('kwargs', 'field'),
+    [
+        ({'max_force_scale': 0.0}, 'max_force_scale'),
+        ({'gravity': -1.0}, 'gravity'),
+        ({'gravity': 9}, 'gravity'),
+        ({'solver_iterations': 0}, 'solver_iterations'),
+        ({'exact_solver': 1}, 'exact_solver'),
+    ],
+)
+def test_physics_validation_names_the_field(kwargs: dict, field: str) -> None:
+    with pytest.raises(ParameterError, match=f'^{field}: '):
+        PhysicsParams(**kwargs)
+
+
+def test_physics_constants_reach_pybullet() -> None:
+    """Motors too weak to hold the arm: it sags under gravity, and stays put without it."""
+    weak = 1e-6
+    with Simulator(physics=PhysicsParams(max_force_scale=weak)) as s:
+        q0 = s.state.q.copy()
+        for _ in range(20):
+            st = s.step(np.zeros(N))
+        assert np.abs(st.q - q0).max() > 1e-3
+        assert s.max_forces.max() <= weak * 100.0  # the URDF efforts (or the fallback 100) scaled
+    with Simulator(physics=PhysicsParams(max_force_scale=weak, gravity=0.0)) as s:
+        q0 = s.state.q.copy()
+        for _ in range(20):
+            st = s.step(np.zeros(N))
+        np.testing.assert_allclose(st.q, q0, atol=1e-9)
 
 
 def test_reset_rejects_bad_q0(sim: Simulator) -> None:
@@ -332,18 +362,20 @@ def test_reset_rejects_bad_q0(sim: Simulator) -> None:
         sim.reset(q0=np.zeros(3))
     with pytest.raises(InvalidConfigError, match='base_x'):
         sim.reset(q0=[math.nan] + list(YOUBOT_Q0[1:]))
-    with pytest.raises(InvalidConfigError, match='SimConfig.q0'):
-        Simulator(SimConfig(q0=(0.0,) * 7))
-    with Simulator(SimConfig(q0=(0.0,) * 8)) as s:  # zeros are at/inside every youBot limit
+    with pytest.raises(InvalidConfigError, match='^q0: expected 8 joint positions, got 7'):
+        Simulator(SimParams(q0=(0.0,) * 7))
+    with Simulator(SimParams(q0=(0.0,) * 8)) as s:  # zeros are at/inside every youBot limit
         np.testing.assert_array_equal(s.state.q, np.zeros(N))
         np.testing.assert_array_equal(s.reset().q, np.zeros(N))
 
 
-def test_bad_model_is_rejected() -> None:
+def test_bad_model_is_rejected(tmp_path: object) -> None:
+    with pytest.raises(InvalidConfigError, match="^urdf_path: '/nonexistent/robot.urdf': no such file"):
+        Simulator(SimParams(urdf_path='/nonexistent/robot.urdf'))
     with pytest.raises(ModelError, match='not found'):
-        Simulator(SimConfig(urdf_path='/nonexistent/robot.urdf'))
+        Simulator(SimParams(urdf_path=str(tmp_path)))  # a directory
     with pytest.raises(ModelError, match='no_such_link'):
-        Simulator(SimConfig(ee_link='no_such_link'))
+        Simulator(SimParams(ee_link='no_such_link'))
 
 
 # ----------------------------------------------------------------- API details
@@ -377,7 +409,7 @@ def test_close_is_idempotent_and_final() -> None:
 
 
 def test_custom_sample_time_and_substeps() -> None:
-    with Simulator(SimConfig(sample_time=0.05, substeps=10)) as s:
+    with Simulator(SimParams(sample_time=0.05, substeps=10)) as s:
         cmd = np.zeros(N)
         cmd[0] = 0.5
         st = s.step(cmd)
@@ -415,7 +447,7 @@ PANDA_FINGERS = ('panda_finger_joint1', 'panda_finger_joint2')
 @pytest.fixture(scope='module')
 def panda() -> Iterator[Simulator]:
     """The Panda commanding its 7 arm joints, fingers held half open, q0 by name."""
-    s = Simulator(SimConfig(urdf_path=PANDA_URDF, ee_link='panda_grasptarget', command_joints=PANDA_ARM,
+    s = Simulator(SimParams(urdf_path=PANDA_URDF, ee_link='panda_grasptarget', command_joints=PANDA_ARM,
                             q0_joints=('panda_joint2', 'panda_joint4') + PANDA_FINGERS,
                             q0=(-0.785, -2.356, 0.02, 0.02)))
     yield s
@@ -444,7 +476,7 @@ def test_held_joints_stay_put_while_the_commanded_ones_move(panda: Simulator) ->
 
 def test_command_order_is_command_joints_not_urdf_order() -> None:
     reversed_arm = tuple(reversed(PANDA_ARM))
-    with Simulator(SimConfig(urdf_path=PANDA_URDF, ee_link='panda_grasptarget', command_joints=reversed_arm,
+    with Simulator(SimParams(urdf_path=PANDA_URDF, ee_link='panda_grasptarget', command_joints=reversed_arm,
                              q0_joints=('panda_joint4',) + PANDA_FINGERS, q0=(-1.0, 0.02, 0.02))) as s:
         s.reset()
         cmd = np.zeros(7)
@@ -471,12 +503,12 @@ def test_wrong_length_command_is_refused_naming_command_joints(panda: Simulator)
     ({'command_joints': ('panda_joint1', 'nope')},
      r"^command_joints\[1\]: 'nope' is not a movable joint of panda\.urdf; its movable joints: \['panda_joint1'"),
     ({'command_joints': ('panda_joint1', 'panda_joint1')}, r"^command_joints\[1\]: 'panda_joint1' is given twice"),
-    ({'command_joints': ()}, r'^command_joints: give at least one joint'),
     ({'q0_joints': ('panda_hand_joint',), 'q0': (0.0,)}, r"^q0_joints\[0\]: 'panda_hand_joint' is not a movable"),
     ({'q0_joints': ('panda_joint1',), 'q0': (0.0, 1.0)}, r'^q0_joints: names 1 joints but q0 has 2 values'),
     ({'q0_joints': ('panda_joint4',), 'q0': (1.0,)}, r"joint 'panda_joint4' \(index 3\) = 1\.0 is outside its limits"),
 ])
 def test_bad_joint_lists_are_refused_in_one_line(kwargs: dict[str, object], match: str) -> None:
-    with pytest.raises(InvalidConfigError, match=match) as info:
-        Simulator(SimConfig(urdf_path=PANDA_URDF, ee_link='panda_grasptarget', **kwargs))  # type: ignore[arg-type]
+    """Names and pairing are SimParams' rules, joints of the robot and limits the plant's."""
+    with pytest.raises((InvalidConfigError, ParameterError), match=match) as info:
+        Simulator(SimParams(urdf_path=PANDA_URDF, ee_link='panda_grasptarget', **kwargs))  # type: ignore[arg-type]
     assert '\n' not in str(info.value)

@@ -13,9 +13,9 @@ from pjm_control.controller import PJMController
 from pjm_control.interface import TOPICS, VIEW_TOPICS
 from pjm_sim.engines.common import RunError
 from pjm_sim.engines.ros import EXECUTORS, expected_counts, run_ros
-from pjm_sim.plant import SimConfig, Simulator
+from pjm_sim.plant import Simulator
 from pjm_sim.recording import BagExistsError, read_bag
-from pjm_sim.run_config import RunConfig
+from pjm_sim.run_config import RunConfig, SimParams
 from pjm_sim.scenarios import make_reference
 
 CONTROLLER_TOPICS = tuple(t.name for t in TOPICS if t.publisher == 'pjm_controller')
@@ -59,7 +59,7 @@ def _core_loop(config: RunConfig) -> dict[str, np.ndarray]:
     n = config.step_count()
     controller = PJMController(config.controller)
     out: dict[str, list[np.ndarray]] = {'q': [], 'chi': [], 'chi_d': [], 'omega': [], 'J_hat': [], 'error': []}
-    with Simulator(SimConfig(sample_time=ts, substeps=config.sim.substeps)) as sim:
+    with Simulator(SimParams(sample_time=ts, substeps=config.sim.substeps)) as sim:
         state = sim.reset()
         ref = make_reference(config.scenario, state.ee_position, sample_time=ts)
         for k in range(n + 1):
