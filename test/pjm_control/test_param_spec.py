@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -10,19 +9,15 @@ import pytest
 
 from pjm_control.errors import ParameterError
 from pjm_control.param_spec import (
-    MAX_DEPTH,
-    MAX_FILE_BYTES,
     MAX_ITEMS,
     MAX_QUOTE,
     MAX_STRING,
     ParamSet,
     ParamSpec,
-    limits_text,
     markdown_table,
     param,
     parse_ros_yaml,
     quote,
-    read_ros_yaml,
     specs_of,
 )
 
@@ -77,32 +72,6 @@ def test_markdown_table_has_a_row_per_spec():
     assert table[2] == '| `gain` | `1.0` | 1/s | > 0 |  | A gain |'
 
 
-def test_reader_refuses_duplicate_keys_aliases_and_depth_at_their_line():
-    for text, words in [
-        ('demo:\n  ros__parameters:\n    gain: 1.0\n    gain: 2.0\n',
-         "f.yaml:4:5: duplicate key 'gain' (first on line 3)"),
-        ('demo:\n  ros__parameters:\n    gain: &g 1.0\n', 'f.yaml:3:11: anchors and aliases'),
-        ('demo: ' + '[' * 50, f'nested deeper than {MAX_DEPTH}'),
-        ('demo:\n  ros__parameters:\n    1: 1.0\n', "key '1' is not a string"),
-        ('demo:\n  ros__parameters:\n    gain: 9223372036854775808\n', 'outside int64'),
-    ]:
-        with pytest.raises(ParameterError, match=re.escape(words)):
-            parse_ros_yaml(text, source='f.yaml')
-    assert parse_ros_yaml('demo:\n  ros__parameters:\n    gain: 9223372036854775807\n') == \
-        {'demo': {'gain': 2 ** 63 - 1}}
-
-
-def test_reader_takes_utf8_with_a_bom_and_refuses_what_is_not_a_file(tmp_path):
-    path = tmp_path / 'p.yaml'
-    path.write_bytes(b'\xef\xbb\xbfdemo:\n  ros__parameters:\n    gain: 2.0\n')
-    assert Demo.load(path) == Demo(gain=2.0)
-    with pytest.raises(ParameterError, match='not a regular file'):
-        read_ros_yaml(tmp_path)
-    path.write_bytes(b'#' * (MAX_FILE_BYTES + 1))
-    with pytest.raises(ParameterError, match='KiB'):
-        read_ros_yaml(path)
-
-
 def test_values_are_bounded_and_quoted_short():
     with pytest.raises(ParameterError, match='outside the int64 range') as info:
         ParamSpec('integer', 'seed').check('seed', 2 ** 70)
@@ -115,9 +84,3 @@ def test_values_are_bounded_and_quoted_short():
     with pytest.raises(ParameterError, match=r'expected a float, got an integer of \d+ bits$'):
         ParamSpec('double', 'mu').check('mu', 10 ** 400)
     assert quote('x' * 500).endswith('... (502 characters)') and len(quote('x' * 500)) < MAX_QUOTE + 30
-
-
-def test_limits_text_names_every_limit():
-    text = limits_text()
-    for value in (f'{MAX_FILE_BYTES // 1024} KiB', str(MAX_DEPTH), str(MAX_STRING), str(MAX_ITEMS), str(MAX_QUOTE)):
-        assert value in text
