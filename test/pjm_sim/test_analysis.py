@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from pjm_sim.analysis import _common_prefix, _drop_trailing_watchdog_zeros, analyse
+from pjm_sim.analysis import analyse
 from pjm_sim.recording import TopicSeries, read_bag
+from pjm_sim.run_data import _common_prefix, _drop_trailing_watchdog_zeros
 
 BEFORE = Path(__file__).parent / 'data' / 'regulation_ros_before_issue8'
 """`pjm run regulation --engine ros --duration 0.1` recorded by the recorder node and writer of before
