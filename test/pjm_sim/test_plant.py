@@ -345,7 +345,8 @@ def test_physics_constants_reach_pybullet() -> None:
         for _ in range(20):
             st = s.step(np.zeros(N))
         assert np.abs(st.q - q0).max() > 1e-3
-        assert s.max_forces.max() <= weak * 100.0  # the URDF efforts (or the fallback 100) scaled
+        with Simulator() as default:  # max_force_scale 10
+            np.testing.assert_allclose(s.max_forces, default.max_forces * (weak / 10.0), rtol=1e-12)
     with Simulator(physics=PhysicsParams(max_force_scale=weak, gravity=0.0)) as s:
         q0 = s.state.q.copy()
         for _ in range(20):
