@@ -45,7 +45,7 @@ from pjm_control.nodes.ros_adapters import (
 )
 from pjm_sim.command_check import check_command
 from pjm_sim.nodes import RECORDER_READY
-from pjm_sim.plant import SimState, Simulator, SimulatorError, sim_config
+from pjm_sim.plant import SimState, Simulator, SimulatorError
 from pjm_sim.recording import (
     ClockSerializer,
     JointStateSerializer,
@@ -86,7 +86,7 @@ class SimNode(LifecycleNode):
         p = self._params = declare_snapshot(self, SimParams, read_only=True)
         self._lockstep, self._autostart, self._republish = p.mode == 'lockstep', autostart, republish_period
         self._max_steps = max_steps(p.duration, p.sample_time)
-        self._sim = Simulator(sim_config(p))
+        self._sim = Simulator(p)
         self._model = RobotModel.from_urdf(self._sim.urdf_path, frame_id=p.frame_id)
         self._names, self._commanded_names = list(self._sim.joint_names), list(self._sim.command_joints)
         self._limits = self._sim.commanded(self._sim.velocity_limits)
