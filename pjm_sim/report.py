@@ -23,7 +23,8 @@ from pjm_sim.recording import RecordingError, read_robot_description
 __all__ = ['NEVER', 'PAPER', 'PAPER_ESTIMATION', 'PICTURE_CAPTION', 'fmt_seconds', 'fmt_settling', 'markdown',
            'picture_name', 'write_picture', 'write_report']
 
-PICTURE_CAPTION = 'The robot at the first (left) and the last (right) state, goal chi_d in red (PyBullet TinyRenderer)'
+PICTURE_CAPTION = ('The robot at the first (left) and the last (right) state, the end-effector path, goal chi_d '
+                   'as a red ring (PyBullet TinyRenderer)')
 """Caption of the rendered picture in report.md."""
 
 PAPER: dict[str, dict[str, str]] = {
@@ -235,7 +236,7 @@ def write_picture(bag: Path, data: RunData, out: Path) -> FigureStatus:
     try:
         render_run(description, frame_id=data.config.sim.frame_id, joint_names=data.joint_names,
                    q_start=data.q[0], q_end=data.q[-1], goal_start=data.reference[0], goal_end=data.reference[-1],
-                   out=out)
+                   out=out, path=data.ee, times=(float(data.t[0]), float(data.t[-1])))
     except (RenderError, ValueError) as exc:
         return FigureStatus(PICTURE_CAPTION, False, str(exc))
     return FigureStatus(PICTURE_CAPTION, True)
