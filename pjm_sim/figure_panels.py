@@ -16,7 +16,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from numpy.typing import NDArray
 
-__all__ = ['ACTIVE_SHARE', 'TraceStyle', 'action_windows', 'scale_for', 'steady_panel', 'trace_styles',
+__all__ = ['ACTIVE_SHARE', 'TraceStyle', 'action_windows', 'busy_window', 'scale_for', 'steady_panel', 'trace_styles',
            'velocity_figure']
 
 FloatArray = NDArray[np.float64]
@@ -76,6 +76,22 @@ def action_windows(t: FloatArray, values: FloatArray, *, share: float = ACTIVE_S
     return windows
 
 
+def busy_window(t: FloatArray, values: FloatArray, *, crossings: int = 20,
+                share: float = 0.05) -> tuple[float, float] | None:
+    """For traces that oscillate over the whole run (more than ``crossings`` sign changes per trace
+    on average, e.g. an excitation), a window of ``share`` of the run centred on the peak
+    max_j |values_j|, where single traces can be told apart; None for calmer traces."""
+    if t.size < 2 or values.ndim != 2 or values.size == 0 or not np.all(np.isfinite(values)):
+        return None
+    changes = np.count_nonzero(np.diff(np.signbit(values), axis=0), axis=0)
+    if float(np.mean(changes)) <= crossings:
+        return None
+    span = float(t[-1] - t[0])
+    centre = float(t[int(np.argmax(np.abs(values).max(axis=1)))])
+    lo = min(max(float(t[0]), centre - 0.5 * share * span), float(t[-1]) - share * span)
+    return lo, lo + share * span
+
+
 def scale_for(magnitude: float) -> tuple[float, str]:
     """(factor, unit) that shows a length of ``magnitude`` m with a few digits: mm, µm or nm."""
     if magnitude >= 1e-4:
@@ -93,7 +109,8 @@ def _saturated_time(t: FloatArray, trace: FloatArray, limit: float | None) -> fl
 
 def velocity_figure(t: FloatArray, omega: FloatArray, labels: Sequence[str], *, title: str, unit: str,
                     limit: float | None) -> plt.Figure:
-    """Joint velocities over the whole run and, below, one zoom panel per burst (:func:`action_windows`).
+    """Joint velocities over the whole run and, below, one zoom panel per burst (:func:`action_windows`),
+    or one on the peak for traces busy all run (:func:`busy_window`).
 
     Args:
         t: Step times, s.
@@ -104,6 +121,8 @@ def velocity_figure(t: FloatArray, omega: FloatArray, labels: Sequence[str], *, 
         limit: The saturation omega_sat (drawn, and each trace's time at it in its label), or None.
     """
     windows = action_windows(t, omega)
+    busy = None if windows else busy_window(t, omega)
+    windows = windows or ([busy] if busy else [])
     fig = plt.figure(figsize=(9, 6.8) if windows else (9, 4.2))
     grid = fig.add_gridspec(2 if windows else 1, max(len(windows), 1), height_ratios=[1, 1.25] if windows else [1])
     full = fig.add_subplot(grid[0, :])
@@ -131,7 +150,8 @@ def velocity_figure(t: FloatArray, omega: FloatArray, labels: Sequence[str], *, 
     for k, (ax, (lo, hi)) in enumerate(zip(zooms, windows)):
         ax.set_xlim(lo, hi)
         number = f' {k + 1}' if len(windows) > 1 else ''
-        ax.set_title(f'zoom{number}: t in [{lo:.3g}, {hi:.3g}] s', fontsize=9)
+        what = ' on the peak |omega| (the traces move all run)' if busy else ''
+        ax.set_title(f'zoom{number}{what}: t in [{lo:.3g}, {hi:.3g}] s', fontsize=9)
         full.axvspan(lo, hi, color='tab:gray', alpha=0.12, label='zoomed below' if k == 0 else None)
     full.set_title(title)
     full.legend(loc='upper right', fontsize=7, ncols=2 if omega.shape[1] > 3 else 1)

@@ -32,6 +32,7 @@ __all__ = [
     'FigureStatus',
     'OWN_FIGURES',
     'errors_figure',
+    'estimation_figure',
     'figure_names',
     'path_3d_figure',
     'path_xy_figure',
@@ -87,8 +88,11 @@ def figure_names(scenario: str, init: str) -> dict[str, str]:
 
 
 def _analogue(scenario: str, letter: str) -> str:
-    """'Fig. 5a analogue: ' for a paper scenario, '' for one with figures of its own (:data:`OWN_FIGURES`)."""
-    return '' if scenario in OWN_FIGURES else f'Fig. {scenario_figure_number(scenario)}{letter} analogue: '
+    """'Fig. 5a analogue: ' for a paper scenario, 'Identify run (no paper figure): ' for one of
+    :data:`OWN_FIGURES`."""
+    if scenario in OWN_FIGURES:
+        return f'{scenario.capitalize()} run (no paper figure): '
+    return f'Fig. {scenario_figure_number(scenario)}{letter} analogue: '
 
 
 def _captions(scenario: str) -> dict[str, str]:
@@ -138,7 +142,7 @@ def _per_axis(t: np.ndarray, series: np.ndarray, labels: str, title: str, ylabel
         ax.grid(True, alpha=0.3)
         ax.legend(loc='best', fontsize=8)
     axs[-1].set_xlabel('time [s]')
-    axs[0].set_title(title, loc='left')
+    axs[0].set_title(title)
     if steady is not None:
         zooms = [fig.add_subplot(grid[i, 1]) for i in range(3)]
         heading = f'steady state, t in [{steady[0]:.3g}, {steady[1]:.3g}] s (the report\'s RMS window)'
@@ -250,8 +254,21 @@ def relative_error(J_true: np.ndarray, eps: np.ndarray) -> np.ndarray:
     return np.divide(eps, size, out=np.full_like(eps, np.nan), where=size > 0.0)
 
 
-def _estimation_figure(data: RunData, est: tuple[np.ndarray, np.ndarray], report: Mapping[str, Any]) -> plt.Figure:
-    """Fig. 1: ||I - P_k|| and ||epsilon|| above, the relative error ||epsilon|| / ||J*|| below."""
+def estimation_figure(data: RunData, report: Mapping[str, Any],
+                      est: tuple[np.ndarray, np.ndarray] | None = None) -> plt.Figure:
+    """Fig. 1: ||I - P_k|| and ||epsilon|| above, the relative error ||epsilon|| / ||J*|| below.
+
+    Args:
+        data: The aligned run; it must carry /pjm/jacobian and /pjm/true_jacobian.
+        report: Its report dictionary (scenario and init name the figure).
+        est: :func:`pjm_sim.analysis.estimation_series` of ``data``, if already computed.
+
+    Raises:
+        ValueError: ``data`` lacks one of the two Jacobians.
+    """
+    est = est if est is not None else estimation_series(data)
+    if est is None:
+        raise ValueError('the estimation figure needs /pjm/jacobian and /pjm/true_jacobian in the bag')
     t = data.t
     fig, (ax, rel_ax) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, height_ratios=[1.3, 1])
     ax.plot(t, est[1], label='||I - P_k||_2')
@@ -321,7 +338,7 @@ def _builders(data: RunData, report: Mapping[str, Any]) -> dict[str, Callable[[]
         return lambda: _per_axis(t, values, label, f'{title} ({tag})', unit)
 
     return {
-        'estimation': (lambda: _estimation_figure(data, est, report)) if est is not None else
+        'estimation': (lambda: estimation_figure(data, report, est)) if est is not None else
         (lambda: 'needs /pjm/jacobian and /pjm/true_jacobian in the bag'),
         'memberships': lambda: _memberships(data, tag),
         'position': lambda: _per_axis(t, data.ee, 'chi', f'{fig("a")}end-effector position ({tag})',

@@ -11,11 +11,20 @@ import numpy as np
 import pytest
 from matplotlib.patches import Rectangle
 
-from pjm_sim.analysis import analyse
+from pjm_sim.analysis import analyse, rms_window
 from pjm_sim.cli import _summary
 from pjm_sim.engines import metadata_for
 from pjm_sim.engines.core import run_core
-from pjm_sim.figures import FigureStatus, errors_figure, figure_names, path_3d_figure, path_xy_figure, write_figures
+from pjm_sim.figures import (
+    FigureStatus,
+    errors_figure,
+    estimation_figure,
+    figure_names,
+    path_3d_figure,
+    path_xy_figure,
+    relative_error,
+    write_figures,
+)
 from pjm_sim.report import markdown
 from pjm_sim.run_config import RunConfig
 
@@ -94,7 +103,7 @@ def test_error_plot_shows_tolerance_band_and_settling_instants(runs):
     report = copy.deepcopy(report)
     report['settling_time_s'].update(x=None, z=0.25)
     fig = errors_figure(data, report)
-    ax_x, _, ax_z = fig.axes
+    ax_x, _, ax_z = fig.axes[:3]  # the full run; fig.axes[3:] zoom on the steady state
     for ax in (ax_x, ax_z):
         band = [p for p in ax.patches if isinstance(p, Rectangle) and 'tolerance' in p.get_label()]
         assert len(band) == 1
@@ -116,15 +125,21 @@ def test_paths_mark_start_and_goals_and_draw_no_ramp(runs):
     data, report = runs['regulation']
     fig = path_xy_figure(data, report)
     ax = fig.axes[0]
-    assert _legend(ax) == ['end effector', 'start', 'end', 'goal']
+    end = f'end ({data.t[-1]:g} s)'
+    assert _legend(ax) == ['end effector', 'start (0 s)', end, 'goal']
     labelled = {line.get_label(): line for line in ax.get_lines()}
-    np.testing.assert_allclose(labelled['start'].get_xydata()[0], data.ee[0, :2])
+    np.testing.assert_allclose(labelled['start (0 s)'].get_xydata()[0], data.ee[0, :2])
     np.testing.assert_allclose(labelled['goal'].get_xydata()[0], data.reference[-1, :2])
+    goal, end_marker = labelled['goal'], labelled[end]
+    # a path ending on its goal shows both: a hollow ring, drawn below a smaller end marker
+    assert goal.get_fillstyle() == 'none' and goal.get_markersize() > 2 * end_marker.get_markersize()
+    assert goal.get_zorder() < end_marker.get_zorder() and goal.get_zorder() < labelled['start (0 s)'].get_zorder()
     plt.close(fig)
     data, report = runs['disturbance']
     fig = path_xy_figure(data, report)
     labels = _legend(fig.axes[0])
-    assert labels == ['end effector', 'start', 'end', 'goal 1 (from 0 s)', f'goal 2 (from {STEP_S:g} s)']
+    assert labels == ['end effector', 'start (0 s)', f'end ({data.t[-1]:g} s)', 'goal 1 (from 0 s)',
+                      f'goal 2 (from {STEP_S:g} s)']
     for line in fig.axes[0].get_lines():
         if line.get_label().startswith('goal'):
             assert len(line.get_xydata()) == 1  # a marker, no line between the two goals
@@ -190,3 +205,48 @@ def test_rms_window_is_the_second_half_after_the_goal_moved(runs, tmp_path):
     data, report = runs['regulation']  # no step: the second half of the run, as before
     half = data.t >= 0.5 * (data.t[0] + data.t[-1])
     assert [report['rms_error_m'][a] for a in 'xyz'] == np.sqrt(np.mean(data.error[half] ** 2, axis=0)).tolist()
+
+
+def test_error_plot_zooms_each_axis_onto_the_steady_state(runs):
+    """The right column spans the report's RMS window and is scaled to the error there, not to the tolerance."""
+    data, report = runs['circle']
+    fig = errors_figure(data, report)
+    assert len(fig.axes) == 6
+    window = rms_window(data.t, report['reference_step_time_s'])
+    inside = (data.t >= window[0]) & (data.t <= window[1])
+    for i, ax in enumerate(fig.axes[3:]):
+        assert ax.get_xlim() == pytest.approx(window)
+        peak = float(np.max(np.abs(data.error[inside, i])))
+        unit = ax.get_ylabel().split('[')[1].rstrip(']')
+        factor = {'mm': 1e3, 'µm': 1e6, 'nm': 1e9}[unit]
+        assert ax.get_ylim()[1] == pytest.approx(1.15 * peak * factor)
+        assert 0.1 <= ax.get_ylim()[1] < 1150.0  # a few digits in the chosen unit
+        rms = np.sqrt(np.mean(data.error[inside, i] ** 2)) * factor
+        assert f'RMS {rms:.3g} {unit}' in ax.get_title()
+    plt.close(fig)
+
+
+def test_fig1_draws_the_relative_estimation_error(runs):
+    data, report = runs['regulation']
+    assert data.J_true is not None and data.J_hat is not None
+    fig = estimation_figure(data, report)
+    assert len(fig.axes) == 2
+    rel_line = fig.axes[1].get_lines()[0]
+    expected = np.linalg.norm(data.J_true - data.J_hat, axis=(1, 2)) / np.linalg.norm(data.J_true, axis=(1, 2))
+    np.testing.assert_allclose(rel_line.get_ydata(), 100.0 * expected)
+    assert f'final {100.0 * expected[-1]:.3g} %' in rel_line.get_label()
+    plt.close(fig)
+    assert np.isnan(relative_error(np.zeros((1, 3, 2)), np.array([1.0]))[0])  # J* = 0: no ratio
+    with pytest.raises(ValueError, match='true_jacobian'):
+        estimation_figure(dataclasses.replace(data, J_true=None), report)
+
+
+def test_identify_has_figure_names_of_its_own_and_regulation_keeps_fig5():
+    identify = figure_names('identify', 'paper')
+    assert not any(name.startswith('fig5') for name in identify.values())
+    assert identify['errors'] == 'errors_identify_paper.png' and identify['revolute'] == 'revolute_identify_paper.png'
+    assert identify['estimation'] == 'fig1_estimation_identify_paper.png'  # Fig. 1 is every scenario's
+    regulation = figure_names('regulation', 'paper')
+    assert regulation['errors'] == 'fig5b_errors_regulation_paper.png'
+    assert regulation['prismatic'] == 'fig5c_prismatic_regulation_paper.png'
+    assert len(set(identify.values())) == len(identify)
