@@ -22,7 +22,7 @@ __all__ = ['ACTIVE_SHARE', 'TraceStyle', 'action_windows', 'busy_window', 'scale
 FloatArray = NDArray[np.float64]
 
 ACTIVE_SHARE = 0.05
-"""A step belongs to a burst where max_j |omega_j| exceeds this share of the run's peak."""
+"""A step belongs to a burst where max_j abs(omega_j) exceeds this share of the run's peak."""
 _MAX_COVER = 0.5  # bursts covering more of the run than this: the full run is the zoom
 _MAX_WINDOWS = 3
 _STYLES = (('-', 'o'), ('--', 's'), ('-.', '^'), (':', 'v'), ('-', 'D'), ('--', 'X'), ('-.', 'P'), (':', '*'))
@@ -47,7 +47,7 @@ def trace_styles(n: int) -> list[TraceStyle]:
 
 
 def action_windows(t: FloatArray, values: FloatArray, *, share: float = ACTIVE_SHARE) -> list[tuple[float, float]]:
-    """The intervals where ``values`` (K, m) act: max_j |values_j| above ``share`` of its peak.
+    """The intervals where ``values`` (K, m) act: max_j abs(values_j) above ``share`` of its peak.
 
     Bursts closer than 5 % of the run are merged and each is padded by a quarter of its length
     (at least 2 % of the run). Returns [] when there is nothing to zoom on: no motion, more
@@ -80,7 +80,7 @@ def busy_window(t: FloatArray, values: FloatArray, *, crossings: int = 20,
                 share: float = 0.05) -> tuple[float, float] | None:
     """For traces that oscillate over the whole run (more than ``crossings`` sign changes per trace
     on average, e.g. an excitation), a window of ``share`` of the run centred on the peak
-    max_j |values_j|, where single traces can be told apart; None for calmer traces."""
+    max_j abs(values_j), where single traces can be told apart; None for calmer traces."""
     if t.size < 2 or values.ndim != 2 or values.size == 0 or not np.all(np.isfinite(values)):
         return None
     changes = np.count_nonzero(np.diff(np.signbit(values), axis=0), axis=0)

@@ -254,7 +254,7 @@ def relative_error(J_true: np.ndarray, eps: np.ndarray) -> np.ndarray:
     return np.divide(eps, size, out=np.full_like(eps, np.nan), where=size > 0.0)
 
 
-def estimation_figure(data: RunData, report: Mapping[str, Any],
+def estimation_figure(data: RunData, report: Mapping[str, Any], *,
                       est: tuple[np.ndarray, np.ndarray] | None = None) -> plt.Figure:
     """Fig. 1: ||I - P_k|| and ||epsilon|| above, the relative error ||epsilon|| / ||J*|| below.
 
@@ -338,7 +338,7 @@ def _builders(data: RunData, report: Mapping[str, Any]) -> dict[str, Callable[[]
         return lambda: _per_axis(t, values, label, f'{title} ({tag})', unit)
 
     return {
-        'estimation': (lambda: estimation_figure(data, report, est)) if est is not None else
+        'estimation': (lambda: estimation_figure(data, report, est=est)) if est is not None else
         (lambda: 'needs /pjm/jacobian and /pjm/true_jacobian in the bag'),
         'memberships': lambda: _memberships(data, tag),
         'position': lambda: _per_axis(t, data.ee, 'chi', f'{fig("a")}end-effector position ({tag})',

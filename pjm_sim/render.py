@@ -16,14 +16,17 @@ import tempfile
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 from urllib.parse import unquote, urlparse
 
 import numpy as np
-from matplotlib.axes import Axes
 from numpy.typing import NDArray
 
 from pjm_sim.plant import pb
 from pjm_sim.visualization import RobotModel, compose
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
 
 __all__ = ['IMAGE_SIZE', 'RenderError', 'project', 'render_run', 'render_state']
 
