@@ -47,6 +47,15 @@ pjm_controller:
     excitation_task_share: 0.3
     excitation_stop_residual: 0.0
     excitation_residual_window: 1.0
+    estimator: pjm
+    broyden_step: 1.0
+    broyden_min_speed: 0.001
+    rls_forgetting: 0.995
+    rls_initial_covariance: 10.0
+    rls_covariance_bound: 10.0
+    kalman_process_noise: 1.0e-06
+    kalman_measurement_noise: 0.0001
+    kalman_initial_covariance: 1.0
     allow_unsafe_tuning: false
     state_timeout: 0.5
     autostart: false

@@ -6,7 +6,10 @@ the same sample interval: at step k it measures chi(k), q(k) and updates
 
     J_hat(k) = PJM(J_hat(k-1), omega = (q(k) - q(k-1)) / Ts, nu = (chi(k) - chi(k-1)) / Ts)
 
-so ``J_hat(k)`` is the estimate after the update at step k, computed from the latest interval,
+so ``J_hat(k)`` is the estimate after the update at step k, computed from the latest interval
+(PJM is eq. 4; ``estimator`` chooses another update from :mod:`pjm_control.estimators`, each with
+the same inputs; :meth:`PJMController.set_params` and :meth:`PJMController.reset` restart its
+covariance),
 then commands omega(k) = sat(-J_hat_dagger(k) (K_s e(k) - nu_d(k))). At k = 0 nothing has
 been measured yet: J_hat(0) stands and omega(0) = omega_0 on every joint (Section 4: 0.2) but
 those described as not moving the end effector (``init_joint_axes`` none), which get 0: their
@@ -28,7 +31,6 @@ from numpy.typing import NDArray
 
 from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import InvalidInputError, ParameterError
-from pjm_control.estimator import pjm_update
 from pjm_control.excitation import NullspaceExcitation
 from pjm_control.initialization import NO_AXIS, initial_jacobian, validate_initial_jacobian
 from pjm_control.law import saturate
@@ -93,12 +95,12 @@ class PJMController:
         self.init_report = report
         self._J0 = np.array(J0, dtype=np.float64)
         self._frens = params.frens()
-        self._eta = np.array(params.eta)
         passive = np.array([axis == NO_AXIS for axis in params.init_joint_axes])
         self._omega0 = np.where(passive, 0.0, params.omega_0)
         self._inv_ts = 1.0 / params.sample_time
         self._measured = params.omega_source == 'measured'
         self._excitation = params.excitation_term()
+        self._estimator = params.jacobian_estimator()
         self._no_excitation = np.zeros(params.n_joints)
         self._no_excitation.flags.writeable = False
 
@@ -138,6 +140,7 @@ class PJMController:
         self._J.flags.writeable = False
         self._k = 0
         self._prev: _Sample | None = None
+        self._estimator.reset()
         if self._excitation is not None:
             self._excitation.reset()
 
@@ -166,7 +169,7 @@ class PJMController:
             inv_ts = self._inv_ts
             omega_m = (q - prev.q) * inv_ts if self._measured else prev.omega
             nu = (chi - prev.chi) * inv_ts
-            J = pjm_update(J, omega_m, nu, eta=self._eta, mu=p.mu)
+            J = self._estimator.update(J, omega_m, nu)
         error = chi - chi_d
         s = p.c1 * error + p.c2 * (error if prev is None else prev.error)
         sx, sy, sz = s.tolist()

@@ -10,7 +10,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from pjm_control import tuning
+from pjm_control import estimators, tuning
 from pjm_control.errors import ParameterError, TuningError
 from pjm_control.excitation import EXCITATIONS, NullspaceExcitation
 from pjm_control.fren import SHAPES, Fren, MembershipFunctions, centres_problem
@@ -140,6 +140,30 @@ class ControllerParams(ParamSet):
     excitation_residual_window: float = param(1.0, ParamSpec(
         'double', 'Time constant of the low-pass filter of the relative residual (adaptive fade)', 's',
         low=0.0, low_open=True))
+    estimator: str = param('pjm', ParamSpec(
+        'string', 'Online Jacobian estimator: pjm (the paper, eq. 4), broyden (rank-one secant), rls '
+                  '(recursive least squares with forgetting) or kalman (random-walk Kalman filter)',
+        choices=estimators.ESTIMATORS, equation='4'))
+    broyden_step: float = param(1.0, ParamSpec(
+        'double', 'Broyden step alpha: the residual along omega shrinks by 1 - alpha per update', '',
+        low=0.0, high=2.0, low_open=True, high_open=True))
+    broyden_min_speed: float = param(1e-3, ParamSpec(
+        'double', 'Broyden: intervals with ||omega|| below this leave J_hat unchanged', 'm/s or rad/s',
+        low=0.0, low_open=True))
+    rls_forgetting: float = param(0.995, ParamSpec(
+        'double', 'RLS forgetting factor lambda (1: no forgetting)', '', low=0.0, high=1.0, low_open=True))
+    rls_initial_covariance: float = param(10.0, ParamSpec(
+        'double', 'RLS initial covariance P(0) = p0 I', '(s/rad)^2', low=0.0, low_open=True))
+    rls_covariance_bound: float = param(10.0, ParamSpec(
+        'double', 'RLS anti-windup: largest trace(P) / n, at least rls_initial_covariance (0: unbounded)',
+        '(s/rad)^2', low=0.0))
+    kalman_process_noise: float = param(1e-6, ParamSpec(
+        'double', 'Kalman: variance q of each Jacobian entry\'s random-walk step per sample', '(m/rad)^2',
+        low=0.0))
+    kalman_measurement_noise: float = param(1e-4, ParamSpec(
+        'double', 'Kalman: variance r of each component of the measured nu', '(m/s)^2', low=0.0, low_open=True))
+    kalman_initial_covariance: float = param(1.0, ParamSpec(
+        'double', 'Kalman: variance p0 of each entry of J_hat(0)', '(m/rad)^2', low=0.0, low_open=True))
     allow_unsafe_tuning: bool = param(False, ParamSpec(
         'bool', 'Run even when a tuning bound of the stability analysis is violated (warns)'))
     state_timeout: float = param(0.5, ParamSpec(
@@ -166,6 +190,10 @@ class ControllerParams(ParamSet):
                 raise ParameterError(f'fren_small[{i}]', f'{problem}; large is fren_large[{i}] (axis {axis})')
         self.init_spec()  # validates the description
         self._validate_excitation(n)
+        if 0.0 < self.rls_covariance_bound < self.rls_initial_covariance:
+            raise ParameterError('rls_covariance_bound', f'{self.rls_covariance_bound!r} must be 0 (unbounded) or '
+                                                         f'at least rls_initial_covariance = '
+                                                         f'{self.rls_initial_covariance!r}')
         violations = self.tuning_violations()
         if violations and not self.allow_unsafe_tuning:
             raise violations[0]
@@ -223,6 +251,15 @@ class ControllerParams(ParamSet):
             fade=self.excitation_fade, stop_residual=self.excitation_stop_residual,
             residual_window=self.excitation_residual_window, omega_sat=self.omega_sat, xi=self.xi,
             task_share=self.excitation_task_share)
+
+    def jacobian_estimator(self) -> estimators.JacobianEstimator:
+        """The online Jacobian estimator ``estimator`` with its settings (:mod:`pjm_control.estimators`)."""
+        return estimators.create(
+            self.estimator, n_joints=self.n_joints, eta=self.eta, mu=self.mu, broyden_step=self.broyden_step,
+            broyden_min_speed=self.broyden_min_speed, rls_forgetting=self.rls_forgetting,
+            rls_initial_covariance=self.rls_initial_covariance, rls_covariance_bound=self.rls_covariance_bound,
+            kalman_process_noise=self.kalman_process_noise, kalman_measurement_noise=self.kalman_measurement_noise,
+            kalman_initial_covariance=self.kalman_initial_covariance)
 
     def tuning_violations(self) -> list[TuningError]:
         """Every violated tuning bound, :func:`pjm_control.tuning.check`."""
