@@ -34,6 +34,7 @@ from pjm_control.estimator import p_deviation
 from pjm_control.interface import step_stamp_ns
 from pjm_control.law import damped_pinv
 from pjm_control.param_spec import parse_ros_yaml
+from pjm_sim.estimation_metrics import estimator_metrics
 from pjm_sim.recording import META_RECOVERED_FROM, BagContents, TopicSeries, read_bag
 from pjm_sim.run_config import META_ENGINE, META_INIT, META_INTERRUPTED, META_PARAMS, META_WALL, RunConfig
 
@@ -484,6 +485,7 @@ def metrics(data: RunData, *, tolerance: float = 0.01) -> dict[str, Any]:
         'p_deviation_max': run_wide(float(est[1].max())) if est else None,
         **estimation_metrics(data, est),
         **excitation_metrics(data),
+        **estimator_metrics(data, est[0] if est else None),
         'wall_time_s': wall,
         'real_time_factor': duration / wall if wall else None,
         'reference_step_time_s': t_step,

@@ -17,6 +17,7 @@ from pjm_control.controller import PJMController
 from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import ControlError
 from pjm_sim.analysis import NEVER, RunData, analyse, peak_joint_velocity, rms_window
+from pjm_sim.estimation_metrics import estimator_text, markdown_rows
 from pjm_sim.figures import FigureStatus, scenario_figure_number, write_figures
 from pjm_sim.recording import RecordingError, read_robot_description
 
@@ -137,6 +138,7 @@ def _model_rows(report: Mapping[str, Any]) -> list[str]:
         f"| prediction residual RMS ‖nu - J_hat(k-1) omega‖ | {_fmt(report.get('prediction_residual_rms_m_s'), ' m/s')}"
         ' | - |',
     ]
+    rows += markdown_rows(report)
     if window is not None:
         rms = report['rms_error_while_exciting_m']
         rows.append(f'| excitation active over t in [{window[0]:.4g}, {window[1]:.4g}] s: RMS error (x, y, z) | '
@@ -161,6 +163,7 @@ def markdown(report: dict[str, Any], data: RunData, figures: Mapping[str, Figure
         f'| beta_x, beta_y, beta_z (NL..PL) | {list(c.beta_x)}, {list(c.beta_y)}, {list(c.beta_z)} |',
         f'| omega_sat, omega_0 | {c.omega_sat}, {c.omega_0} |',
         f'| excitation | {_excitation_text(c)} |',
+        f'| estimator | {estimator_text(c)} |',
         f'| J_hat(0) | {c.init_method} |',
         f"| duration | {_fmt(report['duration_s'], ' s')} |",
         '',

@@ -9,6 +9,7 @@ import numpy as np
 import yaml
 
 from pjm_sim.analysis import _common_prefix, _drop_trailing_watchdog_zeros, analyse
+from pjm_sim.estimation_metrics import ESTIMATOR_KEYS
 from pjm_sim.recording import TopicSeries, read_bag
 
 BEFORE = Path(__file__).parent / 'data' / 'regulation_ros_before_issue8'
@@ -55,6 +56,8 @@ def test_a_bag_recorded_before_issue_8_gives_the_same_report() -> None:
     for key in ('estimation_error_min', 'estimation_error_first_below_0_16_s', 'estimation_error_columns_final',
                 'prediction_residual_rms_m_s', 'excitation_window_s', 'rms_error_while_exciting_m'):
         report.pop(key)  # issue 11's keys
+    for key in ESTIMATOR_KEYS:
+        report.pop(key)  # issue 21's
     assert report == json.loads((BEFORE / 'report.json').read_text())
     meta = yaml.safe_load((BEFORE / 'bag' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     counts = {t['topic_metadata']['name']: t['message_count'] for t in meta['topics_with_message_count']}
