@@ -48,7 +48,7 @@ pjm_controller:
     excitation_stop_residual: 0.0
     excitation_residual_window: 1.0
     estimator: pjm
-    broyden_step: 1.0
+    broyden_step: 0.5
     broyden_min_speed: 0.001
     rls_forgetting: 0.995
     rls_initial_covariance: 10.0

@@ -144,7 +144,7 @@ class ControllerParams(ParamSet):
         'string', 'Online Jacobian estimator: pjm (the paper, eq. 4), broyden (rank-one secant), rls '
                   '(recursive least squares with forgetting) or kalman (random-walk Kalman filter)',
         choices=estimators.ESTIMATORS, equation='4'))
-    broyden_step: float = param(1.0, ParamSpec(
+    broyden_step: float = param(0.5, ParamSpec(
         'double', 'Broyden step alpha: the residual along omega shrinks by 1 - alpha per update', '',
         low=0.0, high=2.0, low_open=True, high_open=True))
     broyden_min_speed: float = param(1e-3, ParamSpec(
