@@ -149,7 +149,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 # --- sweep, init-study, tune (pjm_sim.sweep; needs the `sweep` extra) -------------------------
-SWEEP_COMMANDS = ('sweep', 'init-study', 'tune')
+SWEEP_COMMANDS = ('sweep', 'init-study', 'tune', 'compare')
 
 
 def _add_cluster_arguments(parser: argparse.ArgumentParser) -> None:
@@ -182,12 +182,20 @@ def _add_sweep_parsers(sub: Any) -> None:
                                                                'runs/tune-<spec name>-<time>)')
     tune.add_argument('--trials', type=int, metavar='N', help='number of trials (default: the spec\'s)')
     _add_cluster_arguments(tune)
+    compare = sub.add_parser('compare', help='estimators side by side over robots, scenarios and excitation',
+                             description='A sweep spec with robots: every run, then comparison.md/.parquet '
+                                         'and figures/estimation_error.png; resumable (rerun with the same --out).')
+    compare.add_argument('spec', type=Path, help='compare spec YAML (see config/sweeps/estimators.yaml)')
+    compare.add_argument('--out', type=Path, metavar='DIR', help='results folder (default: runs/compare-<name>)')
+    compare.add_argument('--keep-bags', action='store_true', help='keep DIR/bags/<id>/ (about 6 MB per 20 s run)')
+    _add_cluster_arguments(compare)
 
 
 def _sweep_main(args: argparse.Namespace) -> int:
+    from pjm_sim.compare import compare
     from pjm_sim.sweep.commands import COMMAND_ERRORS, init_study, sweep, tune
 
-    command = {'sweep': sweep, 'init-study': init_study, 'tune': tune}[args.command]
+    command = {'sweep': sweep, 'init-study': init_study, 'tune': tune, 'compare': compare}[args.command]
     try:
         return command(args)
     except COMMAND_ERRORS as exc:
