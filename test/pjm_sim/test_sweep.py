@@ -57,6 +57,10 @@ def test_example_specs_are_valid(path):
         from pjm_sim.sweep.tune import load_tune_spec
 
         assert load_tune_spec(path).dims
+    elif path.name.startswith('estimators'):  # `pjm compare` specs: a sweep spec with robots
+        from pjm_sim.compare import load_compare
+
+        assert load_compare(path)[1]
     else:
         from pjm_sim.sweep.spec import load_spec
 
