@@ -4,7 +4,7 @@
             [--init paper|paper_literal|zero|random|true] [--seed N] [--duration S]
             [--excitation none|nullspace] [--gui]
     pjm report PATH [--out DIR] [--tolerance M]
-    pjm sweep SPEC [--out DIR] [--workers N | --scheduler ADDRESS]
+    pjm sweep SPEC [--out DIR] [--max-runs N] [--workers N | --scheduler ADDRESS]
     pjm init-study [--out DIR] [--size full|small|smoke] [--workers N | --scheduler ADDRESS]
     pjm tune SPEC [--out DIR] [--trials N] [--workers N | --scheduler ADDRESS]
 
@@ -166,6 +166,7 @@ def _add_sweep_parsers(sub: Any) -> None:
                                        'analysis of `pjm report`; resumable (rerun with the same --out).')
     sweep.add_argument('spec', type=Path, help='sweep spec YAML (see config/sweeps/)')
     sweep.add_argument('--out', type=Path, metavar='DIR', help='results folder (default: runs/sweep-<spec name>)')
+    sweep.add_argument('--max-runs', type=int, metavar='N', help='refuse a spec of more than N runs (default 100000)')
     _add_cluster_arguments(sweep)
     study = sub.add_parser('init-study', help="the paper's initialization question as a ready sweep",
                            description='J_hat(0) methods over goals and scenarios, a d0 domain map and the '

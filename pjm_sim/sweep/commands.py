@@ -12,7 +12,8 @@ from pjm_sim.engines.common import RunError
 from pjm_sim.sweep.driver import run_tasks
 from pjm_sim.sweep.executor import ExecutorError, dask_client
 from pjm_sim.sweep.results import ResultStore, StoreError
-from pjm_sim.sweep.spec import expand, load_spec
+from pjm_sim.sweep.runner import check_tasks
+from pjm_sim.sweep.spec import DEFAULT_MAX_RUNS, SpecError, expand, load_spec
 from pjm_sim.sweep.summary import status_counts, write_summary
 
 __all__ = ['COMMAND_ERRORS', 'init_study', 'sweep', 'tune']
@@ -27,10 +28,30 @@ def _report(counts: dict[str, int], out: Path) -> None:
           f"summary: {out / 'summary.md'}")
 
 
+def _max_runs(args: argparse.Namespace) -> int:
+    value = getattr(args, 'max_runs', None)
+    if value is None:
+        return DEFAULT_MAX_RUNS
+    if value < 1:
+        raise SpecError('--max-runs', f'{value}: give at least 1')
+    return int(value)
+
+
+def _note_refused(refused: int, total: int) -> None:
+    if refused:
+        print(f'pjm: note: {refused} of {total} runs violate a tuning bound; they are rows with refused_by set '
+              f'(allow_unsafe_tuning: true runs them)', file=sys.stderr)
+
+
 def sweep(args: argparse.Namespace) -> int:
-    """``pjm sweep SPEC``: every run of the spec, resumable in ``--out``."""
-    spec, _ = load_spec(args.spec)
+    """``pjm sweep SPEC``: every run of the spec, resumable in ``--out``.
+
+    Everything that can be refused is refused before the cluster starts or a file is written: the
+    spec, every run's bounds, the out folder (doc/sweep_faults.md).
+    """
+    spec, _ = load_spec(args.spec, max_runs=_max_runs(args))
     tasks = expand(spec)
+    _note_refused(len(check_tasks(tasks)), len(tasks))
     out = args.out or Path('runs') / f'sweep-{spec.name}'
     store = ResultStore(out, identity=[t.id for t in tasks])
     with dask_client(scheduler=args.scheduler, workers=args.workers) as client:

@@ -31,7 +31,12 @@ class SweepOutcome:
 
 
 def run_tasks(client: Any, tasks: Sequence[RunTask], store: ResultStore, *, label: str = 'sweep') -> SweepOutcome:
-    """Run the tasks not yet in ``store`` and consolidate its ``results.parquet``."""
+    """Run the tasks not yet in ``store`` and consolidate its ``results.parquet``.
+
+    Raises:
+        ExecutorError: the cluster was lost; the rows that arrived are written first (a part file),
+            so the next invocation continues from them.
+    """
     done = store.done_ids()
     todo = [t for t in tasks if t.id not in done]
     progress = Progress(len(tasks), already=len(tasks) - len(todo), label=label)
@@ -48,5 +53,8 @@ def run_tasks(client: Any, tasks: Sequence[RunTask], store: ResultStore, *, labe
         execute(client, todo, on_row)
     except KeyboardInterrupt:
         interrupted = True
+    except BaseException:
+        store.flush()
+        raise
     table = store.consolidate()
     return SweepOutcome(table, count, interrupted)

@@ -16,22 +16,22 @@ import socket
 import tarfile
 import tempfile
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from pjm_control.controller_params import ControllerParams
-from pjm_control.errors import TuningError
+from pjm_control.errors import ControlError, ParameterError, TuningError
 from pjm_control.initialization import initial_jacobian
 from pjm_sim.analysis import analyse
-from pjm_sim.engines.common import apply_init, metadata_for
+from pjm_sim.engines.common import RunError, apply_init, check_sample_times, check_topics, metadata_for
 from pjm_sim.engines.core import run_core
 from pjm_sim.run_config import RunConfig
-from pjm_sim.sweep.spec import INIT_KEY, RunTask, resolve_key
+from pjm_sim.sweep.spec import INIT_KEY, RunTask, SpecError, describe, resolve_key
 
-__all__ = ['BAG_FIELD', 'NONDETERMINISTIC', 'build_config', 'flatten', 'run_task']
+__all__ = ['BAG_FIELD', 'NONDETERMINISTIC', 'build_config', 'check_tasks', 'flatten', 'run_task']
 
 BAG_FIELD = '_bag_tar'
 """Row field carrying the bag (a tar archive) back to the driver when the spec keeps bags."""
@@ -39,8 +39,10 @@ NONDETERMINISTIC = ('wall_time_s', 'real_time_factor', 'run_wall_time_s', 'worke
 """Columns that differ between two executions of the same run; every other column is bit-identical."""
 
 
-def build_config(task: RunTask) -> tuple[RunConfig, str]:
+def build_config(task: RunTask, *, true_jacobian: bool = True) -> tuple[RunConfig, str]:
     """The run's configuration and its ``init`` label.
+
+    ``true_jacobian=False`` leaves ``init: true`` out (it needs the plant; no bound depends on it).
 
     Raises:
         TuningError: a tuning bound is violated and neither the spec nor the base allows it.
@@ -69,11 +71,33 @@ def build_config(task: RunTask) -> tuple[RunConfig, str]:
                 part[target.name] = tuple(current)
     config = RunConfig(**{attr: getattr(config, attr).replace(**changes.get(attr, {}))
                           for attr in ('sim', 'controller', 'scenario', 'recorder')})
-    if init is not None:
+    if init is not None and (true_jacobian or init != 'true'):
         config = apply_init(config, init)
     controller = config.controller.replace(allow_unsafe_tuning=allowed)  # raises TuningError if refused
     config = RunConfig(config.sim, controller, config.scenario, config.recorder)
     return config, init if init is not None else controller.init_method
+
+
+def check_tasks(tasks: Sequence[RunTask]) -> list[RunTask]:
+    """Check every run against the bounds ``pjm run`` enforces, before the first one runs: every
+    parameter within its bound (a ``duration`` of 1e6 s, a sample time), the controller at the
+    plant's sample time, the recorded topics; returns the runs a tuning bound refuses (they become
+    rows with ``refused_by`` set, unless ``allow_unsafe_tuning``).
+
+    Raises:
+        SpecError: naming the first run ``pjm run`` would refuse, and why.
+    """
+    refused = []
+    for task in tasks:
+        try:
+            config, _ = build_config(task, true_jacobian=False)
+            check_sample_times(config)
+            check_topics(config)
+        except TuningError:
+            refused.append(task)
+        except (ParameterError, ControlError, RunError) as exc:
+            raise SpecError(None, f'{describe(task)}: {exc}') from None
+    return refused
 
 
 def flatten(report: Mapping[str, Any]) -> dict[str, Any]:

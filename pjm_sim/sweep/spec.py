@@ -1,15 +1,18 @@
-"""The sweep SPEC: parse and validate it, and expand it into the list of runs.
+"""The sweep SPEC: read and validate it, and expand it into the list of runs.
 
 The format is documented in the README ("Sweeps, the initialization study and tuning"), with
 examples in ``config/sweeps/``. Everything that can be checked without running is checked here,
-so a bad spec is refused before anything runs, with one line naming the key; what only a run can
-tell (a tuning bound violated by a combination of values, a rank-deficient J_hat(0)) becomes that
-run's row (:mod:`pjm_sim.sweep.runner`).
+so a bad spec is refused before anything runs, with one line naming the key: the file is read by
+the hardened reader of parameter files (a regular UTF-8 file of bounded size and depth, no
+duplicate keys); a parameter is set in one place only (cases, grid, sample or ``duration``); no
+point is listed twice; the number of runs is counted before anything is expanded and refused
+above a cap (:data:`DEFAULT_MAX_RUNS`, ``pjm sweep --max-runs``); the name stays one folder name.
+The bounds of every single run are checked by :func:`pjm_sim.sweep.runner.check_tasks`; what only
+a run can tell (a rank-deficient J_hat(0)) becomes that run's row (:mod:`pjm_sim.sweep.runner`).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import itertools
 import json
@@ -25,59 +28,52 @@ import yaml
 
 from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import ParameterError
-from pjm_control.param_spec import ParamSpec, read_ros_yaml, specs_of
-from pjm_sim.engines.common import INIT_CHOICES
-from pjm_sim.run_config import SCENARIOS, RecorderParams, RunConfig, ScenarioParams, SimParams
+from pjm_control.param_spec import _LimitedLoader, _read_text, _Refused, quote, read_ros_yaml, specs_of
+from pjm_sim.run_config import SCENARIOS, RunConfig, ScenarioParams
+from pjm_sim.sweep.keys import (
+    INIT_KEY,
+    LABEL_KEY,
+    SECTIONS,
+    SpecError,
+    Target,
+    check_value,
+    key_kind,
+    overlaps,
+    resolve_key,
+    targets_of,
+)
+from pjm_sim.sweep.sampling import SAMPLE_METHODS, Sample, is_number, parse_sample, sample_points
 
 __all__ = [
+    'DEFAULT_MAX_RUNS',
+    'INIT_KEY',
+    'LABEL_KEY',
     'SAMPLE_METHODS',
     'SECTIONS',
+    'TOP_KEYS',
     'RunTask',
+    'Sample',
     'SpecError',
     'SweepSpec',
     'Target',
+    'check_value',
+    'describe',
     'expand',
     'load_spec',
     'parse_sample',
     'parse_spec',
+    'read_spec',
     'resolve_key',
+    'sample_points',
 ]
 
-SAMPLE_METHODS = ('random', 'lhs')
-SECTIONS: dict[str, tuple[str, type]] = {
-    SimParams.node_name: ('sim', SimParams),
-    ControllerParams.node_name: ('controller', ControllerParams),
-    ScenarioParams.node_name: ('scenario', ScenarioParams),
-    RecorderParams.node_name: ('recorder', RecorderParams),
-}
-"""Node section -> (RunConfig attribute, parameter set)."""
-_SET_OF = {attr: cls for attr, cls in SECTIONS.values()}
-INIT_KEY = 'init'
-"""The J_hat(0) choice of ``pjm run --init`` (``true`` = the plant Jacobian at q0)."""
-LABEL_KEY = 'label'
-"""A case's name in the results (column ``case``)."""
 TOP_KEYS = ('name', 'base', 'scenarios', 'duration', 'tolerance', 'allow_unsafe_tuning', 'keep_bags',
             'cases', 'grid', 'sample')
-_KEY = re.compile(r'^(?:(?P<node>pjm_[a-z]+)\.)?(?P<name>[a-z_][a-z0-9_]*)(?:\[(?P<index>\d+)\])?$')
-
-
-class SpecError(ParameterError):
-    """A sweep spec is malformed; the message names the offending key."""
-
-
-@dataclass(frozen=True)
-class Target:
-    """Where a swept key lands: one parameter (or one entry of a list parameter) of one node.
-
-    Attributes:
-        attr: RunConfig attribute (``sim``, ``controller``, ``scenario``, ``recorder``).
-        name: Parameter name.
-        index: Entry of a list parameter, or ``None`` for the whole value.
-    """
-
-    attr: str
-    name: str
-    index: int | None = None
+DEFAULT_MAX_RUNS = 100_000
+"""Most runs a spec may have unless ``--max-runs`` lifts the cap (counted before expanding)."""
+MAX_NAME = 100
+"""Longest sweep name; it names the folder ``runs/sweep-<name>``."""
+_NAME = re.compile(r'^[A-Za-z0-9_+][A-Za-z0-9._+-]*$')
 
 
 @dataclass(frozen=True)
@@ -85,7 +81,8 @@ class RunTask:
     """One run of a sweep: everything a worker needs (no file system is shared).
 
     Attributes:
-        id: Hash of the resolved inputs (:func:`run_id`); equal inputs give equal ids.
+        id: Hash of the resolved inputs and the case's label (:func:`run_id`); equal inputs give
+            equal ids.
         index: Position in the sweep, the order of ``results.parquet``.
         scenario: Reference scenario.
         assignments: ``(key, value)`` pairs applied over the base parameters, in spec order.
@@ -109,16 +106,6 @@ class RunTask:
     keep_bag: bool = False
     case: str = ''
     tags: tuple[tuple[str, Any], ...] = ()
-
-
-@dataclass(frozen=True)
-class Sample:
-    """Seeded random or Latin-hypercube points over ``[low, high]`` axes."""
-
-    method: str
-    n: int
-    seed: int
-    axes: tuple[tuple[str, float | int, float | int], ...]
 
 
 @dataclass(frozen=True)
@@ -153,74 +140,23 @@ class SweepSpec:
         keys += [k for k, _ in self.grid] + [k for k, _, _ in (self.sample.axes if self.sample else ())]
         return tuple(dict.fromkeys(keys))
 
-
-def resolve_key(key: str, base: RunConfig | None = None) -> tuple[Target, ...]:
-    """The parameters a swept key sets.
-
-    ``name`` sets every node that declares it (like a ``/**`` section), ``pjm_node.name`` that node
-    only; ``name[i]`` sets entry ``i`` of a list parameter (checked against ``base``'s length).
-
-    Raises:
-        SpecError: unknown key, an index on a scalar or out of range.
-    """
-    match = _KEY.match(key)
-    if match is None:
-        raise SpecError(key, 'not a parameter key; write name, name[i] or pjm_node.name[i]')
-    node, name, index = match['node'], match['name'], match['index']
-    if node is not None and node not in SECTIONS:
-        raise SpecError(key, f'unknown node {node!r}; use {", ".join(SECTIONS)}')
-    if name == 'scenario':
-        raise SpecError(key, 'the scenario is not an axis: list it under scenarios')
-    sections = [node] if node else list(SECTIONS)
-    targets = []
-    for section in sections:
-        attr, cls = SECTIONS[section]
-        spec = specs_of(cls).get(name)
-        if spec is None:
-            continue
-        idx = None if index is None else int(index)
-        if idx is not None:
-            if not spec.kind.endswith('_array'):
-                raise SpecError(key, f'{name} of {section} is a single value, not a list: drop [{idx}]')
-            size = len(getattr(getattr(base, attr), name)) if base is not None else spec.length
-            if size is not None and idx >= size:
-                raise SpecError(key, f'index {idx} is out of range: {name} has {size} entries')
-        targets.append(Target(attr, name, idx))
-    if not targets:
-        where = node or 'any pjm node'
-        raise SpecError(key, f'unknown parameter: {where} declares no {name!r} (see README, "Parameters")')
-    return tuple(targets)
+    @property
+    def size(self) -> int:
+        """The number of runs :func:`expand` gives."""
+        points = math.prod(len(values) for _, values in self.grid)
+        return len(self.scenarios) * len(self.cases) * points * (self.sample.n if self.sample else 1)
 
 
-def _element_spec(key: str) -> ParamSpec:
-    """The spec one value of ``key`` must satisfy (an entry's for ``name[i]``)."""
-    target = resolve_key(key)[0]
-    spec = specs_of(_SET_OF[target.attr])[target.name]
-    if target.index is not None:
-        return dataclasses.replace(spec, kind=spec.kind[:-6], length=None)
-    return spec
-
-
-def check_value(key: str, value: Any) -> Any:
-    """``value`` checked for ``key`` (its type and hard bound), normalised.
-
-    Raises:
-        SpecError: wrong type or outside the parameter's bound.
-    """
-    if key == INIT_KEY:
-        if value not in INIT_CHOICES:
-            raise SpecError(key, f'{value!r} is not one of {", ".join(INIT_CHOICES)}')
-        return value
-    try:
-        return _element_spec(key).check(key, value)
-    except SpecError:
-        raise
-    except ParameterError as exc:
-        raise SpecError(key, exc.reason) from exc
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+def _grid_size(raw: Any) -> int:
+    """How many values ``grid.key`` has, without making them (a malformed axis counts 1: it is
+    refused when parsed)."""
+    if isinstance(raw, Mapping) and set(raw) == {'range'}:
+        rng = raw['range']
+        num = rng[2] if isinstance(rng, list) and len(rng) == 3 else 1
+        return num if isinstance(num, int) and not isinstance(num, bool) and num >= 1 else 1
+    if isinstance(raw, Mapping) and set(raw) == {'values'}:
+        raw = raw['values']
+    return len(raw) if isinstance(raw, list) and raw else 1
 
 
 def _grid_values(key: str, raw: Any) -> tuple[Any, ...]:
@@ -234,21 +170,33 @@ def _grid_values(key: str, raw: Any) -> tuple[Any, ...]:
         else:
             return _range(where, key, raw['range'])
     if not isinstance(raw, list):
-        raise SpecError(where, f'expected a list of values or {{range: [low, high, num]}}, got {raw!r}')
+        raise SpecError(where, f'expected a list of values or {{range: [low, high, num]}}, got {quote(raw)}')
     if not raw:
         raise SpecError(where, 'empty: give at least one value')
-    return tuple(check_value(key, v) for v in raw)
+    values = tuple(check_value(key, v) for v in raw)
+    _once(where, values)
+    return values
+
+
+def _once(where: str, values: Sequence[Any]) -> None:
+    """Refuse a value listed twice (it would be one run counted twice)."""
+    seen: dict[Any, int] = {}
+    for i, value in enumerate(values):
+        if value in seen:
+            raise SpecError(where, f'{quote(value)} is listed twice (entries {seen[value]} and {i}); give each '
+                                   f'value once')
+        seen[value] = i
 
 
 def _range(where: str, key: str, raw: Any) -> tuple[Any, ...]:
-    if not (isinstance(raw, list) and len(raw) == 3 and all(map(_is_number, raw))):
-        raise SpecError(where, f'range must be [low, high, num], got {raw!r}')
+    if not (isinstance(raw, list) and len(raw) == 3 and all(map(is_number, raw))):
+        raise SpecError(where, f'range must be [low, high, num], got {quote(raw)}')
     low, high, num = raw
     if not isinstance(num, int) or num < 1:
         raise SpecError(where, f'range num must be an integer >= 1, got {num!r}')
     if high < low or (num > 1 and high == low):
         raise SpecError(where, f'empty range [{low!r}, {high!r}]: need low < high')
-    kind = _kind(key)
+    kind = key_kind(key)
     points = np.linspace(float(low), float(high), num)
     if kind == 'integer':
         values = tuple(dict.fromkeys(int(round(v)) for v in points))
@@ -257,11 +205,17 @@ def _range(where: str, key: str, raw: Any) -> tuple[Any, ...]:
         return tuple(check_value(key, v) for v in values)
     if kind != 'double':
         raise SpecError(where, f'range needs a numeric parameter; {key} is {kind}: list its values')
-    return tuple(check_value(key, float(v)) for v in points)
+    values = tuple(check_value(key, float(v)) for v in points)
+    _once(where, values)
+    return values
 
 
-def _kind(key: str) -> str:
-    return 'string' if key == INIT_KEY else _element_spec(key).kind
+def _label(where: str, value: Any) -> str:
+    if not isinstance(value, str):
+        raise SpecError(where, f'expected a string, got {quote(value)} (quote it)')
+    if not value or '\0' in value or len(value) > 256:
+        raise SpecError(where, f'{quote(value)}: give 1 to 256 characters without NUL')
+    return value
 
 
 def _parse_cases(raw: Any) -> tuple[tuple[tuple[str, Any], ...], ...]:
@@ -269,15 +223,21 @@ def _parse_cases(raw: Any) -> tuple[tuple[tuple[str, Any], ...], ...]:
         return ((),)
     if not isinstance(raw, list) or not raw:
         raise SpecError('cases', 'expected a non-empty list of {key: value} mappings')
-    cases = []
+    cases: list[tuple[tuple[str, Any], ...]] = []
+    labels: dict[str, int] = {}
     for i, case in enumerate(raw):
         if not isinstance(case, Mapping) or not case:
-            raise SpecError(f'cases[{i}]', f'expected a mapping of key: value, got {case!r}')
+            raise SpecError(f'cases[{i}]', f'expected a mapping of key: value, got {quote(case)}')
         items = []
         for key, value in case.items():
             key = str(key)
             if key == LABEL_KEY:
-                items.append((key, str(value)))
+                label = _label(f'cases[{i}].label', value)
+                if label in labels:
+                    raise SpecError(f'cases[{i}].label', f'{quote(label)} is also the label of cases[{labels[label]}]: '
+                                                         f'give each case its own label')
+                labels[label] = i
+                items.append((key, label))
                 continue
             try:
                 items.append((key, check_value(key, value)))
@@ -287,93 +247,52 @@ def _parse_cases(raw: Any) -> tuple[tuple[tuple[str, Any], ...], ...]:
     return tuple(cases)
 
 
-def parse_sample(raw: Any, *, where: str = 'sample') -> Sample | None:
-    """A ``sample`` section (``where`` names it in errors).
-
-    Raises:
-        SpecError: naming the key.
-    """
-    if raw is None:
-        return None
-    if not isinstance(raw, Mapping):
-        raise SpecError(where, 'expected {method: random|lhs, n: N, seed: S, axes: {key: [low, high]}}')
-    extra = sorted(set(raw) - {'method', 'n', 'seed', 'axes'})
-    if extra:
-        raise SpecError(f'{where}.{extra[0]}', 'unknown key; use method, n, seed, axes')
-    method = raw.get('method', 'lhs')
-    if method not in SAMPLE_METHODS:
-        raise SpecError(f'{where}.method', f'{method!r} is not one of {", ".join(SAMPLE_METHODS)}')
-    n, seed = raw.get('n'), raw.get('seed', 0)
-    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
-        raise SpecError(f'{where}.n', f'expected an integer >= 1, got {n!r}')
-    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        raise SpecError(f'{where}.seed', f'expected an integer >= 0, got {seed!r}')
-    axes_raw = raw.get('axes')
-    if not isinstance(axes_raw, Mapping) or not axes_raw:
-        raise SpecError(f'{where}.axes', 'expected a non-empty mapping of key: [low, high]')
-    axes = []
-    for key, bounds in axes_raw.items():
-        key, at = str(key), f'{where}.axes.{key}'
-        if not (isinstance(bounds, list) and len(bounds) == 2 and all(map(_is_number, bounds))):
-            raise SpecError(at, f'expected [low, high], got {bounds!r}')
-        low, high = bounds
-        if not low < high:
-            raise SpecError(at, f'empty range [{low!r}, {high!r}]: need low < high')
-        kind = _kind(key)
-        if kind not in ('double', 'integer'):
-            raise SpecError(at, f'sampling needs a numeric parameter; {key} is {kind}: use grid or cases')
-        if kind == 'integer' and not (isinstance(low, int) and isinstance(high, int)):
-            raise SpecError(at, f'{key} is an integer: give integer bounds, got {bounds!r}')
-        for v in bounds:
-            check_value(key, float(v) if kind == 'double' else v)
-        axes.append((key, low, high))
-    return Sample(method, n, seed, tuple(axes))
-
-
-def sample_points(sample: Sample) -> list[tuple[tuple[str, Any], ...]]:
-    """The ``n`` seeded points of a sample (Latin hypercube: one point per stratum and axis)."""
-    rng = np.random.default_rng(sample.seed)
-    d = len(sample.axes)
-    if sample.method == 'lhs':
-        strata = np.stack([rng.permutation(sample.n) for _ in range(d)], axis=1)
-        unit = (strata + rng.random((sample.n, d))) / sample.n
-    else:
-        unit = rng.random((sample.n, d))
-    points = []
-    for row in unit:
-        point: list[tuple[str, float]] = []
-        for u, (key, low, high) in zip(row, sample.axes):
-            if _kind(key) == 'integer':
-                point.append((key, int(min(high, math.floor(low + u * (high - low + 1))))))
-            else:
-                point.append((key, float(low + u * (high - low))))
-        points.append(tuple(point))
-    return points
-
-
 def _scenarios(raw: Any) -> tuple[str, ...]:
     raw = ['regulation'] if raw is None else [raw] if isinstance(raw, str) else raw
     if not isinstance(raw, list) or not raw:
         raise SpecError('scenarios', 'expected a non-empty list of scenarios')
     for s in raw:
         if s not in SCENARIOS:
-            raise SpecError('scenarios', f'unknown scenario {s!r}; use {", ".join(SCENARIOS)}')
-    return tuple(dict.fromkeys(raw))
+            raise SpecError('scenarios', f'unknown scenario {quote(s)}; use {", ".join(SCENARIOS)}')
+    _once('scenarios', raw)
+    return tuple(raw)
 
 
 def _number(doc: Mapping[str, Any], key: str, default: float | None, *, positive: bool = True) -> float | None:
     value = doc.get(key, default)
     if value is None:
         return None
-    if not _is_number(value) or (positive and value <= 0):
-        raise SpecError(key, f'expected a number > 0, got {value!r}')
+    if not is_number(value) or (positive and value <= 0):
+        raise SpecError(key, f'expected a number > 0, got {quote(value)}')
     return float(value)
+
+
+def _duration(doc: Mapping[str, Any]) -> float | None:
+    """The run length, within the bound ``pjm run --duration`` obeys (pjm_reference duration)."""
+    value = _number(doc, 'duration', None)
+    if value is not None:
+        try:
+            specs_of(ScenarioParams)['duration'].check('duration', value)
+        except ParameterError as exc:
+            raise SpecError('duration', f'{exc.reason}, like pjm run --duration') from None
+    return value
 
 
 def _flag(doc: Mapping[str, Any], key: str) -> bool:
     value = doc.get(key, False)
     if not isinstance(value, bool):
-        raise SpecError(key, f'expected true or false, got {value!r}')
+        raise SpecError(key, f'expected true or false, got {quote(value)}')
+    return value
+
+
+def _name(doc: Mapping[str, Any], default: str) -> str:
+    """The sweep's name: one folder name (``runs/sweep-<name>``), nothing that leaves it."""
+    given = 'name' in doc
+    value = doc['name'] if given else default
+    if not (isinstance(value, str) and len(value) <= MAX_NAME and _NAME.match(value)):
+        why = f'{quote(value)} is not a folder name of letters, digits and . _ + - (at most {MAX_NAME}, ' \
+              f'no /): it names runs/sweep-<name>'
+        raise SpecError('name', why if given else f'{why}; the spec file is named so: give name: in the spec')
     return value
 
 
@@ -381,7 +300,7 @@ def _base(raw: Any, where: Path | None) -> dict[str, dict[str, Any]]:
     if raw is None:
         return {}
     if not isinstance(raw, str):
-        raise SpecError('base', f'expected the path of a parameter file, got {raw!r}')
+        raise SpecError('base', f'expected the path of a parameter file, got {quote(raw)}')
     path = Path(raw)
     if not path.is_absolute() and where is not None:
         path = where / path
@@ -404,12 +323,63 @@ def _check_base(spec: SweepSpec) -> None:
                 resolve_key(key, config)
 
 
+def _places(spec: SweepSpec) -> list[tuple[str, str, str, tuple[Target, ...]]]:
+    """(group, where, key, targets) of every place the spec sets a value; cases[i] are one group
+    each, the other groups are grid, sample and the top-level duration."""
+    places: list[tuple[str, str, str, tuple[Target, ...]]] = []
+    if spec.duration:
+        places.append(('duration', 'duration', 'duration', (Target('scenario', 'duration'),)))
+    for i, case in enumerate(spec.cases):
+        places += [(f'cases[{i}]', f'cases[{i}].{k}', k, targets_of(k)) for k, _ in case if k != LABEL_KEY]
+    places += [('grid', f'grid.{k}', k, targets_of(k)) for k, _ in spec.grid]
+    axes = spec.sample.axes if spec.sample else ()
+    places += [('sample', f'sample.axes.{k}', k, targets_of(k)) for k, _, _ in axes]
+    return places
+
+
+def _check_places(spec: SweepSpec) -> None:
+    """Each parameter is set in one place: one key of one case (the cases may each set it), or
+    one key of the grid, the sample or the top-level ``duration``.
+
+    Raises:
+        SpecError: naming both places.
+    """
+    by_param: dict[tuple[str, str], list[tuple[str, str, Target]]] = {}
+    for group, where, _, targets in _places(spec):
+        for target in targets:
+            by_param.setdefault((target.attr, target.name), []).append((group, where, target))
+    for (attr, name), entries in by_param.items():
+        first: dict[str, str] = {}
+        before: dict[str, list[tuple[str, Target]]] = {}
+        for group, where, target in entries:
+            kind = 'cases' if group.startswith('cases[') else group
+            clash = next((w for w, t in before.get(group, ()) if overlaps(t, target)), None)
+            clash = clash or next((w for k, w in first.items() if k != kind), None)
+            if clash is not None:
+                node = next(s for s, (a, _) in SECTIONS.items() if a == attr)
+                raise SpecError(where, f'sets {node} {name}, which {clash} sets too; set each parameter in one '
+                                       f'place (cases, grid, sample or duration)')
+            first.setdefault(kind, where)
+            before.setdefault(group, []).append((where, target))
+
+
+def _size_of(scenarios: int, cases: int, sample: Sample | None,
+             grid: Mapping[str, Any]) -> tuple[int, str]:
+    """The number of runs and how it comes about, counted from the raw spec."""
+    factors = [(scenarios, f'{scenarios} scenario(s)'), (cases, f'{cases} case(s)')]
+    factors += [(_grid_size(v), f'{_grid_size(v)} (grid.{k})') for k, v in grid.items()]
+    if sample is not None:
+        factors.append((sample.n, f'{sample.n} (sample.n)'))
+    return math.prod(n for n, _ in factors), ' x '.join(text for _, text in factors)
+
+
 def parse_spec(doc: Any, *, name: str = 'sweep', where: Path | None = None,
-               extra_keys: Sequence[str] = ()) -> SweepSpec:
+               extra_keys: Sequence[str] = (), max_runs: int | None = DEFAULT_MAX_RUNS) -> SweepSpec:
     """A validated :class:`SweepSpec` from the parsed YAML ``doc``.
 
     ``where`` is the folder a relative ``base`` is taken from; ``extra_keys`` are top-level keys a
-    caller handles itself (``pjm tune``'s), ignored here.
+    caller handles itself (``pjm tune``'s), ignored here; ``max_runs`` caps the number of runs
+    (``None``: no cap), counted before any value is made.
 
     Raises:
         SpecError: one line naming the key.
@@ -418,41 +388,67 @@ def parse_spec(doc: Any, *, name: str = 'sweep', where: Path | None = None,
         raise SpecError(None, 'a sweep spec is a mapping (see config/sweeps/)')
     unknown = sorted(set(map(str, doc)) - set(TOP_KEYS) - set(extra_keys))
     if unknown:
-        raise SpecError(unknown[0], f'unknown spec key; use {", ".join(TOP_KEYS + tuple(extra_keys))}')
+        raise SpecError(unknown[0][:100], f'unknown spec key; use {", ".join(TOP_KEYS + tuple(extra_keys))}')
     grid_raw = doc.get('grid') or {}
     if not isinstance(grid_raw, Mapping):
         raise SpecError('grid', 'expected a mapping of key: values')
-    grid = tuple((str(k), _grid_values(str(k), v)) for k, v in grid_raw.items())
+    scenarios, cases, sample = _scenarios(doc.get('scenarios')), _parse_cases(doc.get('cases')), \
+        parse_sample(doc.get('sample'))
+    total, how = _size_of(len(scenarios), len(cases), sample, grid_raw)
+    if max_runs is not None and total > max_runs:
+        shown = f'{total:,}' if total < 10 ** 15 else f'{float(total):.3g}'
+        raise SpecError(None, f'{shown} runs ({how}), more than the cap of {max_runs:,}: make the spec smaller, '
+                              f'or lift the cap with --max-runs {total}')
     spec = SweepSpec(
-        name=str(doc.get('name', name)),
+        name=_name(doc, name),
         base=_base(doc.get('base'), where),
-        scenarios=_scenarios(doc.get('scenarios')),
-        duration=_number(doc, 'duration', None),
+        scenarios=scenarios,
+        duration=_duration(doc),
         tolerance=float(_number(doc, 'tolerance', 0.01) or 0.01),
         allow_unsafe_tuning=_flag(doc, 'allow_unsafe_tuning'),
         keep_bags=_flag(doc, 'keep_bags'),
-        cases=_parse_cases(doc.get('cases')),
-        grid=grid,
-        sample=parse_sample(doc.get('sample')),
+        cases=cases,
+        grid=tuple((str(k), _grid_values(str(k), v)) for k, v in grid_raw.items()),
+        sample=sample,
     )
+    _check_places(spec)
     _check_base(spec)
     return spec
 
 
-def load_spec(path: str | Path, *, extra_keys: Sequence[str] = ()) -> tuple[SweepSpec, dict[str, Any]]:
-    """Read and validate a spec file; also returns the raw document (for callers' extra keys).
+def read_spec(path: str | Path, *, what: str = 'sweep spec') -> Any:
+    """The YAML document of a spec file, read like a parameter file (``pjm run --params``): a
+    regular UTF-8 file (a FIFO or device is refused without blocking) of bounded size and depth,
+    without anchors, duplicate or non-string keys.
+
+    Raises:
+        SpecError: one line naming the file (and line) and the rule.
+    """
+    try:
+        text = _read_text(Path(path))
+    except ParameterError as exc:
+        raise SpecError(None, str(exc).replace('parameter file', what)) from None
+    try:
+        return yaml.load(text, Loader=_LimitedLoader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, 'problem_mark', None)
+        at = f'{path}:{mark.line + 1}:{mark.column + 1}' if mark is not None else str(path)
+        problem = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
+        kind = '' if isinstance(exc, _Refused) else 'not valid YAML: '
+        raise SpecError(None, f'{at}: {kind}{problem[:200]}'.replace('parameter files', f'{what}s')) from None
+
+
+def load_spec(path: str | Path, *, extra_keys: Sequence[str] = (),
+              max_runs: int | None = DEFAULT_MAX_RUNS) -> tuple[SweepSpec, dict[str, Any]]:
+    """Read (:func:`read_spec`) and validate a spec file; also returns the raw document (for
+    callers' extra keys).
 
     Raises:
         SpecError: unreadable, not YAML, or invalid (one line naming the key).
     """
     path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise SpecError(None, f'cannot read sweep spec {path}: {exc.strerror}') from exc
-    except yaml.YAMLError as exc:
-        raise SpecError(None, f'{path}: not valid YAML: {str(exc).splitlines()[0]}') from exc
-    return parse_spec(doc, name=path.stem, where=path.parent, extra_keys=extra_keys), doc
+    doc = read_spec(path)
+    return parse_spec(doc, name=path.stem, where=path.parent, extra_keys=extra_keys, max_runs=max_runs), doc
 
 
 def run_id(payload: Mapping[str, Any]) -> str:
@@ -462,11 +458,14 @@ def run_id(payload: Mapping[str, Any]) -> str:
 
 
 def make_task(spec: SweepSpec, *, index: int, scenario: str, assignments: tuple[tuple[str, Any], ...],
-              case: str = '', tags: tuple[tuple[str, Any], ...] = ()) -> RunTask:
-    """One :class:`RunTask` with its id."""
+              case: str = '', tags: tuple[tuple[str, Any], ...] = (), label: str = '') -> RunTask:
+    """One :class:`RunTask` with its id; an explicit case ``label`` is part of the id (two cases
+    with equal values and different labels are two runs)."""
     payload = {'scenario': scenario, 'assignments': [list(a) for a in assignments], 'base': spec.base,
                'duration': spec.duration, 'tolerance': spec.tolerance,
                'allow_unsafe_tuning': spec.allow_unsafe_tuning, 'tags': [list(t) for t in tags]}
+    if label:
+        payload['label'] = label
     return RunTask(run_id(payload), index, scenario, assignments, spec.base, spec.duration, spec.tolerance,
                    spec.allow_unsafe_tuning, spec.keep_bags, case, tags)
 
@@ -476,19 +475,35 @@ def expand(spec: SweepSpec, *, start: int = 0, extra: tuple[tuple[str, Any], ...
     """Every run of ``spec``: scenarios x cases x grid x sample points, in that order.
 
     ``extra`` assignments are applied last (a tuning trial's values); ``start`` is the first index.
+
+    Raises:
+        SpecError: two runs are the same run (equal cases, or a sample that draws a point twice).
     """
     grid_points = list(itertools.product(*[[(k, v) for v in values] for k, values in spec.grid]))
     sampled = sample_points(spec.sample) if spec.sample else [()]
     tasks: list[RunTask] = []
+    seen: dict[str, int] = {}
     for scenario in spec.scenarios:
         for case in spec.cases:
             label = next((str(v) for k, v in case if k == LABEL_KEY), '')
             case_items = tuple((k, v) for k, v in case if k != LABEL_KEY)
-            if not label and case_items:
-                label = ', '.join(f'{k}={v}' for k, v in case_items)
+            shown = label or ', '.join(f'{k}={v}' for k, v in case_items)
             for point in grid_points:
                 for drawn in sampled:
-                    assignments = case_items + tuple(point) + tuple(drawn) + extra
-                    tasks.append(make_task(spec, index=start + len(tasks), scenario=scenario,
-                                           assignments=assignments, case=label, tags=tags))
+                    task = make_task(spec, index=start + len(tasks), scenario=scenario,
+                                     assignments=case_items + tuple(point) + tuple(drawn) + extra, case=shown,
+                                     tags=tags, label=label)
+                    if task.id in seen:
+                        raise SpecError(None, f'runs {seen[task.id]} and {describe(task)} are the same run: give '
+                                              f'each case and point once (an integer sample axis with fewer '
+                                              f'values than n repeats points)')
+                    seen[task.id] = task.index
+                    tasks.append(task)
     return tasks
+
+
+def describe(task: RunTask) -> str:
+    """A run in a few words: ``run 3 (regulation, case paper, mu=1.0)`` (clipped)."""
+    text = ', '.join([task.scenario] + ([f'case {task.case}'] if task.case else [])
+                     + [f'{k}={v}' for k, v in task.assignments])
+    return f'run {task.index} ({text if len(text) <= 200 else text[:200] + "..."})'
