@@ -49,14 +49,18 @@ def default_workers() -> int:
 
 @contextlib.contextmanager
 def _quiet_dask() -> Iterator[None]:
-    """Dask's own logging off for the block: its faults reach the user as one line, from here."""
-    logger = logging.getLogger('distributed')
-    level = logger.level
-    logger.setLevel(logging.CRITICAL)
+    """Dask's own logging off for the block (each of its loggers sets its own level): its faults
+    reach the user as one line, from here."""
+    names = ['distributed'] + [n for n in logging.root.manager.loggerDict if n.startswith('distributed.')]
+    loggers = [logging.getLogger(n) for n in names]
+    levels = [logger.level for logger in loggers]
+    for logger in loggers:
+        logger.setLevel(logging.CRITICAL)
     try:
         yield
     finally:
-        logger.setLevel(level)
+        for logger, level in zip(loggers, levels):
+            logger.setLevel(level)
 
 
 @contextlib.contextmanager
