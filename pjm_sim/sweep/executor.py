@@ -1,10 +1,11 @@
 """The Dask executor of sweeps, the initialization study and tuning.
 
 One code path for both cases: :func:`dask_client` either starts a ``LocalCluster`` (one
-single-threaded worker process per core, everything on 127.0.0.1, no dashboard) and stops it on
-exit, or connects to an existing scheduler (``--scheduler tcp://host:8786``) and waits for a
-worker. Runs go to the workers as :class:`~pjm_sim.sweep.spec.RunTask` values and their rows come
-back through the scheduler; the driver alone writes files, so workers need no shared file system.
+single-threaded worker process per core, everything on 127.0.0.1, its HTTP endpoint on a free port,
+no dashboard) and stops it on exit, or connects to an existing scheduler (``--scheduler
+tcp://host:8786``) and waits for a worker. Runs go to the workers as
+:class:`~pjm_sim.sweep.spec.RunTask` values and their rows come back through the scheduler; the
+driver alone writes files, so workers need no shared file system.
 
 What the cluster does to a sweep (doc/sweep_faults.md): a worker that dies with its run (the
 run killed it) is that run's row (``error`` starting ``executor:``, run again on the next
@@ -86,7 +87,7 @@ def dask_client(*, scheduler: str | None = None, workers: int | None = None,
     if n < 1:
         raise ExecutorError(f'--workers {n}: give at least 1')
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host=LOCAL_HOST,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+                           dashboard_address=f'{LOCAL_HOST}:0', silence_logs=logging.ERROR)
     try:
         with Client(cluster) as client:
             yield client
