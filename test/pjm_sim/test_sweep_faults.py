@@ -20,7 +20,7 @@ import yaml
 
 from pjm_sim.cli import main
 from pjm_sim.sweep import executor
-from pjm_sim.sweep.executor import ExecutorError, dask_client
+from pjm_sim.sweep.executor import ExecutorError, dask_client, execute
 from pjm_sim.sweep.results import DAMAGED, ResultStore, StoreError
 from pjm_sim.sweep.spec import expand, parse_spec
 
@@ -173,6 +173,11 @@ class Cluster:
         with Client(self.address, timeout='30s') as client:
             client.wait_for_workers(1, timeout=120)
 
+    def kill_workers(self) -> None:
+        for proc in self.procs[1:]:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(timeout=30)
+
     def kill_scheduler(self) -> None:
         os.killpg(self.scheduler.pid, signal.SIGKILL)
         self.scheduler.wait(timeout=30)
@@ -202,6 +207,23 @@ def test_a_scheduler_without_workers_is_a_clear_error_after_a_timeout(cluster, t
             pass
     assert str(info.value) == (f'--scheduler {cluster.address}: no worker joined within 1 s; start workers with '
                                f'`dask worker {cluster.address}`')
+
+
+def test_a_cluster_left_without_workers_stops_the_sweep(cluster):
+    cluster.add_worker()
+    tasks = expand(parse_spec({'duration': 0.1, 'grid': {'mu': {'range': [0.5, 2.0, 6]}}}))
+    rows: list[dict] = []
+
+    def on_row(row: dict) -> None:
+        rows.append(row)
+        if len(rows) == 1:
+            cluster.kill_workers()
+
+    with dask_client(scheduler=cluster.address) as client:
+        with pytest.raises(ExecutorError) as info:
+            execute(client, tasks, on_row, worker_timeout_s=1.0)
+    assert str(info.value).startswith('the Dask cluster has had no worker for 1 s with ') and len(rows) < 6
+    assert all(row['error'] is None for row in rows)
 
 
 def test_a_lost_scheduler_is_an_error_and_the_next_invocation_continues(cluster, tmp_path):
