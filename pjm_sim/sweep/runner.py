@@ -39,22 +39,24 @@ NONDETERMINISTIC = ('wall_time_s', 'real_time_factor', 'run_wall_time_s', 'worke
 """Columns that differ between two executions of the same run; every other column is bit-identical."""
 
 
-def build_config(task: RunTask, *, true_jacobian: bool = True) -> tuple[RunConfig, str]:
-    """The run's configuration and its ``init`` label.
+NODES = ('sim', 'controller', 'scenario', 'recorder')
+"""The RunConfig attributes, one per node."""
 
-    ``true_jacobian=False`` leaves ``init: true`` out (it needs the plant; no bound depends on it).
 
-    Raises:
-        TuningError: a tuning bound is violated and neither the spec nor the base allows it.
-        ParameterError, ControlError: any other invalid combination, naming the key.
-    """
+def _base_config(task: RunTask) -> tuple[RunConfig, bool]:
+    """The base parameters with the task's duration, tuning bounds unchecked, and whether the spec
+    or the base allows a violated tuning bound."""
     sections = {k: dict(v) for k, v in task.base.items()}
     ctrl = sections.setdefault(ControllerParams.node_name, {})
     allowed = bool(ctrl.get('allow_unsafe_tuning', False)) or task.allow_unsafe_tuning
     ctrl['allow_unsafe_tuning'] = True  # the bounds are checked once, on the final values
     if task.duration is not None:
         sections.setdefault('pjm_reference', {})['duration'] = task.duration
-    config = RunConfig.from_sections(sections, scenario=task.scenario)
+    return RunConfig.from_sections(sections, scenario=task.scenario), allowed
+
+
+def _changes(task: RunTask, config: RunConfig) -> tuple[dict[str, dict[str, Any]], str | None]:
+    """The task's values per node (``{attr: {name: value}}``) over ``config``, and its ``init``."""
     changes: dict[str, dict[str, Any]] = {}
     init = None
     for key, value in task.assignments:
@@ -69,9 +71,21 @@ def build_config(task: RunTask, *, true_jacobian: bool = True) -> tuple[RunConfi
                 current = list(part.get(target.name, getattr(getattr(config, target.attr), target.name)))
                 current[target.index] = value
                 part[target.name] = tuple(current)
-    config = RunConfig(**{attr: getattr(config, attr).replace(**changes.get(attr, {}))
-                          for attr in ('sim', 'controller', 'scenario', 'recorder')})
-    if init is not None and (true_jacobian or init != 'true'):
+    return changes, init
+
+
+def build_config(task: RunTask) -> tuple[RunConfig, str]:
+    """The run's configuration and its ``init`` label.
+
+    Raises:
+        TuningError: a tuning bound is violated and neither the spec nor the base allows it.
+        ParameterError, ControlError: any other invalid combination, naming the key.
+    """
+    config, allowed = _base_config(task)
+    changes, init = _changes(task, config)
+    config = RunConfig(**{attr: getattr(config, attr).replace(**changes[attr]) if attr in changes
+                          else getattr(config, attr) for attr in NODES})
+    if init is not None:
         config = apply_init(config, init)
     controller = config.controller.replace(allow_unsafe_tuning=allowed)  # raises TuningError if refused
     config = RunConfig(config.sim, controller, config.scenario, config.recorder)
@@ -80,21 +94,40 @@ def build_config(task: RunTask, *, true_jacobian: bool = True) -> tuple[RunConfi
 
 def check_tasks(tasks: Sequence[RunTask]) -> list[RunTask]:
     """Check every run against the bounds ``pjm run`` enforces, before the first one runs: every
-    parameter within its bound (a ``duration`` of 1e6 s, a sample time), the controller at the
-    plant's sample time, the recorded topics; returns the runs a tuning bound refuses (they become
-    rows with ``refused_by`` set, unless ``allow_unsafe_tuning``).
+    parameter within its bound (a ``duration`` of 1e6 s, a sample time), the rules between the
+    parameters of a node, the controller at the plant's sample time, the recorded topics; returns
+    the runs a tuning bound refuses (they become rows with ``refused_by`` set, unless
+    ``allow_unsafe_tuning``). Each distinct set of one node's values is checked once.
 
     Raises:
         SpecError: naming the first run ``pjm run`` would refuse, and why.
     """
+    bases: dict[tuple[Any, ...], tuple[RunConfig, bool]] = {}
+    nodes: dict[tuple[Any, ...], Any] = {}
+    refusals: dict[tuple[Any, ...], bool] = {}
     refused = []
     for task in tasks:
         try:
-            config, _ = build_config(task, true_jacobian=False)
-            check_sample_times(config)
-            check_topics(config)
-        except TuningError:
-            refused.append(task)
+            key = (task.scenario, task.duration, task.allow_unsafe_tuning, id(task.base))
+            if key not in bases:
+                bases[key] = _base_config(task)
+            config, allowed = bases[key]
+            changes, init = _changes(task, config)
+            if init not in (None, 'true'):  # true: the plant's Jacobian, no bound depends on it
+                changes.setdefault('controller', {})['init_method'] = init
+            parts = {}
+            for attr in NODES:
+                part = tuple(sorted(changes.get(attr, {}).items()))
+                if (key, attr, part) not in nodes:
+                    nodes[key, attr, part] = getattr(config, attr).replace(**dict(part))
+                parts[attr] = nodes[key, attr, part]
+            final = (key, 'controller', tuple(sorted(changes.get('controller', {}).items())))
+            if final not in refusals:
+                refusals[final] = parts['controller'].tuning_violations() != [] and not allowed
+            if refusals[final]:
+                refused.append(task)
+            check_sample_times(RunConfig(**parts))
+            check_topics(RunConfig(**parts))
         except (ParameterError, ControlError, RunError) as exc:
             raise SpecError(None, f'{describe(task)}: {exc}') from None
     return refused
