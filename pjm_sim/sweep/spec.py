@@ -26,9 +26,10 @@ from typing import Any
 import numpy as np
 import yaml
 
+from pjm_control import param_spec as _reader  # the hardened reader of parameter files, its one import here
 from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import ParameterError
-from pjm_control.param_spec import _LimitedLoader, _read_text, _Refused, quote, read_ros_yaml, specs_of
+from pjm_control.param_spec import quote, read_ros_yaml, specs_of
 from pjm_sim.run_config import SCENARIOS, RunConfig, ScenarioParams
 from pjm_sim.sweep.keys import (
     INIT_KEY,
@@ -425,16 +426,16 @@ def read_spec(path: str | Path, *, what: str = 'sweep spec') -> Any:
         SpecError: one line naming the file (and line) and the rule.
     """
     try:
-        text = _read_text(Path(path))
+        text = _reader._read_text(Path(path))
     except ParameterError as exc:
         raise SpecError(None, str(exc).replace('parameter file', what)) from None
     try:
-        return yaml.load(text, Loader=_LimitedLoader)
+        return yaml.load(text, Loader=_reader._LimitedLoader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, 'problem_mark', None)
         at = f'{path}:{mark.line + 1}:{mark.column + 1}' if mark is not None else str(path)
         problem = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
-        kind = '' if isinstance(exc, _Refused) else 'not valid YAML: '
+        kind = '' if isinstance(exc, _reader._Refused) else 'not valid YAML: '
         raise SpecError(None, f'{at}: {kind}{problem[:200]}'.replace('parameter files', f'{what}s')) from None
 
 
