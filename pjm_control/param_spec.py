@@ -206,14 +206,14 @@ def _float_hint(value: Any) -> str:
 
 
 def _unknown_key(key: str, node: str, known: list[str]) -> ParameterError:
-    """The error for a key no spec of ``node`` has: the known keys, or the closest ones."""
+    """The error for a key no spec of ``node`` has: the closest known keys, and all of them if few."""
+    score = {k: difflib.SequenceMatcher(None, key, k).ratio() for k in known}
+    close = sorted((k for k in known if score[k] >= 0.4), key=lambda k: (-score[k], abs(len(k) - len(key)), k))
+    close = [k for k in close[:2] if score[k] > score[close[0]] - 0.1]
+    guess = f'did you mean {" or ".join(close)}? ' if close else ''
     listed = ', '.join(sorted(known))
-    if len(listed) > MAX_QUOTE:
-        close = difflib.get_close_matches(key, known, n=3)
-        listed = (f'did you mean {" or ".join(close)}? ' if close else '') + 'see README "Parameters"'
-    else:
-        listed = f'known parameters are: {listed}'
-    return ParameterError(_shown(key), f'unknown parameter of {node}; {listed}')
+    listed = 'see doc/parameters.md' if len(listed) > MAX_QUOTE else f'known parameters are: {listed}'
+    return ParameterError(_shown(key), f'unknown parameter of {node}; {guess}{listed}')
 
 
 def param(default: Any, spec: ParamSpec) -> Any:

@@ -9,7 +9,7 @@
     pjm tune SPEC [--out DIR] [--trials N] [--workers N | --scheduler ADDRESS]
 
 ``pjm report`` on a bag that was never closed (the run was killed) first rewrites its complete
-part beside it, as ``<bag>-recovered`` (README, "How a run can fail").
+part beside it, as ``<bag>-recovered`` (doc/failures.md, "How a run can fail").
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ from typing import Any, TextIO
 from pjm_control.errors import ControlError, ParameterError
 from pjm_control.excitation import EXCITATIONS
 from pjm_sim.analysis import NEVER, AnalysisError, peak_joint_velocity
+from pjm_sim.extras import sweep_extra_hint
 from pjm_sim.engines import ENGINES, INIT_CHOICES, RunError, apply_init, init_label, metadata_for, preflight, run
 from pjm_sim.plant import SimulatorError
 from pjm_sim.recording import OPEN_METADATA_FILE, RecordingError, recover_bag, recovered_path, unclosed_storage
@@ -132,7 +133,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument('--seed', type=int, metavar='N', help='seed of the random J_hat(0) (init_seed)')
     run.add_argument('--duration', type=float, metavar='S', help='run length in seconds of sim time')
     run.add_argument('--excitation', choices=EXCITATIONS,
-                     help='joint motion for identification (issue 11): none (the paper) or nullspace at the '
+                     help='joint motion for identification: none (the paper) or nullspace at the '
                           "excitation_* parameters' values; default: excitation of --params, else the scenario's")
     run.add_argument('--gui', action='store_true', help='watch in the PyBullet GUI')
     run.add_argument('--tolerance', type=float, default=0.01, metavar='M', help=TOLERANCE_HELP)
@@ -185,6 +186,10 @@ def _add_sweep_parsers(sub: Any) -> None:
 
 
 def _sweep_main(args: argparse.Namespace) -> int:
+    missing = sweep_extra_hint(f'pjm {args.command}')
+    if missing is not None:
+        print(f'pjm: error: {missing}', file=sys.stderr)
+        return EXIT_USAGE
     from pjm_sim.sweep.commands import COMMAND_ERRORS, init_study, sweep, tune
 
     command = {'sweep': sweep, 'init-study': init_study, 'tune': tune}[args.command]

@@ -62,6 +62,22 @@ def test_from_dict_refuses_unknown_keys_and_layers_over_a_base():
     assert 'gain, limits, mode' in str(info.value)
 
 
+@pytest.mark.parametrize(('typo', 'guess'), [('mew', 'did you mean mu or omega_0?'), ('etta', 'did you mean eta?'),
+                                           ('substep', None)])
+def test_a_typo_gets_the_closest_keys(typo, guess):
+    from pjm_control.controller_params import ControllerParams
+
+    with pytest.raises(ParameterError) as info:
+        ControllerParams.from_dict({typo: 1.0})
+    assert info.value.key == typo and 'see doc/parameters.md' in str(info.value)
+    if guess:
+        assert guess in str(info.value)
+    else:
+        assert 'did you mean' not in str(info.value)
+    with pytest.raises(ParameterError, match='did you mean gain\\? known parameters are: gain, limits, mode'):
+        Demo.from_dict({'gian': 1.0})
+
+
 def test_dump_and_load_round_trip_in_the_node_section(tmp_path):
     demo = Demo(gain=0.5, limits=(-1.0, 1.0), mode='b')
     assert list(parse_ros_yaml(demo.dump())) == ['demo']
