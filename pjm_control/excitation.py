@@ -16,7 +16,7 @@ keeps inside; s = 0 while the task alone saturates.
 
 d_j(t) = g(t) a_j (1/M) sum_m sin(2 pi f_jm t + phi_jm): M components per joint, every frequency
 of every joint distinct (stratified over the band, so distinct by construction), phases uniform,
-both from one seed; |d_j| <= a_j. The envelope g is 1, then a cosine fade over ``fade`` seconds
+both from one seed; ``|d_j| <= a_j``. The envelope g is 1, then a cosine fade over ``fade`` seconds
 that ends at ``duration`` (0: never ends). The adaptive rule fades early: once the low-passed
 relative prediction residual ||nu - J_hat omega|| / ||omega|| falls below ``stop_residual``,
 the fade starts at that step (and the excitation stays off).
@@ -85,7 +85,7 @@ def project_nullspace(J_hat: FloatArray, xi: float, d: FloatArray, *, task_share
 
 
 def priority_scale(omega_task: FloatArray, excitation: FloatArray, omega_sat: float) -> float:
-    """Largest s in [0, 1] with |omega_task + s excitation| <= omega_sat on every joint.
+    """Largest s in [0, 1] with ``|omega_task + s excitation| <= omega_sat`` on every joint.
 
     0 when the task alone already leaves the saturation box: the excitation never makes the
     task command clip, and never changes a command the task saturates.

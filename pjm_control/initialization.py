@@ -88,7 +88,7 @@ class InitSpec:
         d0: z-row entries per joint (eq. 9).
         domain: The box D_i = [low, high] the free (revolute) entries of J_hat(0) must lie in
             (criterion iii).
-        jacobian_bound: D = {J : |J_ij| <= jacobian_bound}, the domain of every J_hat(k)
+        jacobian_bound: ``D = {J : |J_ij| <= jacobian_bound}``, the domain of every J_hat(k)
             (criterion iv); it plays the role of the Lipschitz constant L of Assumption 1.
     """
 

@@ -4,7 +4,7 @@ Each check names the parameter, its value, the bound and the equation:
 
 * eq. (24): ``0 < eta_i <= 2 (mu + ||omega_sat||^2) / ||omega_sat||^2`` with ``||omega_sat||`` the
   norm of the saturated joint-velocity vector, ``sqrt(n) * omega_sat`` (the worst case of (23)).
-* (A12): ``C1 > C2 > 0``, so that s = 0 implies |e(k+1)| = (C2/C1)|e(k)| shrinks.
+* (A12): ``C1 > C2 > 0``, so that s = 0 implies ``|e(k+1)| = (C2/C1)|e(k)|`` shrinks.
 * (A10): ``0 < beta_ij <= beta_bound_i``.
 * (A14), made discrete: the appendix writes ``K_s < 2I`` after dropping Ts. With K_s in 1/s (it
   multiplies a position error to give a velocity in eq. 33), eq. (30) with P_k = I gives

@@ -1,5 +1,7 @@
 """`pjm`: run the paper's scenarios end to end, and report on recorded bags.
 
+Usage::
+
     pjm run {regulation,disturbance,circle,identify} [--params FILE] [--out DIR] [--engine ros|core]
             [--init paper|paper_literal|zero|random|true] [--seed N] [--duration S]
             [--excitation none|nullspace] [--gui]
@@ -29,8 +31,8 @@ from typing import Any, TextIO
 from pjm_control.errors import ControlError, ParameterError
 from pjm_control.excitation import EXCITATIONS
 from pjm_sim.analysis import NEVER, AnalysisError, peak_joint_velocity
-from pjm_sim.extras import sweep_extra_hint
 from pjm_sim.engines import ENGINES, INIT_CHOICES, RunError, apply_init, init_label, metadata_for, preflight, run
+from pjm_sim.extras import sweep_extra_hint
 from pjm_sim.plant import SimulatorError
 from pjm_sim.recording import OPEN_METADATA_FILE, RecordingError, recover_bag, recovered_path, unclosed_storage
 from pjm_sim.run_config import SCENARIOS, RunConfig

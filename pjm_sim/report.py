@@ -20,8 +20,8 @@ from pjm_sim.analysis import NEVER, RunData, analyse, peak_joint_velocity, rms_w
 from pjm_sim.figures import FigureStatus, scenario_figure_number, write_figures
 from pjm_sim.recording import RecordingError, read_robot_description
 
-__all__ = ['NEVER', 'PAPER', 'PAPER_ESTIMATION', 'PICTURE_CAPTION', 'fmt_seconds', 'fmt_settling', 'markdown',
-           'picture_name', 'write_picture', 'write_report']
+__all__ = ['NEVER', 'PAPER', 'PAPER_ESTIMATION', 'PICTURE_CAPTION', 'fmt_seconds', 'fmt_settling', 'init_text',
+           'markdown', 'picture_name', 'write_picture', 'write_report']
 
 PICTURE_CAPTION = 'The robot at the first (left) and the last (right) state, goal chi_d in red (PyBullet TinyRenderer)'
 """Caption of the rendered picture in report.md."""
@@ -65,9 +65,23 @@ def _fmt(v: Any, unit: str = '') -> str:
     return f'{v}{unit}'
 
 
-def fmt_settling(v: float | None) -> str:
-    """A settling time in s, or :data:`NEVER`."""
+def fmt_settling(v: float | None, *, start: float | None = None) -> str:
+    """A settling time in s, or :data:`NEVER`; ``from the start`` if it is the run's first time ``start``."""
+    if v is not None and start is not None and v <= start:
+        return 'from the start'
     return NEVER if v is None else f'{v:.3g} s'
+
+
+_DESCRIPTION = ('joint_names', 'init_joint_types', 'init_joint_axes', 'init_b0', 'init_c0', 'init_d0')
+"""The fields of ControllerParams that describe the robot to the J_hat(0) methodology (eqs. 5-10)."""
+
+
+def init_text(c: ControllerParams, init: str) -> str:
+    """How report.md names J_hat(0): the paper's methodology on another robot's description says so."""
+    defaults = ControllerParams()
+    if init == 'paper' and any(getattr(c, f) != getattr(defaults, f) for f in _DESCRIPTION):
+        return "the robot's own (the paper's methodology, eqs. 5-10, on this robot's description)"
+    return init
 
 
 def fmt_seconds(v: float | None) -> str:
@@ -93,7 +107,8 @@ def _result_rows(report: Mapping[str, Any], data: RunData) -> list[str]:
     since = f', sim time, after the reference step at {step:g} s' if step > data.t[0] else ''
     rows = [
         f"| settling time to {report['settling_tolerance_m']:g} m (x, y, z{since}) | "
-        + ', '.join(fmt_settling(s[a]) for a in 'xyz') + f" | {paper['settling']} |",
+        + ', '.join(fmt_settling(s[a], start=data.t[0] if len(data.t) else None) for a in 'xyz')
+        + f" | {paper['settling']} |",
     ]
     if report['scenario'] == 'disturbance':
         rows.append(f"| re-convergence after the goal moved at {report['reference_step_time_s']:g} s (x, y, z) | "
@@ -150,7 +165,7 @@ def markdown(report: dict[str, Any], data: RunData, figures: Mapping[str, Figure
     c = data.config.controller
     n = scenario_figure_number(report['scenario'])
     lines = [
-        f"# pjm run: {report['scenario']} ({report['engine']} engine, init {report['init']})",
+        f"# pjm run: {report['scenario']} ({report['engine']} engine, J_hat(0) {init_text(c, report['init'])})",
         '',
         '## Parameters',
         '',
@@ -161,7 +176,7 @@ def markdown(report: dict[str, Any], data: RunData, figures: Mapping[str, Figure
         f'| beta_x, beta_y, beta_z (NL..PL) | {list(c.beta_x)}, {list(c.beta_y)}, {list(c.beta_z)} |',
         f'| omega_sat, omega_0 | {c.omega_sat}, {c.omega_0} |',
         f'| excitation | {_excitation_text(c)} |',
-        f'| J_hat(0) | {c.init_method} |',
+        f"| J_hat(0) | {init_text(c, c.init_method)} |",
         f"| duration | {_fmt(report['duration_s'], ' s')} |",
         '',
         '## J_hat(0) against Corollary 1',
@@ -175,7 +190,7 @@ def markdown(report: dict[str, Any], data: RunData, figures: Mapping[str, Figure
         '',
         'Exact equality is not expected: the paper gives neither the sample time, nor the goals, the',
         'circle or the membership breakpoints, and its plant is not this PyBullet model. The choices',
-        'made here are documented in the README ("Choices the paper leaves open").',
+        'made here are documented in doc/choices.md ("Choices the paper leaves open").',
         '',
         '## Figures',
         '',

@@ -55,7 +55,7 @@ class Objective:
     """Cost of one run: the metric plus penalties; a trial's objective is the mean over its runs.
 
     Attributes:
-        metric: ``iae`` (sum over axes of the integral of |e_i| dt, m s), ``settling`` (slowest
+        metric: ``iae`` (sum over axes of the integral of ``|e_i|`` dt, m s), ``settling`` (slowest
             axis, s; the run length if unsettled) or ``rms`` (sum of the second-half RMS errors, m).
         saturation_penalty: Times the fraction of steps with a saturated joint.
         unsettled_penalty: Per axis that does not settle.

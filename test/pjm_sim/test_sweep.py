@@ -10,15 +10,19 @@ import sys
 import time
 from pathlib import Path
 
-import pandas as pd
 import pytest
 import yaml
 
 from pjm_control.controller_params import ControllerParams
 from pjm_control.tuning import eta_bound
 from pjm_sim.cli import main
+from pjm_sim.extras import sweep_extra_hint
 from pjm_sim.sweep.runner import NONDETERMINISTIC, run_task
 from pjm_sim.sweep.spec import SpecError, expand, parse_spec, sample_points
+
+if (_MISSING := sweep_extra_hint('test_sweep.py')) is not None:
+    pytest.skip(_MISSING, allow_module_level=True)
+import pandas as pd  # only once the sweep extra is known to be there
 
 PJM = [sys.executable, '-m', 'pjm_sim.cli']
 SMALL = {'duration': 0.5, 'grid': {'eta[2]': [0.1, 0.5, 3.0]}, 'cases': [{'init': 'paper'}, {'init': 'zero'}]}
