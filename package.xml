@@ -35,12 +35,8 @@
   <exec_depend>python3-rosbags-pip</exec_depend>
   <!-- rosdep has no key for the mcap library itself; this pip key installs it as its dependency -->
   <exec_depend>mcap-ros2-support</exec_depend>
-  <!-- pjm sweep / init-study / tune (the `sweep` extra): pandas has a python3-* key; pyarrow,
-       dask.distributed and optuna come from pip -->
-  <exec_depend>python3-pandas</exec_depend>
-  <exec_depend>python3-pyarrow-pip</exec_depend>
-  <exec_depend>python3-distributed-pip</exec_depend>
-  <exec_depend>python3-optuna-pip</exec_depend>
+  <!-- pjm sweep / init-study / tune need the optional `sweep` extra (dask[distributed], optuna, pandas,
+       pyarrow): rosdep has no keys for most of it, so it comes from pip (setup.py, pjm_sim/extras.py) -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
@@ -49,5 +45,6 @@
 
   <export>
     <build_type>ament_python</build_type>
+    <rosdoc2>rosdoc2.yaml</rosdoc2>
   </export>
 </package>

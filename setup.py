@@ -45,7 +45,10 @@ setup(
         # mcap-ros2-support: the viewer topics decode with the mcap-ros2 decoder (test/pjm_sim/test_visualization.py)
         'test': ['pytest>=7', 'hypothesis>=6', 'ruff>=0.6', 'mypy>=1.8', 'wheel', 'mcap-ros2-support>=0.5'],
         # `pjm sweep`, `pjm init-study`, `pjm tune`: Dask executor, Optuna, parquet results.
+        # rosdep has no keys for most of them: pip only (pjm_sim/extras.py says how, where they are missing).
         'sweep': ['dask[distributed]>=2024.1', 'optuna>=3.5', 'pandas>=2.0', 'pyarrow>=14'],
+        # `make docs` (part of `make test`): the Sphinx project in doc/, as rosdoc2 builds it.
+        'docs': ['sphinx>=7.2', 'myst-parser>=2.0'],
     },
     zip_safe=False,
     maintainer='pjm_youbot maintainers',

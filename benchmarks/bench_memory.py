@@ -30,6 +30,7 @@ import time
 from pathlib import Path
 
 from _rows import Row, emit
+from _scripts import executable
 
 __all__ = ['main', 'rows']
 
@@ -91,7 +92,7 @@ def rows(*, short: float = 10.0, long: float = 100.0, engines: tuple[str, ...] =
 
 
 def _report_row(tmp: Path, short: float, long: float) -> Row:
-    pjm = str(Path(sys.executable).parent / 'pjm')
+    pjm = str(executable('pjm'))
     figures = {}
     for duration in (short, long):
         figures[duration] = _child([pjm, 'report', str(tmp / f'core-{duration:g}'), '--out',

@@ -36,6 +36,7 @@ from typing import Any
 
 import yaml
 from _rows import Row, emit
+from _scripts import executable
 
 from pjm_sim.engines import local_dds_environment
 
@@ -113,7 +114,6 @@ class _Observer:
 
 def measure(*, ts: float, duration: float, warmup: float, profile: bool = False) -> dict[str, Any]:
     """Run the four processes at sample time ``ts`` and measure ``duration`` s after ``warmup`` s."""
-    venv = Path(sys.executable).parent
     observer = _Observer()
     procs: dict[str, subprocess.Popen[bytes]] = {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -122,9 +122,9 @@ def measure(*, ts: float, duration: float, warmup: float, profile: bool = False)
         prof_out = Path(tmp) / 'controller.prof'
         try:
             for name in NODES:
-                cmd = [str(venv / name), '--ros-args', '--params-file', str(params)]
+                cmd = [str(executable(name)), '--ros-args', '--params-file', str(params)]
                 if profile and name == 'pjm_controller':
-                    cmd = [sys.executable, '-m', 'cProfile', '-o', str(prof_out), str(venv / name), *cmd[1:]]
+                    cmd = [sys.executable, '-m', 'cProfile', '-o', str(prof_out), *cmd]
                 procs[name] = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                                start_new_session=True)
             observer.spin_for(warmup)

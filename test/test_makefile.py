@@ -50,3 +50,14 @@ def test_a_python_with_a_pybullet_wheel_is_quiet(fake_python: str, version: str)
 def test_an_installed_pybullet_is_quiet() -> None:
     pytest.importorskip('pybullet')
     assert _note(sys.executable) == ''
+
+
+def test_make_test_builds_the_documentation_warning_free() -> None:
+    if shutil.which('make') is None:
+        pytest.skip('make is not installed')
+    proc = subprocess.run(['make', '-n', '--no-print-directory', 'docs'], cwd=ROOT,
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert 'sphinx-build -W' in proc.stdout and '-b html doc ' in proc.stdout, proc.stdout
+    recipe = (ROOT / 'Makefile').read_text().split('\ntest: venv\n', 1)[1].split('\n\n', 1)[0]
+    assert '$(MAKE) --no-print-directory docs' in recipe, recipe

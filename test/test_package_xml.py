@@ -1,8 +1,9 @@
-"""package.xml declares every package the code and the tests import (issue 10).
+"""package.xml declares every package the code and the tests import, and only keys rosdep resolves.
 
 A ROS package's Python module has the package's name; a Python library is declared by its rosdep
 key, mapped here. An import that is neither in the standard library, this repository nor the map
-is taken for a ROS package and must be declared under its own name.
+is taken for a ROS package and must be declared under its own name. The optional `sweep` extra
+(pip only, pjm_sim/extras.py) is not declared; only pjm_sim/sweep/ imports it.
 """
 
 from __future__ import annotations
@@ -28,16 +29,43 @@ PYTHON_KEYS = {
     'pytest': 'python3-pytest',
     'hypothesis': 'python3-hypothesis',
     'setuptools': 'python3-setuptools',
-    'dask': 'python3-distributed-pip',  # dask.distributed, the sweep executor
-    'optuna': 'python3-optuna-pip',
-    'pandas': 'python3-pandas',
+}
+
+# The `sweep` extra: pip only (rosdep has no key for dask.distributed, optuna or pyarrow), never declared.
+SWEEP_EXTRA = {'dask', 'distributed', 'optuna', 'pandas', 'pyarrow'}
+
+# Every key package.xml may use: each one resolves for ROS 2 Jazzy on Ubuntu 24.04 (noble). Checked
+# against ros/rosdistro at 8468e88 (2026-08-22): the python3-* and pip keys in rosdep/python.yaml
+# (each with an `ubuntu` entry: apt for python3-*, pip for *-pip and mcap-ros2-support), the ROS
+# packages in jazzy/distribution.yaml (released there). A new key goes here only after that check.
+RESOLVABLE = {
+    # jazzy/distribution.yaml (repository in brackets)
+    'rclpy',  # [rclpy]
+    'rcl_interfaces', 'builtin_interfaces', 'lifecycle_msgs', 'rosgraph_msgs',  # [rcl_interfaces]
+    'std_msgs', 'sensor_msgs', 'geometry_msgs', 'std_srvs', 'visualization_msgs',  # [common_interfaces]
+    'tf2_msgs',  # [geometry2]
+    'ament_index_python',  # [ament_index]
+    'launch',  # [launch]
+    'launch_ros',  # [launch_ros]
+    # rosdep/python.yaml
+    'python3-numpy', 'python3-yaml', 'python3-matplotlib', 'python3-pytest', 'python3-hypothesis',
+    'python3-setuptools', 'python3-wheel', 'python3-pandas',  # apt on ubuntu
+    'python3-pybullet-pip', 'python3-rosbags-pip', 'mcap-ros2-support',  # pip on ubuntu
 }
 
 # Declared although no code imports them: key -> why.
 NOT_IMPORTED = {
     'python3-wheel': 'test_installed_wheel.py builds the wheel with setuptools < 70.1',
-    'python3-pyarrow-pip': 'pandas writes the sweep results as parquet through pyarrow',
 }
+
+
+def _imports_of(path: Path) -> list[str]:
+    """Top-level module of every absolute import in ``path``."""
+    names: list[str] = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        names += [a.name for a in node.names] if isinstance(node, ast.Import) else (
+            [node.module] if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module else [])
+    return [name.split('.')[0] for name in names]
 
 
 def _imports(folders: tuple[str, ...]) -> dict[str, Path]:
@@ -45,16 +73,14 @@ def _imports(folders: tuple[str, ...]) -> dict[str, Path]:
     found: dict[str, Path] = {}
     for folder in folders:
         for path in sorted((ROOT / folder).rglob('*.py')):
-            for node in ast.walk(ast.parse(path.read_text(), str(path))):
-                names = [a.name for a in node.names] if isinstance(node, ast.Import) else (
-                    [node.module] if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module else [])
-                for name in names:
-                    found.setdefault(name.split('.')[0], path.relative_to(ROOT))
+            for name in _imports_of(path):
+                found.setdefault(name, path.relative_to(ROOT))
     return found
 
 
 def _external(imports: dict[str, Path]) -> dict[str, Path]:
-    return {m: p for m, p in imports.items() if m not in sys.stdlib_module_names and m not in FIRST_PARTY}
+    return {m: p for m, p in imports.items()
+            if m not in sys.stdlib_module_names and m not in FIRST_PARTY and m not in SWEEP_EXTRA}
 
 
 def _depends(*tags: str) -> set[str]:
@@ -104,3 +130,20 @@ def test_an_unmapped_import_names_what_to_add() -> None:
         'if it is a Python library, map it to its rosdep key in PYTHON_KEYS (test/test_package_xml.py) '
         'and declare that key',
     ]
+
+
+def test_every_key_is_one_rosdep_resolves_on_jazzy() -> None:
+    unknown = _depends('depend', 'build_depend', 'exec_depend', 'test_depend', 'doc_depend') - RESOLVABLE
+    assert not unknown, (f'package.xml declares {sorted(unknown)}, which are not in RESOLVABLE: check them in '
+                         f'ros/rosdistro (rosdep/base.yaml, rosdep/python.yaml, jazzy/distribution.yaml) first')
+
+
+def test_only_the_sweep_package_imports_the_sweep_extra() -> None:
+    outside = []
+    for folder in PACKAGE_CODE:
+        for path in sorted((ROOT / folder).rglob('*.py')):
+            if path.is_relative_to(ROOT / 'pjm_sim' / 'sweep'):
+                continue
+            found = set(_imports_of(path)) & SWEEP_EXTRA
+            outside += [f'{path.relative_to(ROOT)} imports {m}' for m in sorted(found)]
+    assert not outside, 'the sweep extra is optional; import it only in pjm_sim/sweep/: ' + '; '.join(outside)

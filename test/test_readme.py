@@ -1,26 +1,22 @@
-"""The README stays true: its parameter tables are the specs, its commands exist."""
+"""The README stays short and true: quick start first, its commands and links exist, its interface table is the module's."""
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
-from pjm_control.controller_params import ControllerParams
-from pjm_control.param_spec import limits_text, markdown_table
-from pjm_sim.run_config import RecorderParams, ScenarioParams, SimParams
-
 ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / 'README.md').read_text()
 
 
-def test_parameter_tables_match_the_specs():
-    readme = (ROOT / 'README.md').read_text()
-    for cls in (ControllerParams, SimParams, ScenarioParams, RecorderParams):
-        assert markdown_table(cls) in readme, f'README table of {cls.__name__} is stale'
-    assert ' '.join(limits_text().split()) in ' '.join(readme.split()), 'README file limits are stale'
+def test_quick_start_comes_first_and_the_readme_stays_short():
+    lines = README.splitlines()
+    assert len(lines) <= 250, f'README.md has {len(lines)} lines; move detail into doc/'
+    head = '\n'.join(lines[:40])
+    assert 'make test' in head and 'make demo' in head, 'the quick start must be in the first 40 lines'
 
 
 def test_two_commands_and_ci():
-    readme = (ROOT / 'README.md').read_text()
-    assert 'make test' in readme and 'make demo' in readme
     makefile = (ROOT / 'Makefile').read_text()
     assert '\ntest:' in makefile and '\ndemo:' in makefile
     assert 'make test' in (ROOT / '.ci' / 'run').read_text()
@@ -29,4 +25,11 @@ def test_two_commands_and_ci():
 def test_interface_table_is_the_interface_module():
     from pjm_control.interface import interface_table
 
-    assert interface_table() in (ROOT / 'README.md').read_text(), 'README interface table is stale'
+    assert interface_table() in README, 'README interface table is stale'
+
+
+def test_every_linked_page_exists():
+    links = re.findall(r'\]\(((?:doc|config|launch|benchmarks)/[^)#]+)', README)
+    assert links, 'the README links into doc/'
+    missing = [link for link in links if not (ROOT / link).exists()]
+    assert not missing, f'README links to missing files: {missing}'
