@@ -31,7 +31,8 @@ def test_every_parameter_set_has_its_generated_table_on_the_parameters_page():
 def test_every_substitution_a_page_uses_is_defined():
     substitutions = _conf()['myst_substitutions']
     assert isinstance(substitutions, dict)
-    used = {(page.name, key) for page in DOC.glob('*.md') for key in re.findall(r'\{\{\s*(\w+)\s*\}\}', page.read_text())}
+    pattern = re.compile(r'\{\{\s*(\w+)\s*\}\}')
+    used = {(page.name, key) for page in DOC.glob('*.md') for key in pattern.findall(page.read_text())}
     assert used, 'the pages use the generated tables'
     assert not [u for u in used if u[1] not in substitutions]
 

@@ -1,4 +1,4 @@
-"""The README stays short and true: quick start first, its commands and links exist, its interface table is the module's."""
+"""The README stays short and true: quick start first, its commands and links exist, its tables generated."""
 
 from __future__ import annotations
 
