@@ -10,7 +10,7 @@ error, exactly what eq. (4) corrects. The command becomes
 with N = I - J_hat_dagger J_hat built from the damped pseudo-inverse of eq. (12)/(34)
 (J_hat N = xi (J_hat J_hat^T + xi I)^-1 J_hat, i.e. ~0 up to xi), d(k) a seeded multisine,
 rho the ``task_share`` of d kept outside the null space (null-space motion alone cannot reveal
-errors of the form J* = A J_hat: docs/excitation.md) and s(k) in [0, 1] the task-priority
+errors of the form J* = A J_hat: doc/excitation.md) and s(k) in [0, 1] the task-priority
 scale: the largest s for which no joint leaves [-omega_sat, omega_sat] that the task alone
 keeps inside; s = 0 while the task alone saturates.
 

@@ -256,6 +256,9 @@ def _summary(report: dict[str, Any], out: Path) -> str:
     def fmt(v: float | None) -> str:
         return 'n/a' if v is None else f'{v:.3g}'
 
+    def settled(v: float | None) -> str:  # a run that starts within the tolerance settles at t = 0
+        return NEVER if v is None else 'from the start' if v == 0.0 else fmt(v)
+
     wall = report['wall_time_s']
     rows = [
         f"{report['scenario']} ({report['engine']} engine, init {report['init']}): "
@@ -264,8 +267,8 @@ def _summary(report: dict[str, Any], out: Path) -> str:
         '| axis | settling time [s] | final abs error [m] | RMS error [m] |',
         '|---|---|---|---|',
     ]
-    rows += [f"| {a} | {NEVER if s[a] is None else fmt(s[a])} | {fmt(f[a])} | {fmt(report['rms_error_m'][a])} |"
-             for a in 'xyz']
+    rows += [f"| {a} | {settled(s[a])} | {fmt(f[a])} | "
+             f"{fmt(report['rms_error_m'][a])} |" for a in 'xyz']
     rows += ['RMS over the second half of the time after the last reference step (report.md gives the window)',
              f"max |omega| {fmt(peak_joint_velocity(report))}, "
              f"||epsilon|| final {fmt(report['estimation_error_final'])}, "

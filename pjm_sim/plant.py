@@ -1,7 +1,7 @@
 """PyBullet plant: a velocity-commanded robot with a Gymnasium-like ``reset``/``step`` API, ROS-free.
 
 The ``pjm_sim`` node wraps it; the model, its frames and every physics setting (and why) are in
-``docs/simulator.md``.
+``doc/simulator.md``.
 """
 
 from __future__ import annotations
@@ -93,7 +93,7 @@ YOUBOT_Q0: tuple[float, ...] = (
     167.5 * _DEG,  # arm_joint_5: cancels the 167.5 deg joint origin yaw -> fingers in the arm plane
 )
 """Default initial configuration of the bundled youBot: arm raised and bent forward, end effector at
-(0.449, 0, 0.327) m; why these values: ``docs/simulator.md``, "Default initial configuration"."""
+(0.449, 0, 0.327) m; why these values: ``doc/simulator.md``, "Default initial configuration"."""
 
 _ORIGIN = [0.0, 0.0, 0.0]
 _BACKSTOP = 0.1  # m or rad beyond a URDF limit where PyBullet's own limit constraint sits
@@ -156,7 +156,7 @@ class SimConfig:
             ``omega`` (ros2_control's ``joints`` of a JointGroupVelocityController); ``None``:
             every movable joint in URDF order. The others are held by a zero-velocity motor.
         max_force_scale: Force bound of each velocity motor as a multiple of the URDF joint
-            effort (why 10: ``docs/simulator.md``, "Physics settings").
+            effort (why 10: ``doc/simulator.md``, "Physics settings").
         gravity: Magnitude of gravity along world -z [m/s^2].
         exact_solver: Use Bullet's direct MLCP (Dantzig) constraint solver (why: the same
             section); ``False`` selects the iterative PGS solver.
