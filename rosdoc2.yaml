@@ -13,6 +13,8 @@ settings: {
 }
 builders:
     - sphinx: {
+        name: 'pjm_youbot',
+        output_dir: '',
         ## doc/ (its conf.py, index.md and pages) replaces rosdoc2's default landing page.
         sphinx_sourcedir: 'doc',
       }
