@@ -62,3 +62,14 @@ autodoc_mock_imports = [m for m in _OPTIONAL if importlib.util.find_spec(m) is N
 
 html_theme = 'alabaster'
 html_title = 'pjm_youbot'
+
+
+def _readme_links(app: object, relative_path: Path, parent_docname: str, content: list[str]) -> None:
+    """rosdoc2 includes README.md beside these pages: its links into doc/ then point at them."""
+    if relative_path.name == 'README.md':
+        content[0] = content[0].replace('](doc/', '](')
+
+
+def setup(app: object) -> None:
+    """Sphinx calls this from the configuration (also inside rosdoc2's wrapping conf.py)."""
+    app.connect('include-read', _readme_links)  # type: ignore[attr-defined]

@@ -38,7 +38,7 @@ def test_every_substitution_a_page_uses_is_defined():
 
 
 def test_the_index_lists_every_page_or_globs_them():
-    index = (DOC / 'index.md').read_text()
-    assert re.search(r'^\*$', index, re.M), 'the user guide toctree ends with a glob, so a new page is listed'
-    listed = set(re.findall(r'^([a-z0-9_-]+)$', index, re.M))
+    index = (DOC / 'index.rst').read_text()
+    assert re.search(r'^   \*$', index, re.M), 'the user guide toctree ends with a glob, so a new page is listed'
+    listed = set(re.findall(r'^   ([a-z0-9_-]+)$', index, re.M))
     assert listed <= {p.stem for p in DOC.glob('*.md')}, 'the index lists a page that does not exist'
