@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import importlib.machinery
 import importlib.util
 from pathlib import Path
 
@@ -16,8 +17,11 @@ ROOT = Path(__file__).resolve().parents[2]
 
 @pytest.fixture
 def without_optuna(monkeypatch: pytest.MonkeyPatch) -> None:
-    real = importlib.util.find_spec
-    monkeypatch.setattr(extras.importlib.util, 'find_spec', lambda name: None if name == 'optuna' else real(name))
+    """The extra with optuna alone missing, whether or not this interpreter has the extra."""
+    def find_spec(name: str) -> importlib.machinery.ModuleSpec | None:
+        return None if name == 'optuna' else importlib.machinery.ModuleSpec(name, None)
+
+    monkeypatch.setattr(extras.importlib.util, 'find_spec', find_spec)
 
 
 def test_setup_py_sweep_extra_is_the_hint_s() -> None:
