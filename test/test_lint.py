@@ -24,10 +24,11 @@ def _recipe(target: str) -> list[str]:
     return recipe
 
 
-def test_make_test_runs_ruff_then_mypy_then_pytest():
+def test_make_test_runs_ruff_then_mypy_then_the_docs_then_pytest():
     recipe = _recipe('test')
-    tools = [next(t for t in ('ruff check', 'mypy', 'pytest') if t in line) for line in recipe]
-    assert tools == ['ruff check', 'mypy', 'pytest'], recipe
+    steps = ('ruff check', 'mypy', 'docs', 'pytest')
+    tools = [next(t for t in steps if t in line) for line in recipe]
+    assert tools == list(steps), recipe
 
 
 def test_mypy_config_checks_the_ros_free_modules_and_skips_the_nodes(tmp_path):
