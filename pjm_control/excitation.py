@@ -10,13 +10,13 @@ error, exactly what eq. (4) corrects. The command becomes
 with N = I - J_hat_dagger J_hat built from the damped pseudo-inverse of eq. (12)/(34)
 (J_hat N = xi (J_hat J_hat^T + xi I)^-1 J_hat, i.e. ~0 up to xi), d(k) a seeded multisine,
 rho the ``task_share`` of d kept outside the null space (null-space motion alone cannot reveal
-errors of the form J* = A J_hat: docs/excitation.md) and s(k) in [0, 1] the task-priority
+errors of the form J* = A J_hat: doc/excitation.md) and s(k) in [0, 1] the task-priority
 scale: the largest s for which no joint leaves [-omega_sat, omega_sat] that the task alone
 keeps inside; s = 0 while the task alone saturates.
 
 d_j(t) = g(t) a_j (1/M) sum_m sin(2 pi f_jm t + phi_jm): M components per joint, every frequency
 of every joint distinct (stratified over the band, so distinct by construction), phases uniform,
-both from one seed; |d_j| <= a_j. The envelope g is 1, then a cosine fade over ``fade`` seconds
+both from one seed; ``|d_j| <= a_j``. The envelope g is 1, then a cosine fade over ``fade`` seconds
 that ends at ``duration`` (0: never ends). The adaptive rule fades early: once the low-passed
 relative prediction residual ||nu - J_hat omega|| / ||omega|| falls below ``stop_residual``,
 the fade starts at that step (and the excitation stays off).
@@ -85,7 +85,7 @@ def project_nullspace(J_hat: FloatArray, xi: float, d: FloatArray, *, task_share
 
 
 def priority_scale(omega_task: FloatArray, excitation: FloatArray, omega_sat: float) -> float:
-    """Largest s in [0, 1] with |omega_task + s excitation| <= omega_sat on every joint.
+    """Largest s in [0, 1] with ``|omega_task + s excitation| <= omega_sat`` on every joint.
 
     0 when the task alone already leaves the saturation box: the excitation never makes the
     task command clip, and never changes a command the task saturates.

@@ -28,9 +28,11 @@ __all__ = [
     'MAX_QUOTE',
     'MAX_STRING',
     'limits_text',
+    'load_limited_yaml',
     'parse_ros_yaml',
     'quote',
     'read_ros_yaml',
+    'read_yaml_document',
     'shown_key',
     'to_ros_yaml',
 ]
@@ -204,18 +206,37 @@ def _refusal(mark: yaml.Mark, problem: str) -> _Refused:
     return _Refused(problem=problem, problem_mark=mark)
 
 
+def read_yaml_document(path: str | Path) -> Any:
+    """The YAML document of any file read under the limits of :func:`limits_text` (the reader of
+    parameter files without the ``ros__parameters`` layout: sweep and tuning specs use it).
+
+    Raises:
+        ParameterError: one line naming the file (and line) and the rule.
+    """
+    return load_limited_yaml(_read_text(Path(path)), source=str(path))
+
+
+def load_limited_yaml(text: str, *, source: str = '<text>') -> Any:
+    """YAML text parsed with the limits of :func:`limits_text` (the caller bounds its size).
+
+    Raises:
+        ParameterError: one line naming ``source`` (and line) and the rule.
+    """
+    try:
+        return yaml.load(text, Loader=_LimitedLoader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, 'problem_mark', None)
+        where = f'{source}:{mark.line + 1}:{mark.column + 1}' if mark is not None else source
+        problem = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
+        kind = '' if isinstance(exc, _Refused) else 'not valid YAML: '
+        raise ParameterError(None, f'{where}: {kind}{problem[:2 * MAX_QUOTE]}') from None
+
+
 def parse_ros_yaml(text: str, *, source: str = '<text>') -> dict[str, dict[str, Any]]:
     """Every node section of ROS 2 parameter YAML text (see :func:`read_ros_yaml`), read with the
     limits of :func:`limits_text` (the caller bounds the text's size)."""
     path = source
-    try:
-        doc = yaml.load(text, Loader=_LimitedLoader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, 'problem_mark', None)
-        where = f'{path}:{mark.line + 1}:{mark.column + 1}' if mark is not None else path
-        problem = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
-        kind = '' if isinstance(exc, _Refused) else 'not valid YAML: '
-        raise ParameterError(None, f'{where}: {kind}{problem[:2 * MAX_QUOTE]}') from None
+    doc = load_limited_yaml(text, source=source)
     if doc is None:
         return {}
     if not isinstance(doc, dict):

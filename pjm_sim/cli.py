@@ -1,5 +1,7 @@
 """`pjm`: run the paper's scenarios end to end, and report on recorded bags.
 
+Usage::
+
     pjm run {regulation,disturbance,circle,identify} [--params FILE] [--out DIR] [--engine ros|core]
             [--init paper|paper_literal|zero|random|true] [--seed N] [--duration S]
             [--excitation none|nullspace] [--gui]
@@ -9,7 +11,7 @@
     pjm tune SPEC [--out DIR] [--trials N] [--workers N | --scheduler ADDRESS]
 
 ``pjm report`` on a bag that was never closed (the run was killed) first rewrites its complete
-part beside it, as ``<bag>-recovered`` (README, "How a run can fail").
+part beside it, as ``<bag>-recovered`` (doc/failures.md, "How a run can fail").
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from pjm_control.errors import ControlError, ParameterError
 from pjm_control.excitation import EXCITATIONS
 from pjm_sim.analysis import NEVER, AnalysisError, peak_joint_velocity
 from pjm_sim.engines import ENGINES, INIT_CHOICES, RunError, apply_init, init_label, metadata_for, preflight, run
+from pjm_sim.extras import sweep_extra_hint
 from pjm_sim.plant import SimulatorError
 from pjm_sim.recording import (
     OPEN_METADATA_FILE,
@@ -140,7 +143,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument('--seed', type=int, metavar='N', help='seed of the random J_hat(0) (init_seed)')
     run.add_argument('--duration', type=float, metavar='S', help='run length in seconds of sim time')
     run.add_argument('--excitation', choices=EXCITATIONS,
-                     help='joint motion for identification (issue 11): none (the paper) or nullspace at the '
+                     help='joint motion for identification: none (the paper) or nullspace at the '
                           "excitation_* parameters' values; default: excitation of --params, else the scenario's")
     run.add_argument('--gui', action='store_true', help='watch in the PyBullet GUI')
     run.add_argument('--tolerance', type=float, default=0.01, metavar='M', help=TOLERANCE_HELP)
@@ -210,6 +213,10 @@ def _add_sweep_parsers(sub: Any) -> None:
 
 
 def _sweep_main(args: argparse.Namespace) -> int:
+    missing = sweep_extra_hint(f'pjm {args.command}')
+    if missing is not None:
+        print(f'pjm: error: {missing}', file=sys.stderr)
+        return EXIT_USAGE
     from pjm_sim.compare import compare
     from pjm_sim.sweep.commands import COMMAND_ERRORS, init_study, sweep, tune
 
@@ -275,6 +282,9 @@ def _summary(report: dict[str, Any], out: Path) -> str:
     def fmt(v: float | None) -> str:
         return 'n/a' if v is None else f'{v:.3g}'
 
+    def settled(v: float | None) -> str:  # a run that starts within the tolerance settles at t = 0
+        return NEVER if v is None else 'from the start' if v == 0.0 else fmt(v)
+
     wall = report['wall_time_s']
     rows = [
         f"{report['scenario']} ({report['engine']} engine, init {report['init']}): "
@@ -283,8 +293,8 @@ def _summary(report: dict[str, Any], out: Path) -> str:
         '| axis | settling time [s] | final abs error [m] | RMS error [m] |',
         '|---|---|---|---|',
     ]
-    rows += [f"| {a} | {NEVER if s[a] is None else fmt(s[a])} | {fmt(f[a])} | {fmt(report['rms_error_m'][a])} |"
-             for a in 'xyz']
+    rows += [f"| {a} | {settled(s[a])} | {fmt(f[a])} | "
+             f"{fmt(report['rms_error_m'][a])} |" for a in 'xyz']
     rows += ['RMS over the second half of the time after the last reference step (report.md gives the window)',
              f"max |omega| {fmt(peak_joint_velocity(report))}, "
              f"||epsilon|| final {fmt(report['estimation_error_final'])}, "

@@ -2,7 +2,7 @@
 
 The ``pjm_sim`` node wraps it; it takes the node's parameter set
 (:class:`pjm_sim.run_config.SimParams`) and the physics constants (:class:`PhysicsParams`). The
-model, its frames and every physics setting (and why) are in ``docs/simulator.md``. One module
+model, its frames and every physics setting (and why) are in ``doc/simulator.md``. One module
 per job:
 
 * :mod:`~pjm_sim.plant.model`: the physics constants, the world with the URDF loaded, the

@@ -38,7 +38,7 @@ YOUBOT_Q0: tuple[float, ...] = (
     167.5 * _DEG,  # arm_joint_5: cancels the 167.5 deg joint origin yaw -> fingers in the arm plane
 )
 """Default initial configuration of the bundled youBot: arm raised and bent forward, end effector at
-(0.449, 0, 0.327) m; why these values: ``docs/simulator.md``, "Default initial configuration"."""
+(0.449, 0, 0.327) m; why these values: ``doc/simulator.md``, "Default initial configuration"."""
 
 _FALLBACK_EFFORT = 100.0  # N or N m, for URDF joints that give no effort (effort <= 0)
 

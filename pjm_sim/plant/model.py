@@ -1,6 +1,6 @@
 """The robot in PyBullet: the physics constants, the world with the URDF loaded, the end-effector frame.
 
-Why each physics setting: ``docs/simulator.md``, "Physics settings".
+Why each physics setting: ``doc/simulator.md``, "Physics settings".
 """
 
 from __future__ import annotations
@@ -74,7 +74,7 @@ class PhysicsParams(ParamSet):
 
     Attributes:
         max_force_scale: Force bound of each velocity motor as a multiple of the URDF joint
-            effort (why 10: ``docs/simulator.md``, "Physics settings").
+            effort (why 10: ``doc/simulator.md``, "Physics settings").
         gravity: Magnitude of gravity along world -z [m/s^2].
         exact_solver: Use Bullet's direct MLCP (Dantzig) constraint solver (why: the same
             section); ``False`` selects the iterative PGS solver.

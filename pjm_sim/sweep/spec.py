@@ -24,11 +24,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
-from pjm_control import param_spec as _reader  # the hardened reader of parameter files, its one import here
 from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import ParameterError
+from pjm_control.param_file import read_yaml_document  # the hardened reader of parameter files, its one import here
 from pjm_control.param_spec import quote, read_ros_yaml, specs_of
 from pjm_sim.run_config import SCENARIOS, RunConfig, ScenarioParams
 from pjm_sim.sweep.keys import (
@@ -426,17 +425,10 @@ def read_spec(path: str | Path, *, what: str = 'sweep spec') -> Any:
         SpecError: one line naming the file (and line) and the rule.
     """
     try:
-        text = _reader._read_text(Path(path))
+        return read_yaml_document(path)
     except ParameterError as exc:
-        raise SpecError(None, str(exc).replace('parameter file', what)) from None
-    try:
-        return yaml.load(text, Loader=_reader._LimitedLoader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, 'problem_mark', None)
-        at = f'{path}:{mark.line + 1}:{mark.column + 1}' if mark is not None else str(path)
-        problem = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
-        kind = '' if isinstance(exc, _reader._Refused) else 'not valid YAML: '
-        raise SpecError(None, f'{at}: {kind}{problem[:200]}'.replace('parameter files', f'{what}s')) from None
+        message = str(exc).replace('parameter files', f'{what}s').replace('parameter file', what)
+        raise SpecError(None, message) from None
 
 
 def load_spec(path: str | Path, *, extra_keys: Sequence[str] = (),

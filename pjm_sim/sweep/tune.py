@@ -18,8 +18,6 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import ParameterError
 from pjm_control.tuning import upper_bound
@@ -27,7 +25,7 @@ from pjm_sim.run_config import RunConfig
 from pjm_sim.sweep.executor import dask_client, execute, worker_count
 from pjm_sim.sweep.results import ResultStore
 from pjm_sim.sweep.runner import build_config
-from pjm_sim.sweep.spec import SpecError, SweepSpec, expand, parse_sample, parse_spec, resolve_key
+from pjm_sim.sweep.spec import SpecError, SweepSpec, expand, parse_sample, parse_spec, read_spec, resolve_key
 
 __all__ = ['Dim', 'Objective', 'TuneSpec', 'load_tune_spec', 'run_tuning']
 
@@ -60,7 +58,7 @@ class Objective:
     """Cost of one run: the metric plus penalties; a trial's objective is the mean over its runs.
 
     Attributes:
-        metric: ``iae`` (sum over axes of the integral of |e_i| dt, m s), ``settling`` (slowest
+        metric: ``iae`` (sum over axes of the integral of ``|e_i|`` dt, m s), ``settling`` (slowest
             axis, s; the run length if unsettled) or ``rms`` (sum of the second-half RMS errors, m).
         saturation_penalty: Times the fraction of steps with a saturated joint.
         unsettled_penalty: Per axis that does not settle.
@@ -178,10 +176,7 @@ def load_tune_spec(path: str | Path) -> TuneSpec:
         SpecError: one line naming the key.
     """
     path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise SpecError(None, f'cannot read tuning spec {path}: {str(exc).splitlines()[0]}') from exc
+    doc = read_spec(path, what='tuning spec')
     train = parse_spec(doc, name=path.stem, where=path.parent, extra_keys=TUNE_KEYS)
     held = parse_sample(doc.get('held_out'), where='held_out')
     if held is None:
