@@ -44,28 +44,9 @@ from pjm_sim.sweep.keys import (
 )
 from pjm_sim.sweep.sampling import SAMPLE_METHODS, Sample, is_number, parse_sample, sample_points
 
-__all__ = [
-    'DEFAULT_MAX_RUNS',
-    'INIT_KEY',
-    'LABEL_KEY',
-    'SAMPLE_METHODS',
-    'SECTIONS',
-    'TOP_KEYS',
-    'RunTask',
-    'Sample',
-    'SpecError',
-    'SweepSpec',
-    'Target',
-    'check_value',
-    'describe',
-    'expand',
-    'load_spec',
-    'parse_sample',
-    'parse_spec',
-    'read_spec',
-    'resolve_key',
-    'sample_points',
-]
+__all__ = ['DEFAULT_MAX_RUNS', 'INIT_KEY', 'LABEL_KEY', 'SAMPLE_METHODS', 'SECTIONS', 'TOP_KEYS', 'RunTask',
+           'Sample', 'SpecError', 'SweepSpec', 'Target', 'check_value', 'describe', 'expand', 'load_spec',
+           'parse_sample', 'parse_spec', 'read_spec', 'resolve_key', 'sample_points']
 
 TOP_KEYS = ('name', 'base', 'scenarios', 'duration', 'tolerance', 'allow_unsafe_tuning', 'keep_bags',
             'cases', 'grid', 'sample')
