@@ -9,7 +9,10 @@ The bag is never overwritten: an existing ``bag_path`` ends the node with a one-
 a non-zero exit code. The bag is closed -- metadata written, nothing lost -- on shutdown, Ctrl-C,
 SIGTERM or an exception (exit code 0 on a signal, as ROS 2 nodes do). A SIGKILL or crash loses at
 most the last 0.5 s (bag time, or wall time when messages stop): :class:`BagWriter` flushes, and
-`pjm report` recovers the rest (README, "How a run can fail").
+`pjm report` recovers the rest (doc/failures.md). A write that fails (a full disk: a
+:class:`~pjm_sim.recording.DiskFullError`) stops the recording, not the node: the error is logged
+once with what was recorded, :data:`~pjm_sim.nodes.RECORDER_FAILED` carries the reason to the
+graph (``pjm_sim`` stops the run), and the bag stays recoverable with `pjm report`.
 Viewer topics (:data:`pjm_control.interface.VIEW_TOPICS`): /robot_description and /tf_static are
 subscribed transient local. Where ``tf2_msgs`` cannot be imported (the PyPI wheels), nobody publishes
 /tf live, so the recorder derives /tf (one message per /joint_states, at its bag time) and /tf_static
@@ -31,13 +34,13 @@ from typing import Any
 
 import numpy as np
 from rclpy.node import Node
-from std_msgs.msg import Empty
+from std_msgs.msg import Empty, String
 
 from pjm_control import interface as itf
 from pjm_control.errors import ControlError, ParameterError
 from pjm_control.nodes.ros_adapters import declare_snapshot, qos_profile, spin_node, steady_clock, tf_message_class
 from pjm_control.param_spec import parse_ros_yaml, to_ros_yaml
-from pjm_sim.nodes import RECORDER_READY
+from pjm_sim.nodes import RECORDER_FAILED, RECORDER_READY
 from pjm_sim.recording import FLUSH_PERIOD_NS, BagWriter, RecordingError, TfSerializer, deserialize
 from pjm_sim.run_config import META_PARAMS, RECORDER_NODE, RecorderParams
 from pjm_sim.visualization import RobotModel
@@ -78,6 +81,8 @@ class RecorderNode(Node):
         metadata = {META_PARAMS: _params_text(p.metadata_file)} if p.metadata_file else {}
         self._writer = BagWriter(p.bag_path, topics=topics, storage=p.storage, custom_metadata=metadata)
         self._topics = topics
+        self._failure: str | None = None
+        self._failed_pub = self.create_publisher(String, RECORDER_FAILED, qos_profile(itf.QOS_LATCHED))
         # Without tf2_msgs nobody publishes /tf: derive it from /joint_states and /robot_description.
         self._derive_tf = bool({itf.TF, itf.TF_STATIC} & set(topics)) and tf_message_class() is None
         self._model: RobotModel | None = None
@@ -94,7 +99,7 @@ class RecorderNode(Node):
                 self._ready_pub = self.create_publisher(Empty, RECORDER_READY, qos_profile(itf.QOS_LATCHED))
                 self._announce_timer = self.create_timer(_ANNOUNCE_POLL_S, self._announce, clock=steady_clock())
             # The writer flushes by bag time; this also bounds what a kill loses when messages stop.
-            self.create_timer(FLUSH_PERIOD_NS / 1e9, self._writer.flush, clock=steady_clock())
+            self.create_timer(FLUSH_PERIOD_NS / 1e9, self._flush, clock=steady_clock())
         except BaseException:
             self._writer.close()
             raise
@@ -104,6 +109,11 @@ class RecorderNode(Node):
     def bag_path(self) -> Path:
         """The bag directory."""
         return self._writer.path
+
+    @property
+    def failure(self) -> str | None:
+        """Why the recording stopped (a failed write), or None while it records."""
+        return self._failure
 
     @property
     def message_count(self) -> dict[str, int]:
@@ -154,11 +164,31 @@ class RecorderNode(Node):
         self.get_logger().info(f'every recorded topic has a publisher: published {RECORDER_READY}')
 
     def _write(self, topic: str, data: bytes) -> None:
+        if self._failure is not None:
+            return
         now = self.get_clock().now().nanoseconds
-        if topic in self._topics:
-            self._writer.write_raw(topic, now, data)
-        if self._derive_tf:
-            self._derive(topic, now, data)
+        try:
+            if topic in self._topics:
+                self._writer.write_raw(topic, now, data)
+            if self._derive_tf:
+                self._derive(topic, now, data)
+        except RecordingError as exc:
+            self._fail(exc)
+
+    def _flush(self) -> None:
+        if self._failure is None:
+            try:
+                self._writer.flush()
+            except RecordingError as exc:
+                self._fail(exc)
+
+    def _fail(self, exc: RecordingError) -> None:
+        """Stop recording, say so once, and tell the graph (:data:`~pjm_sim.nodes.RECORDER_FAILED`)."""
+        self._failure = f'{exc}'.splitlines()[0]
+        written = sum(self._writer.message_count.values())
+        self.get_logger().error(f'recording stopped after {written} messages: {self._failure}; the bag '
+                                f'{self._writer.path} stays recoverable with `pjm report`')
+        self._failed_pub.publish(String(data=self._failure))
 
     def _derive(self, topic: str, now: int, data: bytes) -> None:
         """/tf_static from the description, /tf from each joint state (held until the description came)."""

@@ -14,8 +14,10 @@ and steps on a wall timer (zero velocity once the last command is older than ``c
 in-process graph; until the first command it re-publishes t = 0 every ``REPUBLISH_PERIOD_S`` and
 drops a late answer to such a copy at k = 1; it never steps past ``duration`` (> 0).
 
-Bad commands (:mod:`pjm_sim.command_check`) apply zero velocity and are logged, clipped ones are
-logged, an incompatible command QoS is logged. ``~/reset`` (std_srvs/Trigger) restarts at t = 0.
+A recorder that can no longer record (:data:`pjm_sim.nodes.RECORDER_FAILED`) stops the run: the
+node deactivates and starts no more. Bad commands (:mod:`pjm_sim.command_check`) apply zero
+velocity and are logged, clipped ones are logged, an incompatible command QoS is logged.
+``~/reset`` (std_srvs/Trigger) restarts at t = 0.
 """
 
 from __future__ import annotations
@@ -44,7 +46,7 @@ from pjm_control.nodes.ros_adapters import (
     tf_message_class,
 )
 from pjm_sim.command_check import check_command
-from pjm_sim.nodes import RECORDER_READY
+from pjm_sim.nodes import RECORDER_FAILED, RECORDER_READY
 from pjm_sim.plant import SimState, Simulator, SimulatorError
 from pjm_sim.recording import (
     ClockSerializer,
@@ -110,6 +112,7 @@ class SimNode(LifecycleNode):
             event_callbacks=SubscriptionEventCallbacks(incompatible_qos=self._on_incompatible_qos))
         if p.wait_for_recorder:
             self.create_subscription(Empty, RECORDER_READY, self._on_recorder_ready, latched)
+        self.create_subscription(String, RECORDER_FAILED, self._on_recorder_failed, latched)
         self.create_service(Trigger, '~/reset', self._on_reset)
         period = _START_POLL_S if self._lockstep else p.sample_time / p.real_time_factor
         self.create_timer(period, self._supervise if self._lockstep else self._tick, clock=steady_clock())
@@ -131,6 +134,11 @@ class SimNode(LifecycleNode):
     def params(self) -> SimParams:
         """The parameter snapshot."""
         return self._params
+
+    @property
+    def active(self) -> bool:
+        """The node is active: it publishes states and steps."""
+        return self._active
 
     @property
     def steps(self) -> int:
@@ -200,6 +208,12 @@ class SimNode(LifecycleNode):
 
     def _on_recorder_ready(self, msg: Empty) -> None:
         self._recorder_ready = True
+
+    def _on_recorder_failed(self, msg: String) -> None:
+        self._autostart = False
+        self.get_logger().error(f'the recorder stopped ({msg.data}): stopping the run at t = {self.sim_time:g} s')
+        if self._active:
+            self.trigger_deactivate()
 
     def _supervise(self) -> None:
         if not self._active:

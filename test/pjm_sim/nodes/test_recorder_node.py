@@ -17,6 +17,7 @@ from std_msgs.msg import Header
 
 from executables import executable
 from pjm_control.interface import (
+    QOS_LATCHED,
     QOS_PUBLISH,
     TOPICS,
 )
@@ -133,3 +134,29 @@ def test_state_reliability_decides_whether_a_best_effort_driver_is_recorded(
         reliable = driver.create_publisher(JointState, 'joint_states', QoSProfile(depth=10))
         assert ros.spin_until(lambda: reliable.get_subscription_count() > 0)
         assert pub.get_subscription_count() == 0  # reliable readers do not match best-effort writers
+
+
+def test_a_recorder_that_cannot_write_stops_the_run(ros: Harness, tmp_path: Path, monkeypatch) -> None:
+    """A full disk stops the recording, tells the graph (latched, so a late node hears it too) and
+    the simulator stops stepping instead of running on unrecorded."""
+    from std_msgs.msg import String
+
+    from pjm_sim.nodes import RECORDER_FAILED
+    from pjm_sim.nodes.sim import SimNode
+    from pjm_sim.recording import BagWriter, DiskFullError
+
+    def full(self: BagWriter, topic: str, stamp: int, data: bytes) -> None:
+        raise DiskFullError.at(self.path)
+
+    monkeypatch.setattr(BagWriter, 'write_raw', full)
+    recorder = _recorder(ros, tmp_path / 'bag')
+    sim = ros.add(SimNode(context=ros.context, parameter_overrides=[Parameter('mode', value='realtime')]))
+    assert ros.spin_until(lambda: recorder.failure is not None, timeout=30.0), 'no write reached the recorder'
+    assert 'is full' in recorder.failure
+    assert ros.spin_until(lambda: not sim.active, timeout=30.0), 'the simulator ran on unrecorded'
+    heard: list[str] = []
+    late = ros.add(rclpy.create_node('late_listener', context=ros.context))
+    late.create_subscription(String, RECORDER_FAILED, lambda m: heard.append(m.data),
+                             qos_profile(QOS_LATCHED))
+    assert ros.spin_until(lambda: bool(heard)), 'the failure is not latched'
+    assert heard == [recorder.failure]
