@@ -217,8 +217,8 @@ def _sweep_main(args: argparse.Namespace) -> int:
     if missing is not None:
         print(f'pjm: error: {missing}', file=sys.stderr)
         return EXIT_USAGE
-    from pjm_sim.compare import compare
     from pjm_sim.sweep.commands import COMMAND_ERRORS, init_study, sweep, tune
+    from pjm_sim.sweep.compare import compare
 
     command = {'sweep': sweep, 'init-study': init_study, 'tune': tune, 'compare': compare}[args.command]
     try:

@@ -7,7 +7,7 @@ sample:                                  # training goals (regulation goal and c
   method: lhs
   n: 1
   seed: 1
-  axes: &goals
+  axes:
     goal_offset[0]: [-0.4, 0.4]
     goal_offset[1]: [-0.4, 0.4]
     goal_offset[2]: [-0.1, 0.05]
@@ -17,7 +17,12 @@ held_out:                                # the same axes, another seed: goals no
   method: lhs
   n: 3
   seed: 99
-  axes: *goals
+  axes:                                  # (specs allow no YAML anchors: the axes are written twice)
+    goal_offset[0]: [-0.4, 0.4]
+    goal_offset[1]: [-0.4, 0.4]
+    goal_offset[2]: [-0.1, 0.05]
+    circle_center_offset[0]: [-0.2, 0.2]
+    circle_center_offset[1]: [-0.2, 0.2]
 # Each value is drawn in [low, high] cut down by its tuning bound (pjm_control.tuning.upper_bound):
 # eta by eq. (24) with the drawn mu, C2 < C1 (A12), every beta entry by (A10) and the discrete (A14).
 search:

@@ -58,7 +58,7 @@ def test_from_dict_refuses_unknown_keys_and_layers_over_a_base():
 
 
 @pytest.mark.parametrize(('typo', 'guess'), [('mew', 'did you mean mu or omega_0?'), ('etta', 'did you mean eta?'),
-                                           ('substep', None)])
+                                           ('xyzzy', None)])
 def test_a_typo_gets_the_closest_keys(typo, guess):
     from pjm_control.controller_params import ControllerParams
 

@@ -5,11 +5,16 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pytest
 
 from pjm_control.estimators import ESTIMATORS
-from pjm_sim.compare import TABLE_COLUMNS, build_table, load_compare, markdown_table, panels
+from pjm_sim.extras import sweep_extra_hint
+
+if (_MISSING := sweep_extra_hint('test_compare.py')) is not None:
+    pytest.skip(_MISSING, allow_module_level=True)
+import pandas as pd  # only once the sweep extra is known to be there
+
+from pjm_sim.sweep.compare import TABLE_COLUMNS, build_table, load_compare, markdown_table, panels
 from pjm_sim.sweep.spec import SpecError
 
 SPEC = Path(__file__).resolve().parents[2] / 'config' / 'sweeps' / 'estimators.yaml'

@@ -62,7 +62,7 @@ def test_example_specs_are_valid(path):
 
         assert load_tune_spec(path).dims
     elif path.name.startswith('estimators'):  # `pjm compare` specs: a sweep spec with robots
-        from pjm_sim.compare import load_compare
+        from pjm_sim.sweep.compare import load_compare
 
         assert load_compare(path)[1]
     else:

@@ -27,9 +27,8 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-import yaml
 
-from pjm_sim.sweep.spec import RunTask, SpecError, expand, parse_spec
+from pjm_sim.sweep.spec import RunTask, SpecError, expand, parse_spec, read_spec
 
 __all__ = ['SERIES_STEP_S', 'TABLE_COLUMNS', 'build_table', 'compare', 'load_compare', 'markdown_table',
            'panels', 'write_figure']
@@ -58,12 +57,7 @@ def load_compare(path: Path) -> tuple[str, list[RunTask]]:
     Raises:
         SpecError: unreadable, or a key is invalid (one line naming it).
     """
-    try:
-        doc = yaml.safe_load(Path(path).read_text())
-    except OSError as exc:
-        raise SpecError(None, f'cannot read compare spec {path}: {exc.strerror}') from exc
-    except yaml.YAMLError as exc:
-        raise SpecError(None, f'{path}: not valid YAML: {str(exc).splitlines()[0]}') from exc
+    doc = read_spec(path, what='compare spec')
     if not isinstance(doc, Mapping):
         raise SpecError(None, f'{path}: a compare spec is a mapping (see config/sweeps/estimators.yaml)')
     robots = doc.get(ROBOTS_KEY)
