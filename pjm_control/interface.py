@@ -28,6 +28,7 @@ __all__ = [
     'JOINT_STATES',
     'MARKERS',
     'MATRIX_DIM_LABELS',
+    'OPTIONAL_TOPICS',
     'NS_PER_S',
     'QOS_COMMAND',
     'QOS_LATCHED',
@@ -41,6 +42,7 @@ __all__ = [
     'TF',
     'TF_STATIC',
     'TOPICS',
+    'TRUE_EE_POSE',
     'TRUE_JACOBIAN',
     'VECTOR_DIM_LABEL',
     'VIEW_TOPICS',
@@ -146,6 +148,7 @@ ROBOT_DESCRIPTION = '/robot_description'
 TF = '/tf'
 TF_STATIC = '/tf_static'
 MARKERS = '/pjm/markers'
+TRUE_EE_POSE = '/pjm/true_ee_pose'
 
 TOPICS: tuple[Topic, ...] = (
     Topic(CLOCK, 'rosgraph_msgs/msg/Clock', _SIM, 'sim time', stamped=False),
@@ -188,10 +191,17 @@ VIEW_TOPICS: tuple[Topic, ...] = (
 install without ``tf2_msgs`` in Python cannot publish /tf live: the recorder then derives /tf and /tf_static
 from /joint_states and /robot_description (README, "Watch a run")."""
 
+OPTIONAL_TOPICS: tuple[Topic, ...] = (
+    Topic(TRUE_EE_POSE, 'geometry_msgs/msg/PoseStamped', _SIM,
+          'the noise-free, undelayed end-effector pose, same stamps as /ee_pose; only when a measurement knob '
+          '(noise, delay) of pjm_sim is on, then recorded by default; diagnostics only'),
+)
+"""Topics published only in some configurations, recorded when present (doc/plant_realism.md)."""
+
 STATE_TOPICS = (JOINT_STATES, EE_POSE)
 """The driver's state topics (what a best-effort robot driver publishes)."""
 
-_BY_NAME = {t.name: t for t in (*TOPICS, *VIEW_TOPICS)}
+_BY_NAME = {t.name: t for t in (*TOPICS, *VIEW_TOPICS, *OPTIONAL_TOPICS)}
 
 
 def topic(name: str) -> Topic:

@@ -119,7 +119,7 @@ def excitation_metrics(data: RunData) -> dict[str, Any]:
     if active.size == 0:
         return out
     lo, hi = int(active[0]), int(active[-1])
-    rms = np.sqrt(np.mean(data.error[lo:hi + 1] ** 2, axis=0))
+    rms = np.sqrt(np.mean(data.task_errors()[0][lo:hi + 1] ** 2, axis=0))
     out['excitation_window_s'] = [float(data.t[lo]), float(data.t[hi])]
     out['rms_error_while_exciting_m'] = _axes([float(v) for v in rms])
     return out
@@ -144,9 +144,10 @@ def metrics(data: RunData, *, tolerance: float = 0.01) -> dict[str, Any]:
     else:  # a bag from elsewhere: find the reference steps in the data itself
         scenario = 'unknown'
         t_step = reference_step_times(data)[-1]
-    settle = [_settling(t, data.error[:, i], t_step, tolerance) for i in range(3)]
+    error, error_source = data.task_errors()
+    settle = [_settling(t, error[:, i], t_step, tolerance) for i in range(3)]
     window = t >= rms_window(t, t_step)[0]
-    rms = np.sqrt(np.mean(data.error[window] ** 2, axis=0))
+    rms = np.sqrt(np.mean(error[window] ** 2, axis=0))
     sat = cfg.controller.omega_sat
     est = estimation_series(data)
     wall = _float_or_none(data.metadata.get(META_WALL))
@@ -167,7 +168,8 @@ def metrics(data: RunData, *, tolerance: float = 0.01) -> dict[str, Any]:
         'duration_s': duration,
         'settling_tolerance_m': tolerance,
         'settling_time_s': _axes([run_wide(v) for v in settle]),
-        'final_abs_error_m': _axes([last(float(v)) for v in np.abs(data.error[-1])]),
+        'final_abs_error_m': _axes([last(float(v)) for v in np.abs(error[-1])]),
+        'task_error_source': error_source,
         'rms_error_m': _axes([run_wide(float(v)) for v in rms]),
         'max_abs_joint_velocity': {n: run_wide(float(v))
                                    for n, v in zip(data.joint_names, np.abs(data.omega).max(axis=0))},

@@ -107,6 +107,34 @@ class SimParams(ParamSet):
         'bool', 'pjm_sim node, lockstep: publish t = 0 only once a recorder (a subscriber of '
                 '/pjm/true_jacobian) and every discovered subscriber of the state topics have matched'))
 
+    # Measurement and drive realism (doc/plant_realism.md); every default off = the ideal plant, bit for bit.
+    ee_position_noise_std: float = param(0.0, ParamSpec(
+        'double', 'Std of zero-mean Gaussian noise added to each axis of the measured end-effector position '
+                  '(/ee_pose; 0: none)', 'm', low=0.0, high=1.0))
+    joint_position_noise_std: float = param(0.0, ParamSpec(
+        'double', 'Std of Gaussian noise added to each measured joint position (/joint_states; 0: none)',
+        'm or rad', low=0.0, high=1.0))
+    joint_velocity_noise_std: float = param(0.0, ParamSpec(
+        'double', 'Std of Gaussian noise added to each measured joint velocity (/joint_states; 0: none)',
+        'm/s or rad/s', low=0.0, high=10.0))
+    noise_seed: int = param(0, ParamSpec(
+        'integer', 'Seed of the measurement noise (the same seed, the same noise after every reset)',
+        low=0, high=2**31 - 1))
+    measurement_delay_steps: int = param(0, ParamSpec(
+        'integer', 'The measured states (/joint_states, /ee_pose) reach the controller this many samples late '
+                   '(0: none)', low=0, high=100))
+    joint_acceleration_limits: tuple[float, ...] = param((), ParamSpec(
+        'double_array', 'Acceleration limit of each commanded joint (command_joints order): the commanded '
+                        'velocity is rate-limited before the motor, like a drive\'s ramp (empty: unlimited)',
+        'm/s^2 or rad/s^2', low=0.0, low_open=True))
+
+    @property
+    def measures(self) -> bool:
+        """Whether a measurement knob (noise or delay) is on: the measured states then differ from the
+        truth, which goes out on /pjm/true_ee_pose."""
+        return bool(self.ee_position_noise_std or self.joint_position_noise_std or self.joint_velocity_noise_std
+                    or self.measurement_delay_steps)
+
     def validate(self) -> None:
         """``q0_joints`` pairs with ``q0``; joint names are distinct and non-empty. Whether they are
         joints of the robot, and ``q0`` inside its limits, is checked when the URDF is loaded
@@ -118,6 +146,10 @@ class SimParams(ParamSet):
                     raise ParameterError(f'{key}[{i}]', 'is empty: give a joint name')
                 if name in names[:i]:
                     raise ParameterError(f'{key}[{i}]', f'{quote(name)} is given twice')
+        acc = self.joint_acceleration_limits
+        if acc and self.command_joints and len(acc) != len(self.command_joints):
+            raise ParameterError('joint_acceleration_limits', f'has {len(acc)} values for {len(self.command_joints)} '
+                                                              f'command_joints: give one per commanded joint')
         if self.q0_joints and len(self.q0) != len(self.q0_joints):
             raise ParameterError('q0_joints', f'names {len(self.q0_joints)} joints but q0 has {len(self.q0)} values: '
                                               f'give one q0 value per named joint')
@@ -192,9 +224,10 @@ class RecorderParams(ParamSet):
         Raises:
             ParameterError: a topic that is not an interface topic, or one given twice.
         """
-        known = tuple(t.name for t in (*itf.TOPICS, *itf.VIEW_TOPICS))
+        every = tuple(t.name for t in (*itf.TOPICS, *itf.VIEW_TOPICS))
         if not self.topics:
-            return known
+            return every
+        known = (*every, *(t.name for t in itf.OPTIONAL_TOPICS))
         names = tuple('/' + name.lstrip('/') for name in self.topics)
         for i, name in enumerate(names):
             if name not in known:
@@ -214,6 +247,14 @@ class RunConfig:
     controller: ControllerParams = ControllerParams()
     scenario: ScenarioParams = ScenarioParams()
     recorder: RecorderParams = RecorderParams()
+
+    def recorded_topics(self) -> tuple[str, ...]:
+        """The recorder's topics; with the default list and a measuring plant (:attr:`SimParams.measures`)
+        also /pjm/true_ee_pose, the truth the analysis measures task errors against."""
+        names = self.recorder.topic_names()
+        if self.sim.measures and not self.recorder.topics and itf.TRUE_EE_POSE not in names:
+            names = (*names, itf.TRUE_EE_POSE)
+        return names
 
     def step_count(self) -> int:
         """N = round(duration / Ts): a run has states k = 0..N and N plant steps."""

@@ -71,6 +71,8 @@ class RunData:
         notes: What was missing. state_joint_names: The names of /joint_states.
         excitation: (K, n), the excitation part of each command (/pjm/excitation; zero with
         excitation off), or None when the bag has none (recorded before issue 11, or left out).
+        true_ee: (K, 3), the noise-free, undelayed end-effector position (/pjm/true_ee_pose, recorded
+        when a measurement knob of the plant is on), or None.
     """
 
     t: FloatArray
@@ -93,6 +95,15 @@ class RunData:
     coverage: Coverage = Coverage()
     state_joint_names: tuple[str, ...] = ()
     excitation: FloatArray | None = None
+    true_ee: FloatArray | None = None
+
+    def task_errors(self) -> tuple[FloatArray, str]:
+        """The task error chi - chi_d (K, 3) the report's task metrics use, and its source: against the
+        true pose (/pjm/true_ee_pose) where the bag has it at every step, else the controller's
+        /pjm/error (the measured pose)."""
+        if self.true_ee is not None:
+            return self.true_ee - self.reference, itf.TRUE_EE_POSE
+        return self.error, itf.ERROR
 
     def controlled_q(self) -> FloatArray | None:
         """q over the controlled joints (``joint_names`` order), or None if /joint_states lacks one."""
@@ -302,6 +313,7 @@ def load_run(bag: BagContents | str | Path) -> RunData:
         return np.array([d.get(s, default) for s in stamps], dtype=np.float64)
 
     omega_k = stack(omega)
+    true_ee = _true_ee(contents, stamps, notes)
     return RunData(
         t=np.array(stamps, dtype=np.float64) / 1e9,
         error=stack(error), reference=stack(ref), reference_velocity=stack(ref_v, np.zeros(3)),
@@ -312,7 +324,22 @@ def load_run(bag: BagContents | str | Path) -> RunData:
         joint_names=_controlled_names(contents.joint_names, config, has_params, omega_k.shape[-1]),
         config=config, metadata=dict(contents.custom_metadata), has_params=has_params, notes=notes,
         coverage=cov, state_joint_names=contents.joint_names,
-        excitation=stack(excitation) if excitation is not None and all(s in excitation for s in stamps) else None)
+        excitation=stack(excitation) if excitation is not None and all(s in excitation for s in stamps) else None,
+        true_ee=true_ee)
+
+
+def _true_ee(contents: BagContents, stamps: list[int], notes: list[str]) -> FloatArray | None:
+    """/pjm/true_ee_pose at every step of ``stamps`` (with a note saying the task errors use it), or None."""
+    if itf.TRUE_EE_POSE not in contents:
+        return None
+    truth = _keyed(contents[itf.TRUE_EE_POSE], 'xyz')
+    if not all(s in truth for s in stamps):
+        notes.append(f'{itf.TRUE_EE_POSE} lacks steps: task errors are the controller\'s {itf.ERROR} '
+                     f'(the measured pose)')
+        return None
+    notes.append(f'task errors (settling, RMS, final) are against the true pose {itf.TRUE_EE_POSE}; the '
+                 f'controller saw the measured {itf.EE_POSE} (noise or delay on)')
+    return np.array([truth[s] for s in stamps], dtype=np.float64)
 
 
 def _controlled_names(state_names: tuple[str, ...], config: RunConfig, has_params: bool,

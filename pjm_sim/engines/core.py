@@ -69,7 +69,8 @@ def run_core(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | No
                 for k in range(n_steps + 1):
                     chi_d, nu_d = reference(k * ts)
                     out = controller.step(q_c(state.q), state.ee_position, chi_d, nu_d)
-                    record(bag, itf.step_stamp_ns(k, ts), sim.joint_names, state, chi_d, nu_d, out)
+                    record(bag, itf.step_stamp_ns(k, ts), sim.joint_names, state, chi_d, nu_d, out,
+                           truth=sim.true_state)
                     if stop is not None and stop.is_set():
                         interrupted = True
                         break
@@ -125,13 +126,14 @@ class _Recording:
         self.factory = MessageFactory()
         self.frame = config.sim.frame_id
         self.ref_frame = config.scenario.frame_id
-        self.topics = config.recorder.topic_names()
+        self.topics = config.recorded_topics()
         self.model = model
         self.ts = config.sim.sample_time
         self.view = [t for t in (itf.ROBOT_DESCRIPTION, itf.TF_STATIC, itf.TF, itf.MARKERS) if t in self.topics]
         self.marker_every = marker_every(config.scenario.marker_period, config.sim.sample_time)
         self.trail: MarkerTrail | None = None
         self.messages = [m for m in _step_messages(self.frame, self.ref_frame) if m[0] in self.topics]
+        self.truth_pose = PoseStampedSerializer() if itf.TRUE_EE_POSE in self.topics else None
         self.tf_bytes = TfSerializer()
         self.marker_bytes = MarkerSerializer()
 
@@ -143,8 +145,13 @@ class _Recording:
                                      reference=lambda k: reference(k * ts)[0])
 
     def __call__(self, bag: BagWriter, stamp: int, names: Sequence[str], state: SimState,
-                 chi_d: object, nu_d: object, out: ControlOutput) -> None:
+                 chi_d: object, nu_d: object, out: ControlOutput, truth: SimState) -> None:
         messages = [(topic, pack(stamp, names, state, chi_d, nu_d, out)) for topic, pack in self.messages]
+        if self.truth_pose is not None:  # after the sim's other state topics, as the sim node publishes it
+            sim_topics = (itf.CLOCK, itf.JOINT_STATES, itf.EE_POSE, itf.TRUE_JACOBIAN)
+            at = sum(1 for m in messages if m[0] in sim_topics)
+            messages.insert(at, (itf.TRUE_EE_POSE, self.truth_pose(stamp, self.frame, truth.ee_position,
+                                                                   truth.ee_orientation)))
         if self.view:
             self._view(messages, stamp, names, state)
         bag.write_step(stamp, messages)

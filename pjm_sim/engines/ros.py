@@ -76,9 +76,16 @@ def graph_overrides(config: RunConfig, bag_path: Path) -> dict[str, list[rclpy.p
         'controller': overrides_of(config.controller.replace(state_timeout=STATE_TIMEOUT_S, autostart=False),
                                    use_sim_time=True),
         'reference': overrides_of(config.scenario.replace(sample_time=ts), use_sim_time=True),
-        'recorder': overrides_of(config.recorder.replace(bag_path=str(bag_path), tf_frame_id=config.sim.frame_id),
-                                 use_sim_time=True),
+        'recorder': overrides_of(config.recorder.replace(bag_path=str(bag_path), tf_frame_id=config.sim.frame_id,
+                                                         topics=_recorder_topics(config)), use_sim_time=True),
     }
+
+
+def _recorder_topics(config: RunConfig) -> tuple[str, ...]:
+    """The recorder's ``topics``: as configured, or every one with /pjm/true_ee_pose for a measuring plant."""
+    if config.sim.measures and not config.recorder.topics:
+        return config.recorded_topics()
+    return config.recorder.topics
 
 
 def expected_counts(config: RunConfig, topics: Iterable[str]) -> dict[str, int]:

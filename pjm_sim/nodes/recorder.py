@@ -148,7 +148,7 @@ class RecorderNode(Node):
         """Publish :data:`~pjm_sim.nodes.RECORDER_READY` once every recorded topic has had a publisher
         for ``SETTLE_S`` (so those publishers have discovered this recorder too): a simulator with
         ``wait_for_recorder`` starts only then, and the bag holds every topic from t = 0."""
-        experiment = {t.name for t in itf.TOPICS}  # a viewer topic nobody publishes delays nothing
+        experiment = {t.name for t in (*itf.TOPICS, *itf.OPTIONAL_TOPICS)}  # a viewer topic delays nothing
         waiting = list(dict.fromkeys(s.topic_name for s in self.subscriptions
                                      if s.get_publisher_count() == 0 and s.topic_name in experiment))
         if waiting:

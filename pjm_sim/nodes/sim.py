@@ -102,6 +102,10 @@ class SimNode(LifecycleNode):
         self._pubs = [self.create_publisher(cls, itf.topic(name).relative, pub) for cls, name in (
             (Clock, itf.CLOCK), (JointState, itf.JOINT_STATES), (PoseStamped, itf.EE_POSE),
             (Float64MultiArray, itf.TRUE_JACOBIAN))]
+        self._truth_pub = self.create_publisher(PoseStamped, itf.topic(itf.TRUE_EE_POSE).relative, pub) \
+            if p.measures else None
+        if self._truth_pub is not None:
+            self._pubs.append(self._truth_pub)  # a waited-for recorder matches it too
         description = self.create_publisher(String, itf.topic(itf.ROBOT_DESCRIPTION).relative, latched)
         tf_class = tf_message_class()
         self._tf_pub = None if tf_class is None else self.create_publisher(tf_class, itf.topic(itf.TF).relative, pub)
@@ -301,6 +305,9 @@ class SimNode(LifecycleNode):
                                           pose(t, self._params.frame_id, s.ee_position, s.ee_orientation),
                                           jac(s.jacobian))):
             pub.publish(data)
+        if self._truth_pub is not None:
+            truth = self._sim.true_state
+            self._truth_pub.publish(pose(t, self._params.frame_id, truth.ee_position, truth.ee_orientation))
         if self._tf_pub is not None:
             self._tf_pub.publish(self._tf_bytes(t, self._model.transforms(dict(zip(self._names, s.q.tolist())))))
         self._last_publish = time.monotonic()

@@ -11,8 +11,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pjm_sim.plant.errors import InvalidCommandError, ModelError, SimulatorClosedError, SimulatorError
+from pjm_sim.plant.errors import (
+    InvalidCommandError,
+    InvalidConfigError,
+    ModelError,
+    SimulatorClosedError,
+    SimulatorError,
+)
 from pjm_sim.plant.joints import JointSet, read_joints
+from pjm_sim.plant.measurement import Measurement
 from pjm_sim.plant.model import (
     DEFAULT_EE_LINK,
     DEFAULT_URDF,
@@ -121,16 +128,29 @@ class Simulator:
         except BaseException:
             self.close()
             raise
+        try:
+            self._ramp = self._velocity_ramp()
+        except BaseException:
+            self.close()
+            raise
+        self._measurement = Measurement(self.params)
         self._steps = 0
         self._applied: list[float] = [0.0] * self.n_joints
         self._readout = self._new_readout()
         self._state = self._reset_joints(self._default_q0)
+        self._seen = self._measurement.reset(self._state)
 
     # ------------------------------------------------------------------ public API
 
     @property
     def state(self) -> SimState:
-        """The state after the last :meth:`reset` or :meth:`step`."""
+        """The measured state after the last :meth:`reset` or :meth:`step` (what they returned; the true
+        state itself unless a measurement knob is on, :mod:`pjm_sim.plant.measurement`)."""
+        return self._seen
+
+    @property
+    def true_state(self) -> SimState:
+        """The noise-free, undelayed state after the last :meth:`reset` or :meth:`step`."""
         return self._state
 
     @property
@@ -185,7 +205,7 @@ class Simulator:
                 and inside the position limits.
 
         Returns:
-            The state at time 0 (``dq`` = 0).
+            The measured state at time 0 (``dq`` = 0 before noise); :attr:`true_state` is the truth.
 
         Raises:
             InvalidConfigError: ``q0`` has the wrong length, a non-finite entry, or is outside
@@ -199,13 +219,15 @@ class Simulator:
         self._steps = 0
         self._applied = [0.0] * self.n_joints
         self._state = self._reset_joints(q)
-        return self._state
+        self._seen = self._measurement.reset(self._state)
+        return self._seen
 
     def step(self, omega: ArrayLike) -> SimState:
         """Hold the joint velocity command ``omega`` for one sample time.
 
-        Each entry is clipped to its velocity limit, then applied with ``substeps`` physics
-        steps; a joint that would leave its position range stops at the limit. Joints not in
+        Each entry is clipped to its velocity limit and, with ``joint_acceleration_limits``, to within
+        a_i Ts of the velocity applied in the previous sample (a drive's ramp), then applied with
+        ``substeps`` physics steps; a joint that would leave its position range stops at the limit. Joints not in
         :attr:`command_joints` get zero velocity (held).
 
         Args:
@@ -213,7 +235,8 @@ class Simulator:
                 [m/s or rad/s].
 
         Returns:
-            The state at the end of the sample time.
+            The measured state at the end of the sample time (noise, delay:
+            :mod:`pjm_sim.plant.measurement`); :attr:`true_state` is the truth.
 
         Raises:
             InvalidCommandError: Wrong length, or a NaN/inf entry (the message names the
@@ -222,14 +245,17 @@ class Simulator:
         self._check_open()
         # Plain floats on the hot path: clip, the limit test and the motor call take lists.
         values = [min(max(v, -lim), lim) for v, lim in zip(self._validate_command(omega), self._vel_limits)]
+        if self._ramp is not None:
+            values = [min(max(v, p - r), p + r) for v, p, r in zip(values, self._applied, self._ramp)]
         self._applied = values
         if self._far_from_limits(values):
             self._step_free(values)
             self._steps += 1
             self._state = self._readout.state(self._steps * self.sample_time, self._jacobian_at)
-            return self._state
-        self._step_at_limits(values)
-        return self._state
+        else:
+            self._step_at_limits(values)
+        self._seen = self._measurement.observe(self._state)
+        return self._seen
 
     def close(self) -> None:
         """Disconnect the physics client. Safe to call more than once."""
@@ -330,6 +356,21 @@ class Simulator:
         return clamped
 
     # ------------------------------------------------------------------ internals
+
+    def _velocity_ramp(self) -> list[float] | None:
+        """Largest velocity change per sample, a_i Ts, of every movable joint (inf where held), or None
+        without ``joint_acceleration_limits``."""
+        acc = self.params.joint_acceleration_limits
+        if not acc:
+            return None
+        if len(acc) != len(self.command_joints):
+            raise InvalidConfigError('joint_acceleration_limits', f'{len(acc)} values for the '
+                                     f'{len(self.command_joints)} commanded joints {list(self.command_joints)}: '
+                                     f'give one per commanded joint')
+        ramp = [math.inf] * self.n_joints
+        for i, a in zip(self.command_index, acc):
+            ramp[i] = a * self.sample_time
+        return ramp
 
     def _check_open(self) -> None:
         if self._closed:

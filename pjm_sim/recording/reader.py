@@ -19,7 +19,15 @@ from numpy.typing import NDArray
 from rosbags.interfaces import Connection as BagConnection
 from rosbags.rosbag2 import Reader, ReaderError
 
-from pjm_control.interface import JOINT_STATES, ROBOT_DESCRIPTION, TOPICS, layout_shape, time_to_ns, topic
+from pjm_control.interface import (
+    JOINT_STATES,
+    OPTIONAL_TOPICS,
+    ROBOT_DESCRIPTION,
+    TOPICS,
+    layout_shape,
+    time_to_ns,
+    topic,
+)
 from pjm_sim.recording.errors import RecordingError
 from pjm_sim.recording.integrity import Damage, mcap_messages, mcap_storage
 from pjm_sim.recording.messages import deserialize
@@ -131,7 +139,7 @@ def _series(msgtype: str, stamps: list[int], messages: list[Any], topic_name: st
 
 
 def _interface_connections(reader: Reader) -> list[BagConnection]:
-    connections = [c for c in reader.connections if c.topic in {t.name for t in TOPICS}]
+    connections = [c for c in reader.connections if c.topic in {t.name for t in (*TOPICS, *OPTIONAL_TOPICS)}]
     for c in connections:
         if c.msgtype != topic(c.topic).msgtype:
             raise RecordingError(f'{c.topic} is a {c.msgtype} in {str(reader.path)!r}; the interface has '

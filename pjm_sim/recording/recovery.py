@@ -15,7 +15,7 @@ from pathlib import Path
 
 import yaml
 
-from pjm_control.interface import TOPICS, VIEW_TOPICS
+from pjm_control.interface import OPTIONAL_TOPICS, TOPICS, VIEW_TOPICS
 from pjm_sim.recording.bag import OPEN_METADATA_FILE, BagWriter
 from pjm_sim.recording.errors import BagExistsError, RecordingError
 from pjm_sim.recording.integrity import Damage, mcap_messages, mcap_storage
@@ -138,7 +138,7 @@ def recover_bag(path: str | Path, *, out: str | Path | None = None,
         raise BagExistsError.at(target, fix=f'delete it to recover {str(path)!r} again')
     custom, has_meta = _closed_metadata(path) if closed else _open_metadata(path)
     messages = _mcap_messages(source) if source.suffix == '.mcap' else list(_sqlite_messages(source))
-    interface = {t.name for t in (*TOPICS, *VIEW_TOPICS)}
+    interface = {t.name for t in (*TOPICS, *VIEW_TOPICS, *OPTIONAL_TOPICS)}
     messages = [m for m in messages if m[0] in interface]
     if not messages:
         raise RecordingError(f'bag {str(path)!r} holds no complete chunk of interface messages: it was killed '
