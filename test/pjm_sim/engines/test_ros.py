@@ -167,3 +167,20 @@ def test_refuses_an_unknown_executor(tmp_path: Path) -> None:
     with pytest.raises(RunError, match='executor_kind'):
         run_ros(_config(), tmp_path / 'bag', executor_kind='multi')
     assert not (tmp_path / 'bag').exists()
+
+
+def test_both_engines_record_the_same_bytes_with_a_realistic_plant(tmp_path: Path) -> None:
+    """Noise, delay and the acceleration ramp live in the plant, so the node graph gets them too, and
+    records /pjm/true_ee_pose, bit for bit as the core engine."""
+    from pjm_control.interface import TRUE_EE_POSE
+    from pjm_sim.engines.core import run_core
+
+    config = RunConfig.load(Path(__file__).parents[3] / 'config' / 'plant_realistic.yaml', scenario='identify')
+    config = RunConfig(config.sim, config.controller, config.scenario.replace(duration=0.5), config.recorder)
+    run_ros(config, tmp_path / 'ros', timeout_s=60.0)
+    run_core(config, tmp_path / 'core')
+    ros, core = _raw_messages(tmp_path / 'ros'), _raw_messages(tmp_path / 'core')
+    assert set(ros) == set(core) == {t.name for t in (*TOPICS, *VIEW_TOPICS)} | {TRUE_EE_POSE}
+    for topic in core:
+        assert ros[topic] == core[topic], topic
+    assert len(core[TRUE_EE_POSE]) == 51 and core[TRUE_EE_POSE] != core['/ee_pose']
