@@ -13,3 +13,9 @@ pjm_sim:
     frame_id: odom
     duration: 0.0
     wait_for_recorder: false
+    # Measurement realism (doc/plant_realism.md; config/plant_realistic.yaml has youBot values): off.
+    ee_position_noise_std: 0.0
+    joint_position_noise_std: 0.0
+    joint_velocity_noise_std: 0.0
+    noise_seed: 0
+    measurement_delay_steps: 0

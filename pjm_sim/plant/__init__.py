@@ -11,7 +11,8 @@ per job:
   (known joint names, the default and initial configurations inside the limits);
 * :mod:`~pjm_sim.plant.state`: the read-out of a :class:`SimState` (joints, end-effector pose,
   true Jacobian);
-* :mod:`~pjm_sim.plant.simulator`: the :class:`Simulator` (reset, step, limits);
+* :mod:`~pjm_sim.plant.measurement`: what the sensors report (noise, delay line; doc/plant_realism.md);
+* :mod:`~pjm_sim.plant.simulator`: the :class:`Simulator` (reset, step, limits, the acceleration ramp);
 * :mod:`~pjm_sim.plant.errors`: the exceptions.
 """
 
