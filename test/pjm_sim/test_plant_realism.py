@@ -140,3 +140,15 @@ def test_the_core_engine_records_the_truth_and_the_analysis_uses_it(tmp_path):
     run_core(plain, tmp_path / 'plain', metadata=metadata_for(plain, engine='core', init='paper'))
     assert itf.TRUE_EE_POSE not in read_bag(tmp_path / 'plain')
     assert analyse(tmp_path / 'plain')[1]['task_error_source'] == itf.ERROR
+
+
+def test_a_recorder_topics_list_may_name_the_truth_topic_and_a_measuring_plant_adds_it():
+    from pjm_sim.run_config import RecorderParams
+
+    assert RecorderParams(topics=('/pjm/true_ee_pose',)).topic_names() == (itf.TRUE_EE_POSE,)
+    assert itf.TRUE_EE_POSE not in RunConfig().recorded_topics()
+    noisy = RunConfig.from_sections({'pjm_sim': {'measurement_delay_steps': 1}})
+    assert noisy.recorded_topics()[-1] == itf.TRUE_EE_POSE
+    listed = RunConfig.from_sections({'pjm_sim': {'measurement_delay_steps': 1},
+                                      'pjm_recorder': {'topics': ['/ee_pose']}})
+    assert listed.recorded_topics() == (itf.EE_POSE,)  # an explicit list is kept as given
