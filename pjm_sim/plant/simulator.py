@@ -49,7 +49,8 @@ class Simulator:
 
     Args:
         params: The ``pjm_sim`` parameters; the plant uses ``urdf_path``, ``ee_link``,
-            ``sample_time``, ``substeps``, ``gui``, ``q0``, ``q0_joints`` and ``command_joints``
+            ``sample_time``, ``substeps``, ``gui``, ``q0``, ``q0_joints``, ``command_joints``,
+            ``joint_acceleration_limits`` and the measurement knobs (:mod:`pjm_sim.plant.measurement`)
             (``None``: the defaults, the bundled youBot).
         physics: The physics constants (``None``: :class:`PhysicsParams` defaults).
 
@@ -197,8 +198,8 @@ class Simulator:
         """Rebuild the world and place the robot at rest at ``q0``.
 
         The world is recreated from scratch (``resetSimulation`` and reload), so everything
-        after a reset depends only on ``q0`` and the commands that follow. The plant draws no
-        random numbers, so it takes no seed.
+        after a reset depends only on ``q0`` and the commands that follow. The physics draws no
+        random numbers; the measurement noise (if any) restarts from ``noise_seed`` at every reset.
 
         Args:
             q0: Joint positions, shape (n,); ``None`` uses :attr:`default_q0`. Must be finite
