@@ -158,7 +158,9 @@ def test_existing_scheduler_gives_the_same_rows(local_sweep, tmp_path):
 
 @pytest.mark.parametrize('sig', [signal.SIGKILL, signal.SIGINT])
 def test_interrupted_sweep_resumes_without_loss_or_duplicates(tmp_path, sig):
-    spec = _write(tmp_path / 'resume.yaml', {'duration': 0.2, 'grid': {'mu': {'range': [0.5, 2.0, 24]}}})
+    # runs of 1 s: the first part file is written after a few rows, and under load the workers must not
+    # be able to finish all 24 before the signal lands (with 0.2 s runs they sometimes did)
+    spec = _write(tmp_path / 'resume.yaml', {'duration': 1.0, 'grid': {'mu': {'range': [0.5, 2.0, 24]}}})
     out = tmp_path / 'out'
     proc = subprocess.Popen([*PJM, 'sweep', str(spec), '--out', str(out), '--workers', '2'], start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
