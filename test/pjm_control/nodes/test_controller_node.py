@@ -271,11 +271,15 @@ def _lifecycle_client(ros: Harness, graph: FakeGraph) -> Any:
     return client
 
 
-def _change_state(ros: Harness, client: Any, transition: int) -> bool:
+def _change_state(ros: Harness, client: Any, transition: int | str) -> bool:
+    """Request a transition by id (int) or by label (str); True if the node made it."""
     from lifecycle_msgs.srv import ChangeState
 
     request = ChangeState.Request()
-    request.transition.id = transition
+    if isinstance(transition, str):
+        request.transition.label = transition
+    else:
+        request.transition.id = transition
     future = client.call_async(request)
     assert ros.spin_until(future.done)
     return future.result().success
@@ -375,16 +379,6 @@ def _state_label(ros: Harness, graph: FakeGraph) -> str:
     return future.result().current_state.label
 
 
-def _change_label(ros: Harness, client: Any, label: str) -> bool:
-    from lifecycle_msgs.srv import ChangeState
-
-    request = ChangeState.Request()
-    request.transition.label = label
-    future = client.call_async(request)
-    assert ros.spin_until(future.done)
-    return future.result().success
-
-
 def test_every_change_state_request_is_answered_and_leaving_active_commands_zero(ros: Harness, rig: Rig) -> None:
     """By id, rclpy 7.1.6 raises 'Transition is not registered' for an unavailable transition: the
     node refuses it instead, and stays up."""
@@ -393,7 +387,7 @@ def test_every_change_state_request_is_answered_and_leaving_active_commands_zero
     graph, node = rig(autostart=False)
     client = _lifecycle_client(ros, graph)
     assert not _change_state(ros, client, T.TRANSITION_ACTIVATE)  # before configure
-    assert not _change_label(ros, client, 'activate')
+    assert not _change_state(ros, client, 'activate')
     assert _change_state(ros, client, T.TRANSITION_CONFIGURE)
     assert not _change_state(ros, client, T.TRANSITION_CONFIGURE)  # twice
     assert not _change_state(ros, client, 99)
@@ -405,7 +399,7 @@ def test_every_change_state_request_is_answered_and_leaving_active_commands_zero
     assert graph.commands[1].tolist() == [0.0] * N  # shutdown from active commands zero
     for transition in (T.TRANSITION_ACTIVATE, T.TRANSITION_CONFIGURE, 99):  # after shutdown
         assert not _change_state(ros, client, transition)
-    assert not _change_label(ros, client, 'activate')
+    assert not _change_state(ros, client, 'activate')
     assert _state_label(ros, graph) == 'finalized' and node.controller is None
 
 
