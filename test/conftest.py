@@ -8,6 +8,10 @@ whole session, so a concurrent `pjm run` or test suite never picks the suite's d
 from __future__ import annotations
 
 import os
+import signal
+import threading
+
+import pytest
 
 from pjm_sim.engines.common import local_dds_environment
 
@@ -15,3 +19,15 @@ DOMAIN_LEASE = local_dds_environment()  # held until the session ends
 os.environ['ROS_PYTHON_CHECK_FIELDS'] = '1'
 
 from ros_harness import ros  # noqa: E402, F401 - the fresh-Context fixture
+
+
+@pytest.fixture(autouse=True)
+def _interruptible_children() -> None:
+    """A child process inherits an ignored or blocked SIGINT, and Python in it then never raises
+    KeyboardInterrupt: a test that interrupts a child (`pjm run`, `pjm sweep`, a node) would see it run
+    to its end (seen in full-suite runs only, never alone). Whatever a library or an earlier test left
+    in this process, each test starts with SIGINT and SIGTERM unblocked and SIGINT not ignored."""
+    if threading.current_thread() is threading.main_thread():
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+        if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
