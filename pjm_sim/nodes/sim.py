@@ -1,28 +1,18 @@
 """``pjm_sim``: the PyBullet plant as a managed (lifecycle) rclpy node, and the graph's clock source.
 
-State k goes out on /clock, /joint_states (every movable joint), /ee_pose (frame ``frame_id``),
-/pjm/true_jacobian (3 x n_c over ``command_joints``) and, where ``tf2_msgs`` is importable, /tf,
-stamped ``round(k * Ts * 1e9)`` ns (:func:`pjm_control.interface.step_stamp_ns`), as the CDR bytes
-the ROS-free engine records (:mod:`pjm_sim.recording`); /robot_description and /tf_static once,
-transient local. The node runs on its own sim time and ignores ``use_sim_time``.
-
-Lifecycle and start (doc/ros2_workflow.md): the node configures itself; *activate* publishes the
-current state and starts stepping. ``realtime`` (the default, like a driver) activates at start-up
-and steps on a wall timer (zero velocity once the last command is older than ``command_timeout``).
-``lockstep`` steps once per command and activates itself once its topics have matched (with
-``wait_for_recorder``: also after :data:`pjm_sim.nodes.RECORDER_READY`), or is activated by the
-in-process graph; until the first command it re-publishes t = 0 every ``REPUBLISH_PERIOD_S`` and
-drops a late answer to such a copy at k = 1; it never steps past ``duration`` (> 0).
-
-A recorder that can no longer record (:data:`pjm_sim.nodes.RECORDER_FAILED`) stops the run: the
-node deactivates and starts no more. Bad commands (:mod:`pjm_sim.command_check`) apply zero
-velocity and are logged, clipped ones are logged, an incompatible command QoS is logged.
-``~/reset`` (std_srvs/Trigger) restarts at t = 0.
+State k goes out on /clock, /joint_states, /ee_pose, /pjm/true_jacobian (and /pjm/true_ee_pose for a
+measuring plant, /tf where ``tf2_msgs`` is importable) stamped :func:`pjm_control.interface.step_stamp_ns`,
+as the bytes the ROS-free engine records (:mod:`pjm_sim.recording`); /robot_description and /tf_static once,
+transient local. Lifecycle and modes (doc/ros2_workflow.md): *activate* publishes the state and starts
+stepping; ``realtime`` activates at start-up and steps on a wall timer (:class:`~pjm_sim.command_check.CommandHold`),
+``lockstep`` once per command (:class:`~pjm_sim.lockstep.StepGate`: start, late duplicates, ``duration``)
+once its topics matched (and :data:`~pjm_sim.nodes.RECORDER_READY` with ``wait_for_recorder``).
+:data:`~pjm_sim.nodes.RECORDER_FAILED` stops the run for good; bad commands apply zero velocity
+(:mod:`pjm_sim.command_check`); ``~/reset`` (std_srvs/Trigger) restarts at t = 0.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from typing import Any
 
@@ -45,30 +35,19 @@ from pjm_control.nodes.ros_adapters import (
     steady_clock,
     tf_message_class,
 )
-from pjm_sim.command_check import check_command
+from pjm_sim import recording as rec
+from pjm_sim.command_check import CommandHold, check_command
+from pjm_sim.lockstep import Decision, StepGate
 from pjm_sim.nodes import RECORDER_FAILED, RECORDER_READY
 from pjm_sim.plant import SimState, Simulator, SimulatorError
-from pjm_sim.recording import (
-    ClockSerializer,
-    JointStateSerializer,
-    MatrixSerializer,
-    MessageFactory,
-    PoseStampedSerializer,
-    TfSerializer,
-)
 from pjm_sim.run_config import SIM_NODE, SimParams
 from pjm_sim.visualization import RobotModel
 
-__all__ = ['REPUBLISH_PERIOD_S', 'SimNode', 'main', 'max_steps']
+__all__ = ['REPUBLISH_PERIOD_S', 'SimNode', 'main']
 
 REPUBLISH_PERIOD_S = 0.5
 _START_POLL_S = 0.05
 _THROTTLE_S = 2.0
-
-
-def max_steps(duration: float, sample_time: float) -> int | None:
-    """Steps that keep t <= duration (None: unlimited)."""
-    return None if duration <= 0.0 else int(math.floor(duration / sample_time + 1e-9))
 
 
 class SimNode(LifecycleNode):
@@ -86,26 +65,23 @@ class SimNode(LifecycleNode):
                  **kwargs: Any) -> None:
         super().__init__(SIM_NODE, automatically_declare_parameters_from_overrides=True, **kwargs)
         p = self._params = declare_snapshot(self, SimParams, read_only=True)
-        self._lockstep, self._autostart, self._republish = p.mode == 'lockstep', autostart, republish_period
-        self._max_steps = max_steps(p.duration, p.sample_time)
+        self._lockstep, self._autostart = p.mode == 'lockstep', autostart
+        self._gate = StepGate(duration=p.duration, sample_time=p.sample_time, republish_period=republish_period)
         self._sim = Simulator(p)
         self._model = RobotModel.from_urdf(self._sim.urdf_path, frame_id=p.frame_id)
         self._names, self._commanded_names = list(self._sim.joint_names), list(self._sim.command_joints)
         self._limits = self._sim.commanded(self._sim.velocity_limits)
         self._zero = np.zeros(self._sim.n_commands)
-        self._bytes = (ClockSerializer(), JointStateSerializer(), PoseStampedSerializer(), MatrixSerializer())
-        self._tf_bytes = TfSerializer()
+        self._hold = CommandHold(timeout=p.command_timeout, zero=self._zero)
+        self._bytes = (rec.ClockSerializer(), rec.JointStateSerializer(), rec.PoseStampedSerializer(),
+                       rec.MatrixSerializer(), rec.TfSerializer())
         self._active = self._recorder_ready = False
         self._restart()
 
         pub, latched = qos_profile(itf.QOS_PUBLISH), qos_profile(itf.QOS_LATCHED)
-        self._pubs = [self.create_publisher(cls, itf.topic(name).relative, pub) for cls, name in (
-            (Clock, itf.CLOCK), (JointState, itf.JOINT_STATES), (PoseStamped, itf.EE_POSE),
-            (Float64MultiArray, itf.TRUE_JACOBIAN))]
-        self._truth_pub = self.create_publisher(PoseStamped, itf.topic(itf.TRUE_EE_POSE).relative, pub) \
-            if p.measures else None
-        if self._truth_pub is not None:
-            self._pubs.append(self._truth_pub)  # a waited-for recorder matches it too
+        states = [(Clock, itf.CLOCK), (JointState, itf.JOINT_STATES), (PoseStamped, itf.EE_POSE),
+                  (Float64MultiArray, itf.TRUE_JACOBIAN)] + ([(PoseStamped, itf.TRUE_EE_POSE)] if p.measures else [])
+        self._pubs = [self.create_publisher(cls, itf.topic(name).relative, pub) for cls, name in states]
         description = self.create_publisher(String, itf.topic(itf.ROBOT_DESCRIPTION).relative, latched)
         tf_class = tf_message_class()
         self._tf_pub = None if tf_class is None else self.create_publisher(tf_class, itf.topic(itf.TF).relative, pub)
@@ -121,13 +97,13 @@ class SimNode(LifecycleNode):
         period = _START_POLL_S if self._lockstep else p.sample_time / p.real_time_factor
         self.create_timer(period, self._supervise if self._lockstep else self._tick, clock=steady_clock())
 
-        description.publish(MessageFactory.description_bytes(self._model.description))
+        description.publish(rec.MessageFactory.description_bytes(self._model.description))
         if static is not None:
-            static.publish(TfSerializer()(0, self._model.static_transforms()))
+            static.publish(self._bytes[4](0, self._model.static_transforms()))
         held = [n for n in self._names if n not in self._commanded_names]
         self.get_logger().info(f'{len(self._zero)} commanded joints {self._commanded_names}'
                                + (f', held {held}' if held else '') + f', Ts = {p.sample_time:g} s, {p.mode}'
-                               + (f', duration {p.duration:g} s' if self._max_steps is not None else '')
+                               + (f', duration {p.duration:g} s' if self._gate.max_steps is not None else '')
                                + ('' if tf_class else '; tf2_msgs is not importable: no live /tf'))
         guard_change_state(self)
         self.trigger_configure()
@@ -147,17 +123,17 @@ class SimNode(LifecycleNode):
     @property
     def steps(self) -> int:
         """Plant steps since the last reset."""
-        return self._k
+        return self._gate.k
 
     @property
     def republished(self) -> int:
         """Re-publications of t = 0 (lockstep, before the first command) whose late answer has not come."""
-        return self._republished
+        return self._gate.republished
 
     @property
     def sim_time(self) -> float:
         """Sim time of the current state, s."""
-        return self._k * self._params.sample_time
+        return self._gate.k * self._params.sample_time
 
     @property
     def joint_names(self) -> list[str]:
@@ -190,8 +166,6 @@ class SimNode(LifecycleNode):
         self._sim.close()
         super().destroy_node()
 
-    # ------------------------------------------------------------------ callbacks
-
     def _on_command(self, msg: Float64MultiArray) -> None:
         if not self._active:
             return
@@ -199,16 +173,10 @@ class SimNode(LifecycleNode):
         if verdict.error or verdict.warning:
             log = self.get_logger().error if verdict.error else self.get_logger().warn
             log(verdict.error or verdict.warning, throttle_duration_sec=_THROTTLE_S)
-        omega = verdict.omega
-        if not self._lockstep:
-            self._last_cmd, self._last_cmd_time = omega, time.monotonic()
-            return
-        if self._first_cmd is None:
-            self._first_cmd = omega
-        elif self._late_duplicate(omega):
-            return
-        if not self._done():
-            self._step(omega)
+        if self._lockstep:
+            self._act(self._gate.command(verdict.omega), verdict.omega)
+        else:
+            self._hold.put(verdict.omega, now=time.monotonic())
 
     def _on_recorder_ready(self, msg: Empty) -> None:
         self._recorder_ready = True
@@ -224,23 +192,19 @@ class SimNode(LifecycleNode):
             if self._autostart and self._ready():
                 self._autostart = False  # once: a later deactivate is the operator's
                 self.trigger_activate()
-        elif self._first_cmd is None and self._republish is not None \
-                and time.monotonic() - self._last_publish >= self._republish:
-            self._republished += 1
+        elif self._gate.republish_due(now=time.monotonic()):
             self._publish_state()
 
     def _tick(self) -> None:
-        if not self._active or self._done():
+        if not self._active:
             return
-        fresh = time.monotonic() - self._last_cmd_time <= self._params.command_timeout
-        if fresh == self._timed_out:
-            self._timed_out = not fresh
-            if fresh:
-                self.get_logger().info('receiving commands')
-            else:
-                self.get_logger().warn(f'no command for {self._params.command_timeout:g} s (command_timeout): '
-                                       f'applying zero velocity')
-        self._step(self._last_cmd if fresh else self._zero)
+        omega = self._zero
+        if not self._gate.done:  # else the tick only tells the end, once
+            omega, fresh = self._hold.current(now=time.monotonic())
+            if fresh is not None:
+                (self.get_logger().info('receiving commands') if fresh else self.get_logger().warn(
+                    f'no command for {self._params.command_timeout:g} s (command_timeout): applying zero velocity'))
+        self._act(self._gate.tick(), omega)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self._restart()
@@ -257,15 +221,20 @@ class SimNode(LifecycleNode):
             f'{info.total_count} so far): its commands never arrive; publish them reliable',
             throttle_duration_sec=_THROTTLE_S)
 
-    # ------------------------------------------------------------------ internals
-
     def _restart(self) -> None:
         """t = 0: a fresh plant, no command yet."""
         self._state = self._sim.reset()
-        self._k = self._republished = 0
-        self._first_cmd: np.ndarray | None = None
-        self._last_cmd, self._last_cmd_time, self._timed_out = self._zero, -math.inf, True
-        self._last_publish, self._finished_logged = 0.0, False
+        self._gate.restart()
+        self._hold.restart()
+
+    def _act(self, decision: Decision, omega: np.ndarray) -> None:
+        if decision is Decision.STEP:
+            self._state = self._sim.step(omega)
+            self._publish_state()
+        elif decision is Decision.DUPLICATE:
+            self.get_logger().info('dropped a late duplicate of the first command (t = 0 was re-published)')
+        elif decision is Decision.END:
+            self.get_logger().info(f'duration reached at t = {self.sim_time:g} s: ignoring commands')
 
     def _ready(self) -> bool:
         """Lockstep start: the controller and the reference listen (and a recorder, if waited for)."""
@@ -275,42 +244,19 @@ class SimNode(LifecycleNode):
         return not self._params.wait_for_recorder or self._recorder_ready and all(
             p.get_subscription_count() >= self.count_subscribers(p.topic_name) for p in self._pubs)
 
-    def _late_duplicate(self, omega: np.ndarray) -> bool:
-        """A controller answers every re-published t = 0; when its first answer was only late, the
-        copies arrive after the first step and would leave the loop one command behind: at k = 1,
-        drop one bit-identical copy of the first command per re-publication."""
-        if self._k != 1 or self._republished <= 0 or not np.array_equal(omega, self._first_cmd):
-            return False
-        self._republished -= 1
-        self.get_logger().info('dropped a late duplicate of the first command (t = 0 was re-published)')
-        return True
-
-    def _done(self) -> bool:
-        if self._max_steps is None or self._k < self._max_steps:
-            return False
-        if not self._finished_logged:
-            self._finished_logged = True
-            self.get_logger().info(f'duration reached at t = {self.sim_time:g} s: ignoring commands')
-        return True
-
-    def _step(self, omega: np.ndarray) -> None:
-        self._state = self._sim.step(omega)
-        self._k += 1
-        self._publish_state()
-
     def _publish_state(self) -> None:
-        s, t = self._state, itf.step_stamp_ns(self._k, self._params.sample_time)
-        clock, js, pose, jac = self._bytes
-        for pub, data in zip(self._pubs, (clock(t), js(t, self._names, s.q, s.dq),
-                                          pose(t, self._params.frame_id, s.ee_position, s.ee_orientation),
-                                          jac(s.jacobian))):
-            pub.publish(data)
-        if self._truth_pub is not None:
+        s, t, frame = self._state, itf.step_stamp_ns(self._gate.k, self._params.sample_time), self._params.frame_id
+        clock, js, pose, jac, tf = self._bytes
+        data = [clock(t), js(t, self._names, s.q, s.dq), pose(t, frame, s.ee_position, s.ee_orientation),
+                jac(s.jacobian)]
+        if self._params.measures:
             truth = self._sim.true_state
-            self._truth_pub.publish(pose(t, self._params.frame_id, truth.ee_position, truth.ee_orientation))
+            data.append(pose(t, frame, truth.ee_position, truth.ee_orientation))
+        for pub, msg in zip(self._pubs, data):
+            pub.publish(msg)
         if self._tf_pub is not None:
-            self._tf_pub.publish(self._tf_bytes(t, self._model.transforms(dict(zip(self._names, s.q.tolist())))))
-        self._last_publish = time.monotonic()
+            self._tf_pub.publish(tf(t, self._model.transforms(dict(zip(self._names, s.q.tolist())))))
+        self._gate.published(now=time.monotonic())
 
 
 def main(args: list[str] | None = None) -> int:

@@ -17,7 +17,8 @@ from std_srvs.srv import Trigger
 from pjm_control.controller_params import YOUBOT_JOINT_NAMES
 from pjm_control.interface import step_stamp_ns as stamp_of
 from pjm_control.nodes.ros_adapters import stamp_ns
-from pjm_sim.nodes.sim import SimNode, max_steps
+from pjm_sim.lockstep import max_steps
+from pjm_sim.nodes.sim import SimNode
 from pjm_sim.plant import YOUBOT_Q0
 from ros_harness import Harness
 
