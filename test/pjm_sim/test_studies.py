@@ -9,11 +9,14 @@ import inspect
 import math
 from types import SimpleNamespace
 
-import pandas as pd
 import pytest
 import yaml
 
-pytest.importorskip('optuna', reason='the sweep extra is not installed: pip install -e .[sweep]')
+from pjm_sim.extras import sweep_extra_hint
+
+if (_MISSING := sweep_extra_hint('test_studies.py')) is not None:
+    pytest.skip(_MISSING, allow_module_level=True)
+import pandas as pd  # only once the sweep extra is known to be there
 
 from pjm_sim.sweep import tune
 from pjm_sim.sweep.study_criteria import confusion, criteria_lines, outcomes

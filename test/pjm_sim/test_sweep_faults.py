@@ -14,11 +14,16 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
-import pandas as pd
 import pytest
 import yaml
 
 from pjm_sim.cli import main
+from pjm_sim.extras import sweep_extra_hint
+
+if (_MISSING := sweep_extra_hint('test_sweep_faults.py')) is not None:
+    pytest.skip(_MISSING, allow_module_level=True)
+import pandas as pd  # only once the sweep extra is known to be there
+
 from pjm_sim.sweep import executor
 from pjm_sim.sweep.executor import ExecutorError, dask_client, execute
 from pjm_sim.sweep.results import DAMAGED, ResultStore, StoreError
