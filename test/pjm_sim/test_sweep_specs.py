@@ -11,6 +11,7 @@ import pytest
 import yaml
 
 from pjm_sim.cli import main
+from pjm_sim.extras import sweep_extra_hint
 from pjm_sim.sweep.runner import check_tasks
 from pjm_sim.sweep.spec import SpecError, expand, load_spec, parse_spec
 
@@ -124,6 +125,8 @@ def test_tuning_bounds_are_found_before_the_first_run():
     (b'# big\n' + b'#' * (300 * 1024) + b'\n', 'larger than 256 KiB, the limit of a sweep spec'),
 ])
 def test_hostile_spec_files_get_one_line(tmp_path, capsys, content, words):
+    if (missing := sweep_extra_hint('pjm sweep')) is not None:  # it refuses before it reads the spec
+        pytest.skip(missing)
     spec = tmp_path / 'hostile.yaml'
     spec.write_bytes(content)
     out = tmp_path / 'out'
