@@ -33,7 +33,6 @@ from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import InvalidInputError, ParameterError
 from pjm_control.excitation import NullspaceExcitation
 from pjm_control.initialization import NO_AXIS, initial_jacobian, validate_initial_jacobian
-from pjm_control.law import saturate
 
 __all__ = ['ControlOutput', 'PJMController']
 
@@ -97,7 +96,9 @@ class PJMController:
         self._frens = params.frens()
         passive = np.array([axis == NO_AXIS for axis in params.init_joint_axes])
         self._omega0 = np.where(passive, 0.0, params.omega_0)
-        self._inv_ts = 1.0 / params.sample_time
+        self._inv_ts = np.float64(1.0 / params.sample_time)  # numpy scalars: no conversion per step
+        self._sat = np.float64(params.omega_sat)
+        self._neg_sat = -self._sat
         self._measured = params.omega_source == 'measured'
         self._excitation = params.excitation_term()
         self._estimator = params.jacobian_estimator()
@@ -171,8 +172,11 @@ class PJMController:
             nu = (chi - prev.chi) * inv_ts
             J = self._estimator.update(J, omega_m, nu)
         error = chi - chi_d
-        s = p.c1 * error + p.c2 * (error if prev is None else prev.error)
-        sx, sy, sz = s.tolist()
+        ex, ey, ez = error.tolist()
+        px, py, pz = (ex, ey, ez) if prev is None else prev.error.tolist()
+        c1, c2 = p.c1, p.c2  # s in floats: elementwise, the same bits as the arrays' arithmetic
+        sx, sy, sz = c1 * ex + c2 * px, c1 * ey + c2 * py, c1 * ez + c2 * pz
+        s = np.array((sx, sy, sz))
         f = self._frens
         kx, ky, kz = f[0].gain(sx), f[1].gain(sy), f[2].gain(sz)
         gains = np.array((kx, ky, kz))
@@ -182,17 +186,16 @@ class PJMController:
             omega = self._omega0.copy()
         else:
             # omega = -J^T (J J^T + xi I)^-1 (K_s e - nu_d), eqs. (32)-(34), via a 3x3 solve.
-            ex, ey, ez = error.tolist()
             nx, ny, nz = nu_d.tolist()
             y0, y1, y2 = _solve_spd3((J @ J.T).tolist(), p.xi, (kx * ex - nx, ky * ey - ny, kz * ez - nz))
             # A non-finite input reaches s or y (through J, e or u; q directly, for omega_source
             # commanded): refuse it before any state changes.
-            if not math.isfinite(sx + sy + sz + y0 + y1 + y2 + float(q.sum())):
+            if not math.isfinite(sx + sy + sz + y0 + y1 + y2 + sum(q.tolist())):
                 _raise_non_finite(q=q, chi=chi, chi_d=chi_d, nu_d=nu_d)
             omega_task = np.array((y0, y1, y2)) @ J
             exc = self._excitation
             if exc is None:
-                omega = saturate(omega_task, p.omega_sat)
+                omega = np.minimum(np.maximum(omega_task, self._neg_sat), self._sat)  # law.saturate
             else:
                 omega, part = self._excite(exc, J, omega_task, omega_m, nu)
         J.flags.writeable = False
