@@ -384,15 +384,10 @@ class Simulator:
     def _validate_command(self, omega: ArrayLike) -> list[float]:
         """The command over every movable joint (held joints 0) of one over :attr:`command_joints`."""
         n_c = len(self.command_joints)
-        try:
-            cmd = np.array(omega, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise InvalidCommandError(f'omega must be {n_c} numbers, got {omega!r}') from exc
-        if cmd.shape != (n_c,):
-            raise InvalidCommandError(
-                f'omega must have shape ({n_c},) for command_joints {list(self.command_joints)}, '
-                f'got shape {cmd.shape}'
-            )
+        if type(omega) is np.ndarray and omega.dtype == np.float64 and omega.shape == (n_c,):
+            cmd = omega  # only read: the copy below is for other inputs
+        else:
+            cmd = self._as_array(omega, n_c)
         values: list[float] = cmd.tolist()
         if not math.isfinite(sum(values)):  # one cheap test; the names only when it fails
             self._refuse_non_finite(cmd)
@@ -402,6 +397,18 @@ class Simulator:
         for i, v in zip(self.command_index, values):
             full[i] = v
         return full
+
+    def _as_array(self, omega: ArrayLike, n_c: int) -> FloatArray:
+        try:
+            cmd = np.array(omega, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InvalidCommandError(f'omega must be {n_c} numbers, got {omega!r}') from exc
+        if cmd.shape != (n_c,):
+            raise InvalidCommandError(
+                f'omega must have shape ({n_c},) for command_joints {list(self.command_joints)}, '
+                f'got shape {cmd.shape}'
+            )
+        return cmd
 
     def _refuse_non_finite(self, cmd: FloatArray) -> None:
         bad = np.flatnonzero(~np.isfinite(cmd))

@@ -88,14 +88,15 @@ class Readout:
         link = pb.getLinkState(body, self._ee_index, computeForwardKinematics=True, physicsClientId=cid)
         (px, py, pz), com_orn = link[0], link[1]
         rx, ry, rz = quat_rotate(com_orn, self._ee_local)
-        return SimState(
-            time=time,
-            q=readonly([s[0] for s in states]),
-            dq=readonly([s[1] for s in states]),
-            ee_position=readonly([px + rx, py + ry, pz + rz]),
-            ee_orientation=readonly(quat_mul(com_orn, self._ee_local_orn)),
-            _jacobian_of=jacobian_of,
-        )
+        # One read-only array holds q, dq, the position and the orientation; the fields are views of it.
+        values = [s[0] for s in states]
+        values += [s[1] for s in states]
+        values += (px + rx, py + ry, pz + rz)
+        values += quat_mul(com_orn, self._ee_local_orn)
+        n = len(states)
+        a = readonly(values)
+        return SimState(time=time, q=a[:n], dq=a[n:2 * n], ee_position=a[2 * n:2 * n + 3], ee_orientation=a[2 * n + 3:],
+                        _jacobian_of=jacobian_of)
 
     def jacobian(self, q: FloatArray) -> FloatArray:
         """The true position Jacobian at ``q`` over the commanded joints (the model is the same after a reset)."""
