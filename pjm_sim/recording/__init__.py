@@ -8,7 +8,10 @@ One job per module:
   table-driven mechanism whose templates are rosbags' own bytes (``*Serializer``).
 - :mod:`~pjm_sim.recording.bag`: :class:`BagWriter`, a :class:`rosbags.rosbag2.Writer` (version 9,
   MCAP or sqlite3) with every interface topic registered and the durability described below.
+- :mod:`~pjm_sim.recording.series`: :class:`BagContents` and :class:`TopicSeries`, a run's topics as arrays
+  (from a bag, or from the core engine's in-memory collector).
 - :mod:`~pjm_sim.recording.reader`: :func:`read_bag`, the arrays the analysis needs.
+- :mod:`~pjm_sim.recording.storage`: the bag flush, the one use of rosbags' writer internals.
 - :mod:`~pjm_sim.recording.integrity`: whether an MCAP storage is whole (chunk CRCs, cuts).
 - :mod:`~pjm_sim.recording.recovery`: :func:`recover_bag` for a bag left unclosed or damaged.
 
@@ -20,7 +23,7 @@ both give the same value bytes. Topics, layouts, QoS and the stamp rule are
 Durability (README, "How a run can fail"): the writer puts complete MCAP chunks (sqlite3: committed
 transactions) on disk, fsynced, at least every :data:`FLUSH_PERIOD_NS` of bag time, and keeps the
 custom metadata known so far in :data:`OPEN_METADATA_FILE` beside the storage file until it closes.
-The flush is the one use of rosbags' writer internals (:func:`pjm_sim.recording.bag._flush_storage`).
+The flush is the one use of rosbags' writer internals (:mod:`pjm_sim.recording.storage`).
 A bag left unclosed by a kill, crash or power loss is rewritten by :func:`recover_bag`.
 """
 
@@ -41,7 +44,7 @@ from pjm_sim.recording.packers import (
     Vector3StampedSerializer,
     VectorSerializer,
 )
-from pjm_sim.recording.reader import BagContents, TopicSeries, read_bag, read_robot_description
+from pjm_sim.recording.reader import read_bag, read_robot_description
 from pjm_sim.recording.recovery import (
     META_RECOVERED_FROM,
     Recovery,
@@ -51,6 +54,7 @@ from pjm_sim.recording.recovery import (
     recovered_path,
     unclosed_storage,
 )
+from pjm_sim.recording.series import BagContents, TopicSeries
 
 __all__ = [
     'FLUSH_PERIOD_NS',

@@ -2,12 +2,11 @@
 
 Every message goes through rosbags' public ``Writer.write``. Durability (README, "How a run can
 fail") needs one thing rosbags' public API does not offer, putting the pending messages on disk
-before the bag closes: :func:`_flush_storage` does it with rosbags' storage internals
-(``McapWriter.close_chunk`` and ``.bio``, ``Sqlite3Writer.conn``), written for rosbags
-:data:`ROSBAGS_INTERNALS` and checked when a bag opens, so that another rosbags fails with one
-clear line instead of losing data quietly. That function is the only place that touches them;
-it also writes each MCAP chunk's CRC-32 (rosbags writes 0) and gives the way to abandon the file
-when the disk is full (:class:`~pjm_sim.recording.DiskFullError`: the bag stays unclosed, recoverable).
+before the bag closes: :func:`~pjm_sim.recording.storage.flush_storage` does it with rosbags' storage
+internals (the only place that touches them, written for rosbags
+:data:`~pjm_sim.recording.storage.ROSBAGS_INTERNALS`, checked when a bag opens); it also gives the
+way to abandon the file when the disk is full (:class:`~pjm_sim.recording.DiskFullError`: the bag
+stays unclosed, recoverable).
 """
 
 from __future__ import annotations
@@ -17,23 +16,19 @@ import errno
 import os
 import shutil
 import sqlite3
-import struct
-import zlib
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from types import TracebackType
-from typing import NamedTuple
 
 import yaml
 from rosbags.interfaces import Connection as BagConnection
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
-from rosbags.rosbag2.storage_mcap import McapWriter
-from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 
 from pjm_control.interface import TOPICS, QosSpec, topic
 from pjm_sim.recording.errors import BagExistsError, DiskFullError, RecordingError
 from pjm_sim.recording.messages import _typestore
+from pjm_sim.recording.storage import ROSBAGS_INTERNALS, flush_storage
 
 __all__ = ['FLUSH_PERIOD_NS', 'OPEN_METADATA_FILE', 'ROSBAGS_INTERNALS', 'BagWriter', 'offered_qos']
 
@@ -41,11 +36,7 @@ FLUSH_PERIOD_NS = 500_000_000
 """Bag time after which the pending chunk is put on disk: a kill loses less than this plus one step."""
 OPEN_METADATA_FILE = 'custom_data.open.yaml'
 """In an open bag: the custom metadata set so far, for :func:`~pjm_sim.recording.recover_bag`; removed at close."""
-ROSBAGS_INTERNALS = '0.11'
-"""The rosbags release whose storage internals :func:`_flush_storage` was written for (0.10 and 0.11 have them)."""
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
-_CHUNK_CRC_OFFSET = 1 + 8 + 8 + 8 + 8  # MCAP chunk record: opcode, length, start, end, uncompressed size
-_CRC = struct.Struct('<I')
 _INFINITE = QosTime(sec=9223372036, nsec=854775807)  # rmw's "infinite" duration as Jazzy writes it
 
 
@@ -57,49 +48,6 @@ def offered_qos(spec: QosSpec) -> Qos:
                durability=durability, deadline=_INFINITE, lifespan=_INFINITE,
                liveliness=QosLiveliness.AUTOMATIC, liveliness_lease_duration=_INFINITE,
                avoid_ros_namespace_conventions=False)
-
-
-class _Storage(NamedTuple):
-    flush: Callable[[], None]  # put every message written so far on disk, fsynced
-    abandon: Callable[[], None]  # close the file as it is, unclosed (a full disk): recoverable
-
-
-def _flush_storage(storage: object) -> _Storage:
-    """How to flush ``storage`` and how to abandon it. Flushing puts everything written on disk,
-    fsynced: MCAP closes its pending chunk, sqlite3 commits (its default synchronous=FULL syncs the
-    commit). Every MCAP chunk gets its CRC-32 written (rosbags leaves it 0), the check
-    :mod:`~pjm_sim.recording.integrity` reads. Abandoning closes the file without its summary.
-
-    The only use of rosbags' storage internals (written for rosbags :data:`ROSBAGS_INTERNALS`).
-
-    Raises:
-        RecordingError: this rosbags' storage writer lacks them (another rosbags version).
-    """
-    if isinstance(storage, McapWriter) and all(hasattr(storage, name) for name in ('close_chunk', 'bio', 'chunk')):
-        close_chunk = storage.close_chunk
-
-        def close_chunk_with_crc() -> None:  # rosbags writes the chunk's uncompressed_crc as 0
-            data = storage.chunk.bio.getvalue()
-            start = storage.bio.tell()
-            close_chunk()
-            end = storage.bio.tell()
-            storage.bio.seek(start + _CHUNK_CRC_OFFSET)
-            storage.bio.write(_CRC.pack(zlib.crc32(data)))
-            storage.bio.seek(end)
-
-        storage.close_chunk = close_chunk_with_crc  # type: ignore[method-assign]  # every chunk: flush, size, close
-
-        def flush_mcap() -> None:
-            storage.close_chunk()
-            storage.bio.flush()
-            os.fsync(storage.bio.fileno())
-        return _Storage(flush_mcap, storage.bio.close)
-    if isinstance(storage, Sqlite3Writer) and hasattr(storage, 'conn'):
-        return _Storage(storage.conn.commit, storage.conn.close)
-    import rosbags
-    raise RecordingError(f'rosbags {getattr(rosbags, "__version__", "?")}: its {type(storage).__name__} has no '
-                         f'close_chunk/bio (MCAP) or conn (sqlite3), which the bag flush was written for '
-                         f'(rosbags {ROSBAGS_INTERNALS}): install rosbags {ROSBAGS_INTERNALS}')
 
 
 class BagWriter:
@@ -147,7 +95,7 @@ class BagWriter:
             raise (DiskFullError.at(self.path) if _full(exc) else exc) from None
         self._open = True
         try:
-            self._storage = _flush_storage(self._writer.storage)
+            self._storage = flush_storage(self._writer.storage)
             self._store = _typestore()
             self._connections = {t.name: self._writer.add_connection(t.name, t.msgtype, typestore=self._store,
                                                                      offered_qos_profiles=[offered_qos(t.qos)])
@@ -242,9 +190,10 @@ class BagWriter:
         self._pending += len(items)
 
     def flush(self) -> None:
-        """Put every message written so far on disk, fsynced (:func:`_flush_storage`). Called by the
-        writer itself (see :data:`FLUSH_PERIOD_NS`); a node may also call it on a wall timer. A no-op
-        when nothing is pending or the bag is closed."""
+        """Put every message written so far on disk, fsynced
+        (:func:`~pjm_sim.recording.storage.flush_storage`). Called by the writer itself (see
+        :data:`FLUSH_PERIOD_NS`); a node may also call it on a wall timer. A no-op when nothing is
+        pending or the bag is closed."""
         if self._closed or not self._pending:
             return
         if self._broken:

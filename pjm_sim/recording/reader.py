@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -32,43 +31,11 @@ from pjm_sim.recording.errors import RecordingError
 from pjm_sim.recording.integrity import Damage, mcap_messages, mcap_storage
 from pjm_sim.recording.messages import deserialize
 from pjm_sim.recording.recovery import recovered_path, unclosed_storage
+from pjm_sim.recording.series import BagContents, TopicSeries
 
 __all__ = ['BagContents', 'TopicSeries', 'read_bag', 'read_robot_description']
 
 FloatArray = NDArray[np.float64]
-
-@dataclass(frozen=True)
-class TopicSeries:
-    """One topic's messages as arrays, message axis first.
-
-    Attributes:
-        topic: The topic name.
-        stamps_ns: int64 ``(N,)``: the header stamp, or the bag timestamp for unstamped topics.
-        arrays: Float64 arrays by name: ``position``/``velocity`` ``(N, n)`` (JointState); ``xyz``
-            ``(N, 3)`` (point, vector, pose position); ``data`` ``(N, n)`` or ``(N, rows, cols)``
-            (Float64MultiArray, by its layout); none for Clock.
-    """
-
-    topic: str
-    stamps_ns: NDArray[np.int64]
-    arrays: dict[str, FloatArray]
-
-    def __len__(self) -> int:
-        """The number of messages."""
-        return int(self.stamps_ns.shape[0])
-
-    def __getitem__(self, name: str) -> FloatArray:
-        """The array called ``name``."""
-        try:
-            return self.arrays[name]
-        except KeyError:
-            raise RecordingError(f'{self.topic} has no array {name!r}; it has: {", ".join(self.arrays) or "none"}'
-                                 ) from None
-
-    def head(self, n: int) -> TopicSeries:
-        """The first ``n`` messages."""
-        return TopicSeries(self.topic, self.stamps_ns[:n], {k: v[:n] for k, v in self.arrays.items()})
-
 
 def _xyz(p: Any) -> tuple[float, float, float]:
     return (p.x, p.y, p.z)
@@ -87,42 +54,6 @@ _ARRAYS: dict[str, dict[str, Callable[[Any], Any]]] = {
     'std_msgs/msg/Float64MultiArray': {'data': _shaped},
 }
 """What :func:`read_bag` takes from each interface message type."""
-
-
-@dataclass(frozen=True)
-class BagContents:
-    """The interface topics of a bag as arrays (see :func:`read_bag`).
-
-    Attributes:
-        path: The bag that was read.
-        custom_metadata: rosbag2 ``custom_data``.
-        topics: Interface topic -> series, for every interface topic in the bag (empty ones too).
-        joint_names: The names of the first /joint_states message (empty if there is none).
-        notes: What in the bag disagrees with itself (message counts of metadata.yaml), one line each.
-    """
-
-    path: Path
-    custom_metadata: dict[str, str]
-    topics: dict[str, TopicSeries]
-    joint_names: tuple[str, ...]
-    notes: tuple[str, ...] = ()
-
-    @property
-    def message_count(self) -> dict[str, int]:
-        """Messages per topic."""
-        return {name: len(series) for name, series in self.topics.items()}
-
-    def __getitem__(self, topic_name: str) -> TopicSeries:
-        """The series of ``topic_name``."""
-        try:
-            return self.topics[topic_name]
-        except KeyError:
-            raise RecordingError(f'bag {str(self.path)!r} has no topic {topic_name!r}; it has: '
-                                 f'{", ".join(self.topics) or "none"}') from None
-
-    def __contains__(self, topic_name: object) -> bool:
-        """Whether the bag has ``topic_name``."""
-        return topic_name in self.topics
 
 
 def _series(msgtype: str, stamps: list[int], messages: list[Any], topic_name: str) -> TopicSeries:
