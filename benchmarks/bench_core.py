@@ -1,11 +1,19 @@
-"""Benchmark: the core engine's real-time factor and the share of its wall time spent in physics.
+"""Benchmark: the share of wall time spent in physics, in the core engine with its bag and in a sweep run.
 
-Row 3 of issue 13. Runs ``run_core`` (regulation, default Ts, bag recorded as ``pjm run`` does)
-with every ``pybullet.stepSimulation`` call timed (the plant's ``pb`` module is wrapped for the
-run; the wrapper costs two ``perf_counter`` calls per physics step). Physics share = time inside
-``stepSimulation`` / wall time of the loop; the rest is the plant wrapper (state reads,
-kinematics, Jacobian), the controller, the reference and the recording. ``--profile N`` prints
-the N most expensive functions of a second, cProfiled run (cumulative time). Not a test.
+Two rows, each a physics time against the wall time of the same run, with every
+``pybullet.stepSimulation`` call timed (the plant's ``pb`` module is wrapped for the run; the
+wrapper costs two ``perf_counter`` calls per physics step):
+
+* core engine with the bag (``run_core`` as ``pjm run`` calls it, regulation, default Ts; the bag is
+  written by the writer process, :mod:`pjm_sim.engines.bag_process`): physics / wall time of the loop
+  (issue 25: >= 0.6);
+* one sweep run without a bag (:func:`pjm_sim.sweep.runner.run_task`, in this process: process start
+  excluded; configuration, simulator set-up, the run and its analysis from the in-memory series
+  included): physics / the run's wall time (issue 25: >= 0.6).
+
+The rest is the plant wrapper (state reads, kinematics, Jacobian), the controller, the reference,
+handing the rows over, and in a sweep run the set-up and the analysis. ``--profile N`` prints the N
+most expensive functions of a cProfiled core run (own time). Not a test.
 
     .venv/bin/python benchmarks/bench_core.py [--duration S] [--profile N] [--json]
 """
@@ -24,10 +32,12 @@ from typing import Any
 
 from _rows import Row, emit
 
-import pjm_sim.plant as plant
+import pjm_sim.plant.simulator as plant
 from pjm_sim.engines import metadata_for
 from pjm_sim.engines.core import run_core
 from pjm_sim.run_config import RunConfig
+from pjm_sim.sweep.runner import run_task
+from pjm_sim.sweep.spec import expand, parse_spec
 
 __all__ = ['TimedPybullet', 'main', 'rows']
 
@@ -62,19 +72,38 @@ def _config(duration: float) -> RunConfig:
     return RunConfig(base.sim, base.controller, base.scenario.replace(duration=duration), base.recorder)
 
 
+class _Timed:
+    """stepSimulation timed while the block runs."""
+
+    def __enter__(self) -> TimedPybullet:
+        self.timed = TimedPybullet(plant.pb)
+        self.original, plant.pb = plant.pb, self.timed
+        return self.timed
+
+    def __exit__(self, *exc: object) -> None:
+        plant.pb = self.original
+
+
 def timed_run(*, duration: float) -> dict[str, float]:
-    """One core-engine run with stepSimulation timed: wall time, physics time, steps."""
+    """One core-engine run with its bag, stepSimulation timed: wall time, physics time, steps."""
     config = _config(duration)
     meta = metadata_for(config, engine='core', init='paper')
-    timed = TimedPybullet(plant.pb)
-    original, plant.pb = plant.pb, timed
-    try:
-        with tempfile.TemporaryDirectory() as tmp:
-            result = run_core(config, Path(tmp) / 'bag', metadata=meta)
-    finally:
-        plant.pb = original
+    with _Timed() as timed, tempfile.TemporaryDirectory() as tmp:
+        result = run_core(config, Path(tmp) / 'bag', metadata=meta)
     return {'wall_s': result.wall_time_s, 'sim_s': result.sim_time_s, 'steps': result.steps,
             'physics_s': timed.seconds, 'physics_calls': timed.calls}
+
+
+def timed_sweep_run(*, duration: float) -> dict[str, float]:
+    """One sweep run (regulation, no bag kept) in this process, stepSimulation timed."""
+    task = expand(parse_spec({'duration': duration, 'grid': {'mu': [1.0]}}))[0]
+    with _Timed() as timed:
+        t0 = time.perf_counter()
+        row = run_task(task)
+        wall = time.perf_counter() - t0
+    if row['error']:
+        raise SystemExit(f'the sweep run failed: {row["error"]}')
+    return {'wall_s': wall, 'physics_s': timed.seconds, 'steps': row['steps']}
 
 
 def profile(*, duration: float, top: int) -> str:
@@ -92,17 +121,23 @@ def profile(*, duration: float, top: int) -> str:
 
 
 def rows(*, duration: float = 10.0) -> list[Row]:
-    """Row 3: physics share of the core engine's wall time (budget >= 75%)."""
+    """The physics share of the core engine with its bag and of a sweep run (budgets >= 0.6)."""
     timed_run(duration=1.0)  # warm-up: imports, typestore, URDF cache
     r = timed_run(duration=duration)
     rtf = r['sim_s'] / r['wall_s']
     per_step = r['wall_s'] / r['steps'] * 1e6
     physics = r['physics_s'] / r['steps'] * 1e6
-    return [Row('core engine, physics time (stepSimulation)', r['physics_s'], 's', 'wall time of the loop',
-                r['wall_s'], 0.75, higher_is_better=True,
+    timed_sweep_run(duration=1.0)
+    w = timed_sweep_run(duration=duration)
+    return [Row('core engine with bag, physics time (stepSimulation)', r['physics_s'], 's', 'wall time of the loop',
+                r['wall_s'], 0.6, higher_is_better=True,
                 note=f"real-time factor {rtf:.1f} at Ts = {RunConfig().sim.sample_time:g} s; "
                      f"{per_step:.0f} us per step of which {physics:.0f} us physics "
-                     f"({r['physics_calls'] / r['steps']:.0f} substeps), {r['steps']} steps")]
+                     f"({r['physics_calls'] / r['steps']:.0f} substeps), {r['steps']} steps"),
+            Row('sweep run (no bag kept), physics time', w['physics_s'], 's', "the run's wall time", w['wall_s'],
+                0.6, higher_is_better=True,
+                note=f"one {duration:g} s regulation run through run_task ({w['steps']} steps): set-up, run and "
+                     f"analysis from the in-memory series")]
 
 
 def main() -> None:

@@ -18,6 +18,7 @@ import numpy as np
 
 from pjm_control.controller import PJMController
 from pjm_sim.plant import Simulator
+from pjm_sim.recording import BagContents
 from pjm_sim.run_config import META_ENGINE, META_INIT, META_PARAMS, RunConfig
 
 __all__ = [
@@ -58,6 +59,8 @@ class RunResult:
         wall_time_s: Wall time of the loop.
         interrupted: Stopped early by the stop event (Ctrl-C).
         timed_out: Stopped early by the wall-time limit.
+        series: The run's topics as arrays, as the reader gives its bag (the core engine's
+            ``keep_series``), or None.
     """
 
     steps: int
@@ -65,6 +68,7 @@ class RunResult:
     wall_time_s: float
     interrupted: bool
     timed_out: bool = False
+    series: BagContents | None = None
 
 
 def apply_init(config: RunConfig, init: str | None, *, seed: int | None = None) -> RunConfig:

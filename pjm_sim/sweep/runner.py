@@ -1,8 +1,10 @@
 """One run of a sweep: a :class:`~pjm_sim.sweep.spec.RunTask` to one results row.
 
 The run is ``pjm run --engine core`` without the CLI: the RunConfig is the base parameters with the
-task's values applied (:func:`build_config`), the core engine records a bag into a temporary
-folder, and :func:`pjm_sim.analysis.analyse` computes the same metrics as ``pjm report``.
+task's values applied (:func:`build_config`), the core engine keeps the run's series in memory
+(:class:`~pjm_sim.engines.steps.StepSeries`: no bag, no temporary file, unless the spec keeps bags)
+and :func:`pjm_sim.analysis.metrics` computes from them the same metrics as ``pjm report`` from the
+bag (the same code path, tested equal to the last digit).
 :func:`run_task` never raises: a refused configuration (a tuning bound of the stability analysis,
 unless the spec sets ``allow_unsafe_tuning``) is a row with ``refused_by`` set, any other failure a
 row with ``error`` set. Columns: see README, "Sweeps".
@@ -25,7 +27,7 @@ import numpy as np
 from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import ControlError, ParameterError, TuningError
 from pjm_control.initialization import initial_jacobian
-from pjm_sim.analysis import analyse
+from pjm_sim.analysis import load_run, metrics
 from pjm_sim.engines.common import RunError, apply_init, check_sample_times, check_topics, metadata_for
 from pjm_sim.engines.core import run_core
 from pjm_sim.run_config import RunConfig
@@ -171,12 +173,17 @@ def _run(task: RunTask, row: dict[str, Any]) -> None:
     config, init = build_config(task)
     row['tuning_violations'] = _violations(config.controller)
     row.update(_corollary1(config.controller))
-    with tempfile.TemporaryDirectory(prefix='pjm-sweep-') as tmp:
-        bag = Path(tmp) / 'bag'
-        run_core(config, bag, metadata=metadata_for(config, engine='core', init=init))
-        data, report = analyse(bag, tolerance=task.tolerance)
-        if task.keep_bag:
+    meta = metadata_for(config, engine='core', init=init)
+    if task.keep_bag:
+        with tempfile.TemporaryDirectory(prefix='pjm-sweep-') as tmp:
+            bag = Path(tmp) / 'bag'
+            result = run_core(config, bag, metadata=meta, keep_series=True)
             row[BAG_FIELD] = _tar(bag)
+    else:  # no bag: the analysis reads the run's series from memory
+        result = run_core(config, None, metadata=meta, keep_series=True)
+    assert result.series is not None
+    data = load_run(result.series)
+    report = metrics(data, tolerance=task.tolerance)
     row.update(flatten(report))
     row['iae_m_s'] = float(np.sum(np.abs(data.error[1:]) * np.diff(data.t)[:, None])) if data.t.size > 1 else 0.0
     settled = [row.get(f'settling_time_s.{a}') for a in 'xyz']

@@ -1,0 +1,138 @@
+"""One step of the core engine as one flat row of numbers, and a run's rows kept in memory.
+
+The loop of :func:`~pjm_sim.engines.core.run_core` hands each state k to its sinks as a float64 row
+(:class:`StepLayout`): the simulator's state (q, dq, the end-effector pose, the true Jacobian and
+true pose when recorded), the reference (chi_d, nu_d) and the controller's output. From such rows
+the bag's messages are packed (:mod:`pjm_sim.engines.step_messages`), and :class:`StepSeries` keeps
+them for the analysis without a bag: :meth:`StepSeries.contents` gives the
+:class:`~pjm_sim.recording.BagContents` that :func:`~pjm_sim.recording.read_bag` reads from the bag
+of the same run, bit for bit (the values are the same float64 numbers, the stamps k Ts).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pjm_control import interface as itf
+from pjm_control.controller import ControlOutput
+from pjm_sim.plant import SimState
+from pjm_sim.recording import BagContents, TopicSeries
+
+__all__ = ['StepLayout', 'StepSeries']
+
+FloatArray = NDArray[np.float64]
+
+
+class StepLayout:
+    """Where each of one step's numbers sits in a row.
+
+    Args:
+        n_state: Joints of /joint_states (every movable joint).
+        n_joints: Commanded joints (the controller's).
+        true_jacobian: The row carries the true Jacobian (when /pjm/true_jacobian is recorded).
+        true_pose: The row carries the true end-effector pose (when /pjm/true_ee_pose is recorded).
+    """
+
+    def __init__(self, *, n_state: int, n_joints: int, true_jacobian: bool, true_pose: bool) -> None:
+        n = n_joints
+        sizes = [('q', n_state), ('dq', n_state), ('ee_position', 3), ('ee_orientation', 4)]
+        if true_jacobian:
+            sizes.append(('true_jacobian', 3 * n))
+        if true_pose:
+            sizes += [('true_position', 3), ('true_orientation', 4)]
+        sizes += [('chi_d', 3), ('nu_d', 3), ('omega', n), ('J_hat', 3 * n), ('error', 3), ('gains', 3),
+                  ('fren_input', 3), ('excitation', n)]
+        self.fields: dict[str, slice] = {}
+        at = 0
+        for name, size in sizes:
+            self.fields[name] = slice(at, at + size)
+            at += size
+        self.width = at
+        self.n_joints = n
+        self.true_jacobian = true_jacobian
+        self.true_pose = true_pose
+
+    def row(self, state: SimState, truth: SimState, chi_d: object, nu_d: object, out: ControlOutput) -> FloatArray:
+        """The numbers of one state (``truth``: the plant's true state, read when the row carries it)."""
+        parts: list[Any] = [state.q, state.dq, state.ee_position, state.ee_orientation]
+        if self.true_jacobian:
+            parts.append(np.ravel(state.jacobian))
+        if self.true_pose:
+            parts += [truth.ee_position, truth.ee_orientation]
+        parts += [chi_d, nu_d, out.omega, np.ravel(out.J_hat), out.error, out.gains, out.fren_input, out.excitation]
+        return np.concatenate(parts, dtype=np.float64)
+
+    def views(self, row: FloatArray) -> dict[str, FloatArray]:
+        """Each field of one row, a view of it; the Jacobians as (3, n)."""
+        out = {name: row[s] for name, s in self.fields.items()}
+        for name in ('true_jacobian', 'J_hat'):
+            if name in out:
+                out[name] = out[name].reshape(3, self.n_joints)
+        return out
+
+    def split(self, rows: FloatArray) -> dict[str, FloatArray]:
+        """Each field of ``rows`` (one row, or a stack of them, steps first) as its own contiguous array;
+        the Jacobians as (..., 3, n)."""
+        out = {name: np.ascontiguousarray(rows[..., s]) for name, s in self.fields.items()}
+        for name in ('true_jacobian', 'J_hat'):
+            if name in out:
+                out[name] = out[name].reshape(*out[name].shape[:-1], 3, self.n_joints)
+        return out
+
+
+_SERIES: dict[str, tuple[tuple[str, str], ...]] = {
+    itf.CLOCK: (),
+    itf.JOINT_STATES: (('position', 'q'), ('velocity', 'dq')),
+    itf.EE_POSE: (('xyz', 'ee_position'),),
+    itf.TRUE_JACOBIAN: (('data', 'true_jacobian'),),
+    itf.TRUE_EE_POSE: (('xyz', 'true_position'),),
+    itf.REFERENCE: (('xyz', 'chi_d'),),
+    itf.REFERENCE_VELOCITY: (('xyz', 'nu_d'),),
+    itf.COMMANDS: (('data', 'omega'),),
+    itf.JACOBIAN: (('data', 'J_hat'),),
+    itf.ERROR: (('xyz', 'error'),),
+    itf.GAINS: (('xyz', 'gains'),),
+    itf.FREN_INPUT: (('xyz', 'fren_input'),),
+    itf.EXCITATION: (('data', 'excitation'),),
+}
+"""Interface topic -> its arrays as :func:`~pjm_sim.recording.read_bag` names them, and the row field of each."""
+
+
+class StepSeries:
+    """A run's rows kept in memory: the series of its topics without a bag.
+
+    Args:
+        layout: The rows' layout.
+        topics: The recorded topics, in registration order (as the bag would hold them; the viewer
+            topics carry nothing the analysis reads and are left out, as the reader leaves them out).
+        joint_names: The names of /joint_states.
+        sample_time: Ts [s]: state k is stamped k Ts (:func:`~pjm_control.interface.step_stamp_ns`).
+        capacity: Rows to hold (N + 1 for a run of N steps).
+    """
+
+    def __init__(self, layout: StepLayout, *, topics: Sequence[str], joint_names: Sequence[str],
+                 sample_time: float, capacity: int) -> None:
+        self.layout = layout
+        self.topics = tuple(t for t in topics if t in _SERIES)
+        self.joint_names = tuple(joint_names)
+        self.sample_time = sample_time
+        self._rows = np.empty((capacity, layout.width), dtype=np.float64)
+        self._count = 0
+
+    def put(self, row: FloatArray) -> None:
+        """Keep the next state's row."""
+        self._rows[self._count] = row
+        self._count += 1
+
+    def contents(self, custom_metadata: Mapping[str, str]) -> BagContents:
+        """The rows so far as the reader gives the bag of the same run (``custom_metadata``: the bag's)."""
+        n = self._count
+        stamps = np.array([itf.step_stamp_ns(k, self.sample_time) for k in range(n)], dtype=np.int64)
+        fields = self.layout.split(self._rows[:n])
+        topics = {name: TopicSeries(name, stamps.copy(), {array: fields[field] for array, field in _SERIES[name]})
+                  for name in self.topics}
+        return BagContents(None, dict(custom_metadata), topics, self.joint_names if n else ())

@@ -1,0 +1,59 @@
+"""The in-memory series of a core run equal what the reader gives of its bag, to the last bit."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from pjm_sim.analysis import load_run, metrics
+from pjm_sim.engines import metadata_for
+from pjm_sim.engines.core import run_core
+from pjm_sim.recording import read_bag
+from pjm_sim.run_config import RunConfig
+
+SCENARIOS = {
+    'regulation': {'duration': 6.0},
+    'disturbance': {'duration': 6.0, 'disturbance_time': 3.0},
+    'circle': {'duration': 6.0},
+    'identify': {'duration': 6.0},
+}
+
+
+def _config(scenario: str) -> RunConfig:
+    config = RunConfig.from_sections({}, scenario=scenario)
+    return RunConfig(config.sim, config.controller, config.scenario.replace(**SCENARIOS[scenario]), config.recorder)
+
+
+@pytest.mark.parametrize('scenario', sorted(SCENARIOS))
+def test_series_equal_the_bag_and_give_the_same_report(tmp_path, scenario):
+    config = _config(scenario)
+    bag = tmp_path / 'bag'
+    result = run_core(config, bag, metadata=metadata_for(config, engine='core', init='paper'), keep_series=True)
+    assert result.series is not None
+    from_bag, in_memory = read_bag(bag), result.series
+    assert list(in_memory.topics) == [t for t in from_bag.topics if t in in_memory.topics] == list(from_bag.topics)
+    assert in_memory.joint_names == from_bag.joint_names and in_memory.custom_metadata == from_bag.custom_metadata
+    for name, series in from_bag.topics.items():
+        memory = in_memory[name]
+        assert memory.stamps_ns.dtype == series.stamps_ns.dtype and np.array_equal(memory.stamps_ns, series.stamps_ns)
+        assert list(memory.arrays) == list(series.arrays), name
+        for key, values in series.arrays.items():
+            assert memory[key].dtype == values.dtype and memory[key].shape == values.shape, (name, key)
+            assert memory[key].tobytes() == values.tobytes(), (name, key)  # every bit, NaN and -0.0 too
+    report_bag = metrics(load_run(from_bag))
+    report_memory = metrics(load_run(in_memory))
+    assert list(report_memory) == list(report_bag)
+    for key in report_bag:  # key by key, to the last digit (json: NaN and None compare as text)
+        assert json.dumps(report_memory[key]) == json.dumps(report_bag[key]), key
+    assert report_bag['steps'] == config.step_count() + 1
+
+
+def test_a_run_without_a_bag_writes_nothing(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    config = _config('regulation')
+    config = RunConfig(config.sim, config.controller, config.scenario.replace(duration=0.5), config.recorder)
+    result = run_core(config, None, metadata=metadata_for(config, engine='core', init='paper'), keep_series=True)
+    assert result.series is not None and len(result.series['/pjm/error']) == config.step_count() + 1
+    assert list(tmp_path.iterdir()) == []
