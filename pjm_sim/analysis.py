@@ -16,8 +16,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pjm_control.estimator import p_deviation
-from pjm_control.law import damped_pinv
 from pjm_sim.estimation_metrics import estimator_metrics
 from pjm_sim.recording import META_RECOVERED_FROM
 from pjm_sim.run_config import META_ENGINE, META_INIT, META_INTERRUPTED, META_WALL
@@ -68,8 +66,14 @@ def estimation_series(data: RunData) -> tuple[FloatArray, FloatArray] | None:
     if data.J_hat is None or data.J_true is None:
         return None
     eps = np.linalg.norm(data.J_true - data.J_hat, axis=(1, 2))
-    xi = data.config.controller.xi
-    dev = np.array([p_deviation(Jt, damped_pinv(Jh, xi)) for Jt, Jh in zip(data.J_true, data.J_hat)])
+    # p_deviation(J*, damped_pinv(J_hat, xi)) of every step at once: numpy's stacked matmul, solve and
+    # SVD run the same BLAS/LAPACK call per matrix, so every value has the bits of the per-step loop.
+    J_hat = data.J_hat
+    A = J_hat @ np.swapaxes(J_hat, -1, -2)
+    diag = np.arange(A.shape[-1])
+    A[:, diag, diag] += data.config.controller.xi
+    P = data.J_true @ np.swapaxes(np.linalg.solve(A, J_hat), -1, -2)
+    dev = np.linalg.norm(np.eye(P.shape[-1]) - P, 2, axis=(1, 2))
     return eps, dev
 
 

@@ -57,3 +57,19 @@ def test_a_run_without_a_bag_writes_nothing(tmp_path, monkeypatch):
     result = run_core(config, None, metadata=metadata_for(config, engine='core', init='paper'), keep_series=True)
     assert result.series is not None and len(result.series['/pjm/error']) == config.step_count() + 1
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_stacked_p_deviation_has_the_bits_of_the_per_step_one():
+    from pjm_control.estimator import p_deviation
+    from pjm_control.law import damped_pinv
+    from pjm_sim.analysis import estimation_series
+
+    config = _config('identify')
+    result = run_core(config, None, metadata=metadata_for(config, engine='core', init='paper'), keep_series=True)
+    assert result.series is not None
+    data = load_run(result.series)
+    est = estimation_series(data)
+    assert est is not None and data.J_true is not None and data.J_hat is not None
+    xi = config.controller.xi
+    per_step = np.array([p_deviation(Jt, damped_pinv(Jh, xi)) for Jt, Jh in zip(data.J_true, data.J_hat)])
+    assert est[1].tobytes() == per_step.tobytes()
