@@ -14,7 +14,8 @@ import pytest
 BENCH = Path(__file__).resolve().parents[1] / 'benchmarks'
 
 CASES = {
-    'bench_core.py': (['--duration', '0.3'], ['core engine, physics time (stepSimulation)']),
+    'bench_core.py': (['--duration', '0.3'], ['core engine with bag, physics time (stepSimulation)',
+                                              'sweep run (no bag kept), physics time']),
     'bench_engines.py': (['--duration', '0.3'], ['ros engine (EventsExecutor), wall time per step']),
     'bench_recorder.py': (['--duration', '0.3', '--repeats', '1'], ['recorder BagWriter.write_raw, messages/s']),
     'bench_memory.py': (['--short', '0.2', '--long', '0.4', '--engines', 'core'],
