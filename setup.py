@@ -61,6 +61,7 @@ setup(
             'pjm_sim = pjm_sim.nodes.sim:main',
             'pjm_reference = pjm_sim.nodes.reference:main',
             'pjm_recorder = pjm_sim.nodes.recorder:main',
+            'pjm_graph = pjm_sim.nodes.graph:main',
         ],
     },
 )

@@ -1,32 +1,39 @@
-"""Benchmark: the four nodes as separate processes, the simulator in realtime mode (a driver).
+"""Benchmark: the experiment in real time, as four processes and composed in one (``pjm_graph``).
 
-Row 5 of issue 13. Starts ``pjm_recorder``, ``pjm_controller``, ``pjm_reference`` and ``pjm_sim``
-(``mode: realtime``) from the venv with one parameter file, at Ts = 1 ms and 10 ms, lets the loop
-run ``--warmup`` s, then measures ``--duration`` s of wall time. An observer node in this process
-takes /joint_states (the simulator's ticks) and /pjm/error (published by the controller right
-after its command, same stamp as the state it answers) as raw CDR and notes their arrival times
-(``time.monotonic``); its own wake-up latency is in every figure, so they are upper bounds.
+The simulator runs in ``mode: realtime`` (a driver: a wall timer of period Ts). ``four``: the four
+console scripts as processes, the README's recipe; ``composed``: ``pjm_graph``, the four nodes in
+one process on one executor (``--executors``; the rows are one per executor). Each graph gets one
+parameter file, runs ``--warmup`` s, then ``--duration`` s of wall time are measured. A listener in
+this process (:class:`_realtime.Listener`) notes the arrival of /joint_states (the simulator's
+ticks) and of /pjm/error (published by the controller right after its command, same stamp as the
+state it answers); its own wake-up latency is in every figure, so they are upper bounds.
 
-* served: the share of the states of the window whose command (its /pjm/error) arrived at all;
+* served: the share of the window's periods (wall time / Ts) whose state came and was answered by a
+  command (its /pjm/error) at all: a simulator tick the timer missed (a starved process) is a period
+  not served, like a state left unanswered;
 * late: commands arriving more than Ts after their state (the simulator's next tick has then
   applied the previous command again);
-* control rate: commands per wall second; period jitter: | interval between commands - Ts |,
-  p50 / p99 / max;
-* CPU share of each process over the window, from /proc/<pid>/stat (1.0 = one core).
+* period jitter: | interval between commands - Ts |, p50 / p99 / max (the row: p99); the
+  simulator's tick jitter likewise, from the /joint_states arrivals;
+* CPU share of each process over the window, from /proc/<pid>/stat (1.0 = one core), and the load
+  average when the measurement began.
 
-Not a test. ``--profile`` runs the controller under cProfile (py-spy needs ptrace) and prints its
-top functions. DDS stays on this host (``local_dds_environment``).
+Budgets (issue 25): the four processes hold p99 jitter <= 2 ms at 100 Hz and serve >= 99 % at
+250 Hz; the composed graph serves >= 99 % at 100 Hz and 250 Hz with p99 jitter <= 0.5 ms and
+<= 1 ms. Another rate gets both rows with the issue-13 budgets (99 %, 0.5 ms). Not a test.
+``--profile`` runs the four-process controller under cProfile and prints its top functions;
+``--fifo N`` runs the graph's processes under ``chrt -f N`` (SCHED_FIFO), as a robot would. DDS
+stays on this host (``local_dds_environment``).
 
-    .venv/bin/python benchmarks/bench_realtime.py [--duration 20] [--rates 1000,100] [--json]
+    .venv/bin/python benchmarks/bench_realtime.py [--duration 20] [--rates 100,250] [--graphs four,composed]
+        [--executors events,single,multi] [--json]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
-import signal
 import statistics
-import struct
 import subprocess
 import sys
 import tempfile
@@ -35,15 +42,24 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from _realtime import Listener, cpu_seconds, load_note, percentile, stop_processes
 from _rows import Row, emit
 from _scripts import executable
 
 from pjm_sim.engines import local_dds_environment
 
-__all__ = ['main', 'measure', 'rows']
+__all__ = ['BUDGETS', 'GRAPHS', 'figures', 'main', 'measure', 'rows']
 
 NODES = ('pjm_recorder', 'pjm_controller', 'pjm_reference', 'pjm_sim')
-_TICK = os.sysconf('SC_CLK_TCK')
+GRAPHS = ('four', 'composed')
+BUDGETS: dict[tuple[str, float], dict[str, float]] = {
+    ('four', 100.0): {'jitter_ms': 2.0},
+    ('four', 250.0): {'served': 0.99},
+    ('composed', 100.0): {'served': 0.99, 'jitter_ms': 0.5},
+    ('composed', 250.0): {'served': 0.99, 'jitter_ms': 1.0},
+}
+"""The rows of each (graph, rate) and their budgets; other pairs get :data:`_DEFAULT_BUDGET`."""
+_DEFAULT_BUDGET = {'served': 0.99, 'jitter_ms': 0.5}
 
 
 def _params(ts: float, bag: Path) -> dict[str, object]:
@@ -55,107 +71,64 @@ def _params(ts: float, bag: Path) -> dict[str, object]:
     }
 
 
-def _cpu_seconds(pid: int) -> float:
-    """utime + stime of a process [s] (children not included)."""
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / _TICK
+def _commands(graph: str, executor: str, params: Path, prof_out: Path, *, profile: bool,
+              fifo: int | None, record: bool = True) -> dict[str, list[str]]:
+    """Process name -> command line of the graph (under ``chrt -f fifo`` when given)."""
+    ros = ['--ros-args', '--params-file', str(params)]
+    prefix = [] if fifo is None else ['chrt', '-f', str(fifo)]
+    if graph == 'composed':
+        return {'pjm_graph': [*prefix, str(executable('pjm_graph')), '--executor', executor,
+                              *([] if record else ['--no-recorder']), *ros]}
+    out = {}
+    for name in NODES if record else NODES[1:]:
+        cmd = [str(executable(name)), *ros]
+        if profile and name == 'pjm_controller':
+            cmd = [sys.executable, '-m', 'cProfile', '-o', str(prof_out), *cmd]
+        out[name] = [*prefix, *cmd]
+    return out
 
 
-def _stamp(data: bytes) -> int:
-    """Header stamp [ns] of a raw stamped message (CDR: 4-byte encapsulation, then sec, nanosec)."""
-    sec, nsec = struct.unpack_from('<iI', data, 4)
-    return sec * 1_000_000_000 + nsec
+def measure(*, ts: float, duration: float, warmup: float, graph: str = 'four', executor: str = 'events',
+            profile: bool = False, fifo: int | None = None, record: bool = True) -> dict[str, Any]:
+    """Run ``graph`` at sample time ``ts`` and measure ``duration`` s after ``warmup`` s."""
+    from geometry_msgs.msg import Vector3Stamped
+    from sensor_msgs.msg import JointState
 
-
-def _percentile(values: list[float], q: float) -> float:
-    ordered = sorted(values)
-    return ordered[min(int(q * len(ordered)), len(ordered) - 1)] if ordered else float('nan')
-
-
-class _Observer:
-    """Arrival times of the states and of the commands (by stamp), in this process."""
-
-    def __init__(self) -> None:
-        import rclpy
-        from geometry_msgs.msg import Vector3Stamped
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from sensor_msgs.msg import JointState
-
-        self.states: dict[int, float] = {}
-        self.commands: dict[int, float] = {}
-        self.recording = False
-        self.context = Context()
-        rclpy.init(args=[], context=self.context)
-        self.node = rclpy.create_node('pjm_bench_observer', context=self.context)
-        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
-        self.node.create_subscription(JointState, 'joint_states', lambda d: self._note(self.states, d), qos,
-                                      raw=True)
-        self.node.create_subscription(Vector3Stamped, 'pjm/error', lambda d: self._note(self.commands, d), qos,
-                                      raw=True)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-
-    def _note(self, into: dict[int, float], data: bytes) -> None:
-        if self.recording:
-            into.setdefault(_stamp(data), time.monotonic())
-
-    def spin_for(self, seconds: float) -> None:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.01)
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.context.try_shutdown()
-
-
-def measure(*, ts: float, duration: float, warmup: float, profile: bool = False) -> dict[str, Any]:
-    """Run the four processes at sample time ``ts`` and measure ``duration`` s after ``warmup`` s."""
-    observer = _Observer()
+    listener = Listener(stamped={'joint_states': JointState, 'pjm/error': Vector3Stamped})
     procs: dict[str, subprocess.Popen[bytes]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         params = Path(tmp) / 'params.yaml'
         params.write_text(yaml.safe_dump(_params(ts, Path(tmp) / 'bag')))
         prof_out = Path(tmp) / 'controller.prof'
         try:
-            for name in NODES:
-                cmd = [str(executable(name)), '--ros-args', '--params-file', str(params)]
-                if profile and name == 'pjm_controller':
-                    cmd = [sys.executable, '-m', 'cProfile', '-o', str(prof_out), *cmd]
+            for name, cmd in _commands(graph, executor, params, prof_out, profile=profile,
+                                            fifo=fifo, record=record).items():
                 procs[name] = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                                start_new_session=True)
-            observer.spin_for(warmup)
-            cpu0 = {n: _cpu_seconds(p.pid) for n, p in procs.items()}
+            listener.spin_for(warmup)
+            load = load_note()
+            cpu0 = {n: cpu_seconds(p.pid) for n, p in procs.items()}
             own0, t0 = time.process_time(), time.monotonic()
-            observer.recording = True
-            observer.spin_for(duration)
-            observer.recording = False
+            listener.recording = True
+            listener.spin_for(duration)
+            listener.recording = False
             wall = time.monotonic() - t0
-            cpu = {n: (_cpu_seconds(p.pid) - cpu0[n]) / wall for n, p in procs.items()}
-            cpu['observer'] = (time.process_time() - own0) / wall
+            cpu = {n: (cpu_seconds(p.pid) - cpu0[n]) / wall for n, p in procs.items()}
+            cpu['listener'] = (time.process_time() - own0) / wall
         finally:
-            for group in (NODES[1:], NODES[:1]):
-                for name in group:
-                    if name in procs:
-                        procs[name].send_signal(signal.SIGINT)
-                for name in group:
-                    if name in procs:
-                        try:
-                            procs[name].wait(timeout=20)
-                        except subprocess.TimeoutExpired:
-                            procs[name].kill()
-                            procs[name].wait(timeout=10)
-            observer.close()
+            if graph == 'composed':
+                stop_processes([procs.values()])
+            else:  # the recorder last: it records everything the others sent
+                stop_processes([[p for n, p in procs.items() if n != NODES[0]], [p for n, p in procs.items()
+                                                                                 if n == NODES[0]]])
+            listener.close()
         top = _profile_summary(prof_out) if profile and prof_out.exists() else ''
-    return _figures(observer.states, observer.commands, ts=ts, wall=wall, cpu=cpu) | {'profile': top}
+    return figures(listener.stamps['joint_states'], listener.stamps['pjm/error'], ts=ts, wall=wall) \
+        | {'cpu': cpu, 'load': load, 'profile': top}
 
 
-def _figures(states: dict[int, float], commands: dict[int, float], *, ts: float, wall: float,
-             cpu: dict[str, float]) -> dict[str, Any]:
-    """Served / late / rate / jitter from the arrival times."""
+def figures(states: dict[int, float], commands: dict[int, float], *, ts: float, wall: float) -> dict[str, Any]:
+    """Served / late / rate / jitter from the arrival times (stamp -> wall time) of states and commands."""
     answered = [s for s in states if s in commands]
     latency = [commands[s] - states[s] for s in answered]
     arrivals = sorted(commands.values())
@@ -165,13 +138,13 @@ def _figures(states: dict[int, float], commands: dict[int, float], *, ts: float,
     return {
         'ts_s': ts, 'wall_s': wall, 'states': len(states), 'commands': len(commands),
         'state_rate_hz': len(states) / wall, 'control_rate_hz': len(commands) / wall,
-        'served': len(answered) / max(len(states), 1),
+        'served': min(len(answered) / max(round(wall / ts), 1), 1.0),
+        'answered': len(answered) / max(len(states), 1),
         'late': sum(v > ts for v in latency) / max(len(answered), 1),
         'latency_p50_s': statistics.median(latency) if latency else float('nan'),
-        'jitter_p50_s': _percentile(jitter, 0.5), 'jitter_p99_s': _percentile(jitter, 0.99),
+        'jitter_p50_s': percentile(jitter, 0.5), 'jitter_p99_s': percentile(jitter, 0.99),
         'jitter_max_s': max(jitter, default=float('nan')),
-        'sim_jitter_p99_s': _percentile(sim_jitter, 0.99),
-        'cpu': cpu,
+        'sim_jitter_p99_s': percentile(sim_jitter, 0.99),
     }
 
 
@@ -184,43 +157,86 @@ def _profile_summary(path: Path, top: int = 15) -> str:
     return out.getvalue()
 
 
-def rows(*, duration: float = 5.0, warmup: float = 3.0, rates: tuple[float, ...] = (1000.0, 100.0),
-         profile: bool = False) -> list[Row]:
-    """Row 5, per rate: served periods (budget >= 99%) and p99 jitter (budget <= 0.5 ms)."""
+def _label(graph: str, executor: str) -> str:
+    return 'four processes' if graph == 'four' else f'composed graph ({executor} executor)'
+
+
+def _rows_of(m: dict[str, Any], *, graph: str, executor: str, rate: float, duration: float,
+             fifo: int | None, record: bool = True) -> list[Row]:
+    cpu = ', '.join(f'{k.removeprefix("pjm_")} {v:.0%}' for k, v in m['cpu'].items())
+    note = (f"control {m['control_rate_hz']:.0f} Hz of states {m['state_rate_hz']:.0f} Hz; states answered "
+            f"{m['answered']:.1%}; jitter p50 {m['jitter_p50_s'] * 1e3:.3f} / p99 {m['jitter_p99_s'] * 1e3:.3f} / "
+            f"max {m['jitter_max_s'] * 1e3:.2f} ms; late {m['late']:.1%}; latency p50 "
+            f"{m['latency_p50_s'] * 1e3:.2f} ms; sim tick jitter p99 {m['sim_jitter_p99_s'] * 1e3:.3f} ms; "
+            f"CPU {cpu}; {duration:g} s; {m['load']}" + ('' if fifo is None else f'; SCHED_FIFO {fifo}'))
+    budget = BUDGETS.get((graph, rate), _DEFAULT_BUDGET)
+    name = (f'{_label(graph, executor)}, realtime {rate:g} Hz' + ('' if record else ', no recorder')
+            + ('' if fifo is None else f', SCHED_FIFO {fifo}'))
+    out = []
+    if 'served' in budget:
+        out.append(Row(f'{name}, periods served', m['served'] * 100, '%', 'all periods', 100.0, budget['served'],
+                       higher_is_better=True, note=note))
+    if 'jitter_ms' in budget:
+        limit = budget['jitter_ms']
+        out.append(Row(f'{name}, p99 period jitter', m['jitter_p99_s'] * 1e3, 'ms', f'the {limit:g} ms budget',
+                       limit, 1.0, note='' if 'served' in budget else note))
+    return out
+
+
+def rows(*, duration: float = 5.0, warmup: float = 3.0, rates: tuple[float, ...] = (100.0, 250.0),
+         graphs: tuple[str, ...] = GRAPHS, executors: tuple[str, ...] = ('events',),
+         profile: bool = False, fifo: int | None = None, record: bool = True) -> list[Row]:
+    """The rows of each graph (the composed one once per executor) at each rate."""
     lease = local_dds_environment()
+    if fifo is not None:  # the listener too: its wake-up latency is in every figure
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(fifo))
     out = []
     try:
-        for rate in rates:
-            m = measure(ts=1.0 / rate, duration=duration, warmup=warmup, profile=profile)
-            cpu = ', '.join(f'{k.removeprefix("pjm_")} {v:.0%}' for k, v in m['cpu'].items())
-            note = (f"control {m['control_rate_hz']:.0f} Hz of states {m['state_rate_hz']:.0f} Hz; jitter p50 "
-                    f"{m['jitter_p50_s'] * 1e3:.3f} / p99 {m['jitter_p99_s'] * 1e3:.3f} / max "
-                    f"{m['jitter_max_s'] * 1e3:.2f} ms; late {m['late']:.1%}; latency p50 "
-                    f"{m['latency_p50_s'] * 1e3:.2f} ms; sim tick jitter p99 {m['sim_jitter_p99_s'] * 1e3:.3f} ms; "
-                    f"CPU {cpu}; {duration:g} s")
-            out.append(Row(f'realtime {rate:g} Hz, periods served', m['served'] * 100, '%', 'all periods', 100.0,
-                           0.99, higher_is_better=True, note=note))
-            out.append(Row(f'realtime {rate:g} Hz, p99 period jitter', m['jitter_p99_s'] * 1e3, 'ms',
-                           'the 0.5 ms budget', 0.5, 1.0))
-            if m['profile']:
-                print(m['profile'], file=sys.stderr)
+        for graph in graphs:
+            for executor in executors if graph == 'composed' else ('',):
+                for rate in rates:
+                    m = measure(ts=1.0 / rate, duration=duration, warmup=warmup, graph=graph, executor=executor,
+                                profile=profile, fifo=fifo, record=record)
+                    out += _rows_of(m, graph=graph, executor=executor, rate=rate,
+                                    duration=duration, fifo=fifo, record=record)
+                    if m['profile']:
+                        print(m['profile'], file=sys.stderr)
     finally:
         if lease is not None:
             lease.release()
     return out
 
 
+def _choices(text: str, allowed: tuple[str, ...], what: str) -> tuple[str, ...]:
+    values = tuple(v for v in text.split(',') if v)
+    bad = [v for v in values if v not in allowed]
+    if bad or not values:
+        raise SystemExit(f'--{what} {text!r}: use a comma-separated subset of {",".join(allowed)}')
+    return values
+
+
 def main() -> None:
     """Print the rows."""
+    from pjm_control.nodes.ros_adapters import EXECUTOR_KINDS
+
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--duration', type=float, default=5.0, help='measured wall time per rate [s]')
     parser.add_argument('--warmup', type=float, default=3.0, help='wall time before measuring [s]')
-    parser.add_argument('--rates', default='1000,100', help='control rates [Hz], comma-separated')
-    parser.add_argument('--profile', action='store_true', help='cProfile the controller (stderr)')
+    parser.add_argument('--rates', default='100,250', help='control rates [Hz], comma-separated')
+    parser.add_argument('--graphs', default=','.join(GRAPHS), help='four, composed or both, comma-separated')
+    parser.add_argument('--executors', default='events', help='executors of the composed graph, comma-separated')
+    parser.add_argument('--profile', action='store_true', help='cProfile the four-process controller (stderr)')
+    parser.add_argument('--fifo', type=int, metavar='PRIORITY',
+                        help='run the graph under chrt -f PRIORITY (SCHED_FIFO, as a robot runs its loop; needs '
+                             'CAP_SYS_NICE); the rows then say so')
+    parser.add_argument('--no-recorder', action='store_true', help='leave the recorder out (the rows say so)')
     parser.add_argument('--json', action='store_true', help='print the rows as JSON')
     args = parser.parse_args()
     rates = tuple(float(r) for r in args.rates.split(','))
-    emit(rows(duration=args.duration, warmup=args.warmup, rates=rates, profile=args.profile), as_json=args.json)
+    emit(rows(duration=args.duration, warmup=args.warmup, rates=rates, graphs=_choices(args.graphs, GRAPHS, 'graphs'),
+              executors=_choices(args.executors, EXECUTOR_KINDS, 'executors'), profile=args.profile,
+              fifo=args.fifo, record=not args.no_recorder),
+         as_json=args.json)
 
 
 if __name__ == '__main__':

@@ -13,7 +13,7 @@ from __future__ import annotations
 import array
 import signal
 import sys
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any, TypeVar
 
 import numpy as np
@@ -22,7 +22,9 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Vector3
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
+from rclpy.context import Context
+from rclpy.executors import Executor, ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -33,16 +35,19 @@ from pjm_control.interface import ArrayDim, QosSpec, matrix_layout, ns_to_time, 
 from pjm_control.param_spec import RCLPY_PARAMETERS, ParamSet, ParamSpec, specs_of
 
 __all__ = [
+    'EXECUTOR_KINDS',
     'check_changes',
     'declare_snapshot',
     'descriptor_of',
     'float_array',
     'guard_change_state',
     'layout_msg',
+    'make_executor',
     'matrix_msg',
     'overrides_of',
     'qos_profile',
     'spin_node',
+    'spin_nodes',
     'stamp_msg',
     'stamp_ns',
     'steady_clock',
@@ -291,19 +296,62 @@ def guard_change_state(node: Any) -> None:
 
 # --------------------------------------------------------------------------- main()
 
+EXECUTOR_KINDS = ('events', 'single', 'multi')
+"""The executors a node's ``main()`` can spin with (:func:`make_executor`): rclpy.experimental's
+EventsExecutor, the SingleThreadedExecutor, the MultiThreadedExecutor."""
+
+_SPIN_TIMEOUT_S = 0.1
+
+
+def make_executor(kind: str, *, context: Context | None = None) -> Executor:
+    """A new executor of ``kind`` (one of :data:`EXECUTOR_KINDS`) on ``context`` (default: rclpy's).
+
+    Raises:
+        ValueError: an unknown ``kind``.
+    """
+    if kind == 'events':
+        return EventsExecutor(context=context)
+    if kind == 'single':
+        return SingleThreadedExecutor(context=context)
+    if kind == 'multi':
+        return MultiThreadedExecutor(context=context)
+    raise ValueError(f'executor {kind!r}: use one of {", ".join(EXECUTOR_KINDS)}')
+
+
 def spin_node(factory: Callable[[], Node], args: list[str] | None,
               config_errors: tuple[type[BaseException], ...]) -> int:
-    """The Jazzy ``main()`` of a pjm node: init, build, spin until Ctrl-C, SIGTERM or shutdown.
+    """The Jazzy ``main()`` of one pjm node: :func:`spin_nodes` with one node, on rclpy.experimental's
+    EventsExecutor (spun with ``spin_once``; measured against the SingleThreadedExecutor in
+    doc/performance.md: it answers a state much sooner, the wait set is not rebuilt per message).
 
-    rclpy's signal handlers (SIGINT and SIGTERM) shut the context down, so ``spin`` returns
-    between callbacks and the node is destroyed in order (the recorder closes its bag); exit code
-    0, also when the signal lands while the node is being built (whatever rclpy call then fails is
+    Returns:
+        The process exit code.
+    """
+    return spin_nodes(lambda: [factory()], args, config_errors, executor='events')
+
+
+def spin_nodes(factory: Callable[[], Sequence[Node]], args: list[str] | None,
+               config_errors: tuple[type[BaseException], ...], *, executor: str = 'single') -> int:
+    """The Jazzy ``main()`` of pjm nodes: init, build, spin until Ctrl-C, SIGTERM or shutdown.
+
+    rclpy's signal handlers (SIGINT and SIGTERM) shut the context down, so the spin loop
+    (``spin_once`` with a 0.1 s timeout while the context is ok; rclpy.experimental's
+    EventsExecutor was seen never to return from ``spin()`` on shutdown) ends between callbacks and
+    the nodes are destroyed in order, last built first (the recorder closes its bag); exit code
+    0, also when the signal lands while the nodes are being built (whatever rclpy call then fails is
     a consequence of the shutdown). rclpy chains SIGINT to Python's handler, whose
     KeyboardInterrupt would land inside whatever runs -- in a message take it surfaces as a pybind
     ``RuntimeError`` and kills the node with a traceback -- so while spinning the chained handler
     does nothing. A construction error of type ``config_errors`` (a bad parameter file, a bag
-    that exists) is one line on stderr and exit code 1. (``with rclpy.init():`` is not used:
-    Jazzy's rclpy 7.1.6 returns None from ``init``.)
+    that exists) is one line on stderr and exit code 1; ``factory`` destroys the nodes it built
+    before it raises. (``with rclpy.init():`` is not used: Jazzy's rclpy 7.1.6 returns None from
+    ``init``.)
+
+    Args:
+        factory: Builds the nodes (on rclpy's default context).
+        args: The command line (None: ``sys.argv``).
+        config_errors: Construction errors that are the user's input.
+        executor: A key of :data:`EXECUTOR_KINDS`.
 
     Returns:
         The process exit code.
@@ -318,7 +366,7 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None,
     try:
         rclpy.init(args=args)
         try:
-            node = factory()
+            nodes = list(factory())
         except (KeyboardInterrupt, ExternalShutdownException):
             rclpy.try_shutdown()
             return 0
@@ -331,9 +379,14 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None,
                 print(f'[FATAL] {exc}', file=sys.stderr, flush=True)
                 return 1
             raise
+        spinner: Executor | None = None
         try:
             spinning = True
-            rclpy.spin(node)
+            spinner = make_executor(executor)
+            for node in nodes:
+                spinner.add_node(node)
+            while rclpy.ok():
+                spinner.spin_once(timeout_sec=_SPIN_TIMEOUT_S)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         except Exception:
@@ -343,7 +396,10 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None,
                 raise
         finally:
             spinning = False
-            node.destroy_node()
+            if spinner is not None:
+                spinner.shutdown()
+            for node in reversed(nodes):
+                node.destroy_node()
             rclpy.try_shutdown()
         return 0
     finally:

@@ -1,0 +1,127 @@
+"""What the real-time benchmarks share: arrival times, percentiles, CPU shares, processes (not a benchmark).
+
+:class:`Listener` is an rclpy node in the benchmark's own process that takes stamped topics as raw
+CDR and notes the wall time (``time.monotonic``, the clock every process of the host shares) at
+which each stamp was first taken; its own wake-up latency is in every figure, so figures built
+from it are upper bounds. It is spun by the benchmark's own loop (:meth:`Listener.spin_until`),
+one thread, so that nothing waits for the GIL.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import struct
+import subprocess
+import time
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import Any
+
+__all__ = ['Listener', 'cpu_seconds', 'load_note', 'percentile', 'stamp_of', 'stop_processes']
+
+_TICK = os.sysconf('SC_CLK_TCK')
+
+
+def cpu_seconds(pid: int) -> float:
+    """utime + stime of a process [s] (children not included)."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / _TICK
+
+
+def stamp_of(data: bytes) -> int:
+    """Header stamp [ns] of a raw stamped message (CDR: 4-byte encapsulation, then sec, nanosec)."""
+    sec, nsec = struct.unpack_from('<iI', data, 4)
+    return sec * 1_000_000_000 + nsec
+
+
+def percentile(values: Iterable[float], q: float) -> float:
+    """The ``q`` quantile (nearest rank, 0 <= q <= 1); NaN for no values."""
+    ordered = sorted(values)
+    return ordered[min(int(q * len(ordered)), len(ordered) - 1)] if ordered else float('nan')
+
+
+def load_note() -> str:
+    """The 1 / 5 / 15-minute load averages, for a row's note."""
+    one, five, fifteen = os.getloadavg()
+    return f'load average {one:.2f} / {five:.2f} / {fifteen:.2f} on {os.cpu_count()} CPUs'
+
+
+class Listener:
+    """Arrival times of stamped topics, and of unstamped ones in arrival order, in this process.
+
+    Args:
+        stamped: Topic name -> message class, noted by header stamp (first arrival of each stamp).
+        unstamped: Topic name -> message class, noted as a list of arrival times.
+        best_effort: Subscribe best effort (else reliable); depth 1000 either way.
+    """
+
+    def __init__(self, *, stamped: dict[str, type], unstamped: dict[str, type] | None = None,
+                 best_effort: bool = True) -> None:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        self.stamps: dict[str, dict[int, float]] = {name: {} for name in stamped}
+        self.arrivals: dict[str, list[float]] = {name: [] for name in unstamped or {}}
+        self.recording = False
+        self.context = Context()
+        rclpy.init(args=[], context=self.context)
+        self.node = rclpy.create_node('pjm_bench_listener', context=self.context)
+        reliability = ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE
+        qos = QoSProfile(depth=1000, reliability=reliability)
+        for name, cls in stamped.items():
+            self.node.create_subscription(cls, name, self._noter(self.stamps[name]), qos, raw=True)
+        for name, cls in (unstamped or {}).items():
+            self.node.create_subscription(cls, name, self._appender(self.arrivals[name]), qos, raw=True)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def _noter(self, into: dict[int, float]) -> Callable[[bytes], None]:
+        def note(data: bytes) -> None:
+            if self.recording:
+                into.setdefault(stamp_of(data), time.monotonic())
+        return note
+
+    def _appender(self, into: list[float]) -> Callable[[bytes], None]:
+        def note(data: bytes) -> None:
+            if self.recording:
+                into.append(time.monotonic())
+        return note
+
+    def spin_until(self, end: float, *, step_s: float = 0.01) -> None:
+        """Take messages until ``time.monotonic()`` reaches ``end``."""
+        while (left := end - time.monotonic()) > 0:
+            self.executor.spin_once(timeout_sec=min(left, step_s))
+
+    def spin_for(self, seconds: float) -> None:
+        """Take messages for ``seconds``."""
+        self.spin_until(time.monotonic() + seconds)
+
+    def close(self) -> None:
+        """Destroy the node and shut its context down."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+def stop_processes(groups: Iterable[Iterable[subprocess.Popen[Any]]], *, timeout_s: float = 20.0) -> dict[int, int]:
+    """SIGINT each group of processes in turn and wait for it (a kill after ``timeout_s``).
+
+    Returns:
+        pid -> exit code (a killed process: its negative signal number).
+    """
+    codes = {}
+    for group in groups:
+        group = list(group)
+        for proc in group:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        for proc in group:
+            try:
+                codes[proc.pid] = proc.wait(timeout=timeout_s)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                codes[proc.pid] = proc.wait(timeout=10)
+    return codes
