@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import json
 import math
 import os
@@ -20,8 +21,15 @@ CASES = {
     'bench_memory.py': (['--short', '0.2', '--long', '0.4', '--engines', 'core'],
                         ['core engine, peak RSS growth per step', 'pjm report on a 0.4 s bag, wall time']),
     'bench_realtime.py': (['--duration', '0.5', '--warmup', '1.5', '--rates', '100'],
-                          ['realtime 100 Hz, periods served', 'realtime 100 Hz, p99 period jitter']),
+                          ['four processes, realtime 100 Hz, p99 period jitter',
+                           'composed graph (events executor), realtime 100 Hz, periods served',
+                           'composed graph (events executor), realtime 100 Hz, p99 period jitter']),
+    'bench_controller_node.py': (['--duration', '0.3', '--warmup', '0.2', '--rates', '250'],
+                                 ['controller node alone at 250 Hz, states answered',
+                                  'controller node alone at 250 Hz, p99 state-to-command latency']),
 }
+NO_INTERVAL = ('p99 period jitter', 'p99 state-to-command latency')
+"""Rows a tiny window may leave without a figure (no interval, no answered state on a loaded machine)."""
 
 
 def _rows(script: str, args: list[str]) -> list[dict[str, object]]:
@@ -42,10 +50,39 @@ def test_a_benchmark_gives_its_rows(script: str) -> None:
         assert set(row) >= {'figure', 'baseline', 'ratio', 'budget', 'holds', 'unit', 'note'}
         assert isinstance(row['holds'], bool)
         assert isinstance(row['budget'], float) and row['budget'] > 0
-        if row['name'] != 'realtime 100 Hz, p99 period jitter':  # no interval in a tiny window is possible
+        if not str(row['name']).endswith(NO_INTERVAL):
             assert math.isfinite(row['figure']) and row['figure'] >= 0, row
 
 
 def test_every_benchmark_script_is_covered() -> None:
     scripts = {p.name for p in BENCH.glob('bench_*.py')}
     assert scripts - {'bench_controller.py', 'bench_plant.py', 'bench_sweep.py'} == set(CASES)
+
+
+def _bench_module(name: str, monkeypatch: pytest.MonkeyPatch):  # type: ignore[no-untyped-def]
+    monkeypatch.syspath_prepend(str(BENCH))
+    return importlib.import_module(name)
+
+
+def test_realtime_served_counts_the_periods_of_the_window(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A starved simulator that ticks at half the rate serves half the periods, although it answers
+    every state it sends."""
+    bench = _bench_module('bench_realtime', monkeypatch)
+    ts = 0.01
+    states = {k * 20_000_000: 2 * k * ts for k in range(50)}  # 50 states in 1 s at 100 Hz
+    commands = {s: t + 0.001 for s, t in states.items()}
+    m = bench.figures(states, commands, ts=ts, wall=1.0)
+    assert m['answered'] == 1.0 and m['served'] == pytest.approx(0.5)
+    assert m['jitter_p99_s'] == pytest.approx(ts) and m['latency_p50_s'] == pytest.approx(0.001)
+
+
+def test_controller_latency_pairs_each_command_with_its_step(monkeypatch: pytest.MonkeyPatch) -> None:
+    bench = _bench_module('bench_controller_node', monkeypatch)
+    sent = {k: k * 1e-3 for k in range(10)}
+    errors = {k: k * 1e-3 + 4e-4 for k in range(10) if k != 3}  # state 3 never answered
+    commands = [k * 1e-3 + 2e-4 for k in range(10) if k != 3]
+    m = bench.figures(sent, errors, commands, ts=1e-3, wall=0.01)
+    assert m['paired'] and m['answered'] == pytest.approx(0.9)
+    assert m['latency_max_s'] == pytest.approx(2e-4)
+    unpaired = bench.figures(sent, errors, commands[:-1], ts=1e-3, wall=0.01)  # a command lost: /pjm/error times
+    assert not unpaired['paired'] and unpaired['latency_max_s'] == pytest.approx(4e-4)
