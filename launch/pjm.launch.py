@@ -10,9 +10,15 @@ lockstep for the scenario's duration and, when recording, activates once the rec
 published /pjm_recorder/ready, so the bag holds every step from t = 0 and, in its metadata, the
 parameter files (stop with Ctrl-C once the run is over; the recorder closes its bag on the way
 out). It is the README's four-process recipe (doc/ros2_workflow.md).
+
+    ros2 launch pjm_youbot pjm.launch.py scenario:=circle composed:=true
+
+``composed:=true`` runs the same four nodes with the same files and values in one process,
+``pjm_graph`` (one executor, like a component container; doc/performance.md measures both).
 """
 
 import os
+import tempfile
 import time
 
 import yaml
@@ -26,13 +32,50 @@ from launch_ros.actions import Node
 PACKAGE = 'pjm_youbot'
 SCENARIOS = ('regulation', 'disturbance', 'circle', 'identify')  # pjm_sim.run_config.SCENARIOS
 
+CONTROLLER_VALUES = {'use_sim_time': True, 'autostart': True, 'state_timeout': 30.0}
+REFERENCE_VALUES = {'use_sim_time': True}
 
-def _simulator_and_recorder(context, config):
-    """The two nodes that depend on the scenario's file: the simulator stops at its duration, the
-    recorder stores the parameter files the nodes were given."""
+
+def _graph(context, config):
+    """The experiment's nodes: four processes, or with composed:=true one (pjm_graph)."""
     scenario_file = os.path.join(config, LaunchConfiguration('scenario').perform(context) + '.yaml')
     with open(scenario_file) as f:
         duration = float(yaml.safe_load(f)['pjm_reference']['ros__parameters']['duration'])
+    record = LaunchConfiguration('record').perform(context).lower() in ('true', '1')
+    if LaunchConfiguration('composed').perform(context).lower() in ('true', '1'):
+        return [_composed(context, config, scenario_file, duration, record)]
+    return _simulator_and_recorder(context, config, scenario_file, duration) + [
+        Node(package='pjm_youbot', executable='pjm_controller', name='pjm_controller', output='screen',
+             parameters=[os.path.join(config, 'pjm_controller.yaml'), scenario_file, CONTROLLER_VALUES]),
+        Node(package='pjm_youbot', executable='pjm_reference', name='pjm_reference', output='screen',
+             parameters=[os.path.join(config, 'pjm_reference.yaml'), scenario_file, REFERENCE_VALUES]),
+    ]
+
+
+def _composed(context, config, scenario_file, duration, record):
+    """pjm_graph with every node's files; the values the four processes get by -p go in one more file,
+    a section per node (a dict would reach every node of the process: launch_ros writes it for /**)."""
+    files = [os.path.join(config, f'{name}.yaml') for name in ('pjm_sim', 'pjm_controller', 'pjm_reference')]
+    values = {
+        'pjm_sim': {'mode': 'lockstep', 'duration': duration, 'wait_for_recorder': record},
+        'pjm_controller': CONTROLLER_VALUES,
+        'pjm_reference': REFERENCE_VALUES,
+    }
+    if record:
+        files.append(os.path.join(config, 'pjm_recorder.yaml'))
+        values['pjm_recorder'] = {'bag_path': LaunchConfiguration('bag_path').perform(context), 'use_sim_time': True,
+                                  'metadata_file': os.pathsep.join(files[:3] + [scenario_file])}
+    with tempfile.NamedTemporaryFile('w', prefix='pjm_graph_', suffix='.yaml', delete=False) as f:
+        yaml.safe_dump({node: {'ros__parameters': v} for node, v in values.items()}, f)
+    # No name=: it would rename every node of the process.
+    return Node(package='pjm_youbot', executable='pjm_graph', output='screen',
+                arguments=[] if record else ['--no-recorder'],
+                parameters=[*files[:3], scenario_file, *files[3:], f.name])
+
+
+def _simulator_and_recorder(context, config, scenario_file, duration):
+    """The two nodes that depend on the scenario's file: the simulator stops at its duration, the
+    recorder stores the parameter files the nodes were given."""
     files = [os.path.join(config, f'{name}.yaml') for name in ('pjm_sim', 'pjm_controller', 'pjm_reference')]
     # identify.yaml also has a pjm_controller section (excitation on): the controller gets the file too.
     return [
@@ -50,21 +93,15 @@ def _simulator_and_recorder(context, config):
 
 def generate_launch_description():
     config = os.path.join(get_package_share_directory(PACKAGE), 'config')
-    # A parameter file given as a list of strings and substitutions is their concatenation, which
-    # every launch_ros release accepts; PathJoinSubstitution([config, [scenario, '.yaml']]) needs
-    # launch >= 3.4.5 and fails on Jazzy's earlier releases (issue 10).
-    scenario_file = [config, os.sep, LaunchConfiguration('scenario'), '.yaml']
+    # The scenario's file is a path built in _graph, at launch time: a list of substitutions would
+    # do for the four processes, but pjm_graph's one file of values needs the duration anyway.
     return LaunchDescription([
         DeclareLaunchArgument('scenario', default_value='regulation', choices=list(SCENARIOS),
                               description='Reference scenario: config/<scenario>.yaml'),
         DeclareLaunchArgument('record', default_value='true', description='Run the recorder'),
         DeclareLaunchArgument('bag_path', default_value=f'pjm_bags/{time.strftime("%Y%m%d-%H%M%S")}',
                               description='Bag directory to create (must not exist)'),
-        OpaqueFunction(function=_simulator_and_recorder, args=[config]),
-        Node(package='pjm_youbot', executable='pjm_controller', name='pjm_controller', output='screen',
-             parameters=[os.path.join(config, 'pjm_controller.yaml'), scenario_file,
-                         {'use_sim_time': True, 'autostart': True, 'state_timeout': 30.0}]),
-        Node(package='pjm_youbot', executable='pjm_reference', name='pjm_reference', output='screen',
-             parameters=[os.path.join(config, 'pjm_reference.yaml'), scenario_file,
-                         {'use_sim_time': True}]),
+        DeclareLaunchArgument('composed', default_value='false',
+                              description='Run the four nodes in one process (pjm_graph)'),
+        OpaqueFunction(function=_graph, args=[config]),
     ])

@@ -28,6 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 LAUNCH = ROOT / 'launch' / 'pjm.launch.py'
 CONFIG = ROOT / 'config'
 NODES = ('pjm_sim', 'pjm_controller', 'pjm_reference', 'pjm_recorder')
+GRAPH = 'pjm_graph'  # the four nodes in one process (composed:=true)
 
 
 def _console_scripts() -> dict[str, str]:
@@ -58,14 +59,16 @@ def test_launch_file_compiles(tmp_path: Path) -> None:
     assert 'get_package_share_directory' in LAUNCH.read_text()
 
 
-def test_launch_file_starts_the_four_installed_executables() -> None:
+def test_launch_file_starts_the_four_installed_executables_or_the_composed_graph() -> None:
     scripts = _console_scripts()
     nodes = _launch_nodes()
-    assert sorted(str(n['executable']) for n in nodes) == sorted(NODES)
+    assert sorted(str(n['executable']) for n in nodes) == sorted((*NODES, GRAPH))
     for node in nodes:
-        assert node['package'] == 'pjm_youbot'
-        assert node['executable'] in scripts and node['name'] == node['executable']
+        assert node['package'] == 'pjm_youbot' and node['executable'] in scripts
+        # a name would rename every node of the composed process
+        assert node.get('name') == (None if node['executable'] == GRAPH else node['executable'])
     text = LAUNCH.read_text()
+    assert "DeclareLaunchArgument('composed'" in text
     assert "DeclareLaunchArgument('scenario'" in text
     for name in ('pjm_sim.yaml', 'pjm_controller.yaml', 'pjm_reference.yaml', 'pjm_recorder.yaml'):
         assert name in text and (CONFIG / name).is_file()
@@ -90,7 +93,7 @@ def _stand_in_install(prefix: Path, out: Path) -> None:
     (prefix / 'share' / PACKAGE).mkdir(parents=True)
     (prefix / 'share' / PACKAGE / 'config').symlink_to(CONFIG)
     (prefix / 'lib' / PACKAGE).mkdir(parents=True)
-    for name in NODES:
+    for name in (*NODES, GRAPH):
         exe = prefix / 'lib' / PACKAGE / name
         exe.write_text(_RECORDING_EXE.format(python=sys.executable, out=str(out)))
         exe.chmod(0o755)
@@ -139,6 +142,28 @@ def test_launch_runs_the_four_nodes_with_their_config(tmp_path: Path, monkeypatc
     assert controller['autostart'] is True and controller['use_sim_time'] is True
     assert _parameters(received['pjm_recorder'])['bag_path'] == bag
     assert _parameters(received['pjm_sim'])['wait_for_recorder'] is True
+
+
+def test_launch_composed_runs_the_graph_with_every_node_s_config(tmp_path: Path,
+                                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    bag = str(tmp_path / 'bag')
+    received = _launch(tmp_path, monkeypatch, {'scenario': 'circle', 'bag_path': bag, 'composed': 'true'})
+    assert sorted(received) == [GRAPH]
+    got = received[GRAPH]
+    assert got['args'][0] == '--ros-args', got  # no option: the recorder is in
+    sections: dict[str, dict[str, object]] = {}
+    for text in got['texts']:  # per node, later files overriding earlier ones as rcl applies them
+        for node, section in yaml.safe_load(text).items():
+            sections.setdefault(node, {}).update(section['ros__parameters'])
+    assert sorted(sections) == sorted(NODES)
+    assert sections['pjm_reference']['scenario'] == 'circle' and sections['pjm_reference']['use_sim_time'] is True
+    assert sections['pjm_controller']['autostart'] is True and sections['pjm_controller']['use_sim_time'] is True
+    assert sections['pjm_sim']['mode'] == 'lockstep' and sections['pjm_sim']['wait_for_recorder'] is True
+    assert sections['pjm_sim']['duration'] == 40.0 and sections['pjm_recorder']['bag_path'] == bag
+    (tmp_path / 'again').mkdir()
+    without = _launch(tmp_path / 'again', monkeypatch, {'composed': 'true', 'record': 'false'})[GRAPH]
+    assert without['args'][0] == '--no-recorder'
+    assert not any('pjm_recorder' in yaml.safe_load(text) for text in without['texts'])
 
 
 def test_launch_without_recording_starts_no_recorder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
