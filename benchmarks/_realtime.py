@@ -52,7 +52,8 @@ class Listener:
 
     Args:
         stamped: Topic name -> message class, noted by header stamp (first arrival of each stamp).
-        unstamped: Topic name -> message class, noted as a list of arrival times.
+        unstamped: Topic name -> message class, every arrival noted (also while not ``recording``),
+            in order.
         best_effort: Subscribe best effort (else reliable); depth 1000 either way.
     """
 
@@ -85,9 +86,8 @@ class Listener:
         return note
 
     def _appender(self, into: list[float]) -> Callable[[bytes], None]:
-        def note(data: bytes) -> None:
-            if self.recording:
-                into.append(time.monotonic())
+        def note(data: bytes) -> None:  # always: an unstamped arrival is matched by time afterwards
+            into.append(time.monotonic())
         return note
 
     def spin_until(self, end: float, *, step_s: float = 0.01) -> None:

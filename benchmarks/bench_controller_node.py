@@ -12,10 +12,10 @@ subscriptions as on a robot, ``sample_time`` = Ts.
 * answered: the share of the published states whose step came back (its /pjm/error, stamped
   like the state);
 * state-to-command latency: from just before the state's first message was published to the
-  arrival of its command on /velocity_controller/commands (the command carries no stamp: the
-  i-th command of the window is paired with the i-th /pjm/error, published right after it; if the
-  counts differ the /pjm/error arrival is used, an upper bound, and the note says so);
-  p50 / p99 / max. This process's own wake-up latency is in it: an upper bound.
+  arrival of its command on /velocity_controller/commands (the command carries no stamp: a step's
+  command is the last one that arrived before its /pjm/error, published right after it; :func:`figures`);
+  p50 / p99 / max. This process's own wake-up latency is in it: an upper bound. Where the robot
+  could not send at the rate (this process starved), the note says which share it reached.
 * keeps up: the highest rate at which >= 99 % are answered with a p99 latency <= one period.
 
 Rows (issue 25): at 1 kHz, >= 99 % answered and p99 latency <= 1 ms. The other rates of
@@ -27,6 +27,7 @@ Rows (issue 25): at 1 kHz, >= 99 % answered and p99 latency <= 1 ms. The other r
 from __future__ import annotations
 
 import argparse
+import bisect
 import math
 import subprocess
 import tempfile
@@ -110,7 +111,7 @@ def measure(*, rate: float, duration: float, warmup: float) -> dict[str, Any]:
 
     ts = 1.0 / rate
     listener = Listener(stamped={'pjm/error': Vector3Stamped},
-                        unstamped={'velocity_controller/commands': Float64MultiArray})
+                        unstamped={'velocity_controller/commands': Float64MultiArray}, best_effort=False)
     robot = Robot(listener.node, sample_time=ts)
     with tempfile.TemporaryDirectory() as tmp:
         params = Path(tmp) / 'params.yaml'
@@ -153,17 +154,25 @@ def measure(*, rate: float, duration: float, warmup: float) -> dict[str, Any]:
 def figures(sent: dict[int, float], errors: dict[int, float], commands: list[float], *, ts: float,
             wall: float) -> dict[str, Any]:
     """Answered share and latency from the publish times (stamp -> time), the /pjm/error arrivals
-    (stamp -> time, in arrival order) and the command arrivals (in order)."""
+    (stamp -> time) and every command arrival (in order).
+
+    A step's command is published right before its /pjm/error, both reliable: the command of an
+    answered stamp is the last one that arrived before its /pjm/error. Where that command came before
+    the state was sent (it was another step's), the /pjm/error arrival stands in for it (counted
+    in ``unpaired``).
+    """
     answered = [s for s in errors if s in sent]
-    paired = len(commands) == len(errors)
-    if paired:
-        by_stamp = dict(zip(errors, commands))  # dicts keep arrival order
-        latency = [by_stamp[s] - sent[s] for s in answered]
-    else:
-        latency = [errors[s] - sent[s] for s in answered]
+    latency, unpaired = [], 0
+    for s in answered:
+        i = bisect.bisect_right(commands, errors[s]) - 1
+        if i >= 0 and commands[i] >= sent[s]:
+            latency.append(commands[i] - sent[s])
+        else:
+            latency.append(errors[s] - sent[s])
+            unpaired += 1
     return {
         'ts_s': ts, 'wall_s': wall, 'states': len(sent), 'state_rate_hz': len(sent) / wall,
-        'answered': len(answered) / max(len(sent), 1), 'paired': paired,
+        'answered': len(answered) / max(len(sent), 1), 'unpaired': unpaired,
         'latency_p50_s': percentile(latency, 0.5), 'latency_p99_s': percentile(latency, 0.99),
         'latency_max_s': max(latency, default=float('nan')),
     }
@@ -174,10 +183,12 @@ def _keeps_up(m: dict[str, Any]) -> bool:
 
 
 def _summary(rate: float, m: dict[str, Any]) -> str:
-    return (f"{rate:g} Hz: {m['answered']:.1%} of {m['states']} answered ({m['state_rate_hz']:.0f} states/s sent), "
+    reached = m['state_rate_hz'] * m['ts_s']
+    return (f"{rate:g} Hz: {m['answered']:.1%} of {m['states']} answered ({m['state_rate_hz']:.0f} states/s sent"
+            + (f': the robot reached only {reached:.0%} of the rate' if reached < 0.95 else '') + '), '
             f"latency p50 {m['latency_p50_s'] * 1e3:.2f} / p99 {m['latency_p99_s'] * 1e3:.2f} / max "
-            f"{m['latency_max_s'] * 1e3:.1f} ms{'' if m['paired'] else ' (to /pjm/error)'}, controller CPU "
-            f"{m['cpu']:.0%}")
+            f"{m['latency_max_s'] * 1e3:.1f} ms"
+            + (f" ({m['unpaired']} to /pjm/error)" if m['unpaired'] else '') + f", controller CPU {m['cpu']:.0%}")
 
 
 def rows(*, duration: float = 3.0, warmup: float = 1.0,

@@ -82,7 +82,7 @@ def test_controller_latency_pairs_each_command_with_its_step(monkeypatch: pytest
     errors = {k: k * 1e-3 + 4e-4 for k in range(10) if k != 3}  # state 3 never answered
     commands = [k * 1e-3 + 2e-4 for k in range(10) if k != 3]
     m = bench.figures(sent, errors, commands, ts=1e-3, wall=0.01)
-    assert m['paired'] and m['answered'] == pytest.approx(0.9)
+    assert m['unpaired'] == 0 and m['answered'] == pytest.approx(0.9)
     assert m['latency_max_s'] == pytest.approx(2e-4)
-    unpaired = bench.figures(sent, errors, commands[:-1], ts=1e-3, wall=0.01)  # a command lost: /pjm/error times
-    assert not unpaired['paired'] and unpaired['latency_max_s'] == pytest.approx(4e-4)
+    lost = bench.figures(sent, errors, [t for t in commands if t != 5.2e-3], ts=1e-3, wall=0.01)
+    assert lost['unpaired'] == 1 and lost['latency_max_s'] == pytest.approx(4e-4)  # its /pjm/error stands in
