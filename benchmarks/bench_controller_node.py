@@ -29,6 +29,7 @@ from __future__ import annotations
 import argparse
 import bisect
 import math
+import os
 import subprocess
 import tempfile
 import time
@@ -104,7 +105,7 @@ def _params(ts: float) -> dict[str, object]:
     return {'pjm_controller': {'ros__parameters': {'autostart': True, 'sample_time': ts, 'state_timeout': 30.0}}}
 
 
-def measure(*, rate: float, duration: float, warmup: float) -> dict[str, Any]:
+def measure(*, rate: float, duration: float, warmup: float, fifo: int | None = None) -> dict[str, Any]:
     """Start the controller, feed it at ``rate`` for ``warmup`` + ``duration`` s, measure the last ``duration``."""
     from geometry_msgs.msg import Vector3Stamped
     from std_msgs.msg import Float64MultiArray
@@ -116,8 +117,10 @@ def measure(*, rate: float, duration: float, warmup: float) -> dict[str, Any]:
     with tempfile.TemporaryDirectory() as tmp:
         params = Path(tmp) / 'params.yaml'
         params.write_text(yaml.safe_dump(_params(ts)))
-        proc = subprocess.Popen([str(executable('pjm_controller')), '--ros-args', '--params-file', str(params)],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        prefix = [] if fifo is None else ['chrt', '-f', str(fifo)]
+        proc = subprocess.Popen([*prefix, str(executable('pjm_controller')), '--ros-args', '--params-file',
+                                 str(params)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                start_new_session=True)
         try:
             deadline = time.monotonic() + 60.0
             while not robot.matched() or not listener.node.count_publishers('pjm/error'):
@@ -191,12 +194,14 @@ def _summary(rate: float, m: dict[str, Any]) -> str:
             + (f" ({m['unpaired']} to /pjm/error)" if m['unpaired'] else '') + f", controller CPU {m['cpu']:.0%}")
 
 
-def rows(*, duration: float = 3.0, warmup: float = 1.0,
-         rates: tuple[float, ...] = (250.0, 500.0, 1000.0, 2000.0)) -> list[Row]:
+def rows(*, duration: float = 3.0, warmup: float = 1.0, rates: tuple[float, ...] = (250.0, 500.0, 1000.0, 2000.0),
+         fifo: int | None = None) -> list[Row]:
     """The 1 kHz rows (or the rate of ``rates`` nearest to it), the other rates in the note."""
     lease = local_dds_environment()
+    if fifo is not None:  # the robot too: its wake-up latency is in every figure
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(fifo))
     try:
-        measured = {rate: measure(rate=rate, duration=duration, warmup=warmup) for rate in rates}
+        measured = {rate: measure(rate=rate, duration=duration, warmup=warmup, fifo=fifo) for rate in rates}
     finally:
         if lease is not None:
             lease.release()
@@ -205,11 +210,12 @@ def rows(*, duration: float = 3.0, warmup: float = 1.0,
     kept = [r for r in sorted(measured) if _keeps_up(measured[r])]
     note = (f"keeps up (>= 99 % answered, p99 latency <= one period) to {kept[-1]:g} Hz" if kept
             else 'keeps up at none of the rates') + '; ' + '; '.join(_summary(r, measured[r]) for r in rates) \
-        + f"; {duration:g} s per rate; {m['load']}"
+        + f"; {duration:g} s per rate; {m['load']}" + ('' if fifo is None else f'; SCHED_FIFO {fifo}')
     budget_ms = LATENCY_BUDGET_S * 1e3
-    return [Row(f'controller node alone at {row_rate:g} Hz, states answered', m['answered'] * 100, '%',
+    name = f'controller node alone at {row_rate:g} Hz' + ('' if fifo is None else f', SCHED_FIFO {fifo}')
+    return [Row(f'{name}, states answered', m['answered'] * 100, '%',
                 'states sent', 100.0, 0.99, higher_is_better=True, note=note),
-            Row(f'controller node alone at {row_rate:g} Hz, p99 state-to-command latency',
+            Row(f'{name}, p99 state-to-command latency',
                 m['latency_p99_s'] * 1e3, 'ms', f'the {budget_ms:g} ms budget', budget_ms, 1.0)]
 
 
@@ -219,10 +225,13 @@ def main() -> None:
     parser.add_argument('--duration', type=float, default=3.0, help='measured wall time per rate [s]')
     parser.add_argument('--warmup', type=float, default=1.0, help='wall time fed before measuring [s]')
     parser.add_argument('--rates', default='250,500,1000,2000', help='state rates [Hz], comma-separated')
+    parser.add_argument('--fifo', type=int, metavar='PRIORITY',
+                        help='run the controller and the robot under SCHED_FIFO PRIORITY (chrt -f; needs '
+                             'CAP_SYS_NICE); the rows then say so')
     parser.add_argument('--json', action='store_true', help='print the rows as JSON')
     args = parser.parse_args()
-    emit(rows(duration=args.duration, warmup=args.warmup, rates=tuple(float(r) for r in args.rates.split(','))),
-         as_json=args.json)
+    emit(rows(duration=args.duration, warmup=args.warmup, rates=tuple(float(r) for r in args.rates.split(',')),
+              fifo=args.fifo), as_json=args.json)
 
 
 if __name__ == '__main__':

@@ -56,10 +56,10 @@ from pjm_control.controller import ControlOutput, PJMController
 from pjm_control.controller_params import CONTROLLER_NODE, ControllerParams
 from pjm_control.errors import ControlError, InvalidInputError
 from pjm_control.nodes.ros_adapters import (
+    ArrayMessages,
     check_changes,
     declare_snapshot,
     guard_change_state,
-    matrix_msg,
     qos_profile,
     spin_node,
     stamp_ns,
@@ -99,6 +99,7 @@ class ControllerNode(LifecycleNode):
         self._controller: PJMController | None = None
         self._active = False
         self._resend = resend_on_repeat
+        self._arrays = ArrayMessages()
         self._reset_loop()
         self._joint_map: tuple[tuple[str, ...], np.ndarray] | None = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -340,12 +341,12 @@ class ControllerNode(LifecycleNode):
 
     def _publish(self, stamp: Any, frame_id: str, out: ControlOutput) -> None:
         header = Header(stamp=stamp, frame_id=frame_id)
-        self._cmd_pub.publish(vector_msg(out.omega))
-        self._jac_pub.publish(matrix_msg(out.J_hat))
+        self._cmd_pub.publish(self._arrays.vector(out.omega))
+        self._jac_pub.publish(self._arrays.matrix(out.J_hat))
         self._err_pub.publish(Vector3Stamped(header=header, vector=vector3(out.error)))
         self._gain_pub.publish(Vector3Stamped(header=header, vector=vector3(out.gains)))
         self._fren_pub.publish(Vector3Stamped(header=header, vector=vector3(out.fren_input)))
-        self._exc_pub.publish(vector_msg(out.excitation))
+        self._exc_pub.publish(self._arrays.vector(out.excitation))
 
     def _warn_tuning(self, params: ControllerParams) -> None:
         if params.allow_unsafe_tuning:

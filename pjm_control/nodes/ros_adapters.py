@@ -11,6 +11,7 @@ It imports rclpy, messages, numpy and :mod:`pjm_control`, never :mod:`pjm_sim`.
 from __future__ import annotations
 
 import array
+import gc
 import signal
 import sys
 from collections.abc import Callable, Iterable, Sequence
@@ -36,6 +37,7 @@ from pjm_control.param_spec import RCLPY_PARAMETERS, ParamSet, ParamSpec, specs_
 
 __all__ = [
     'EXECUTOR_KINDS',
+    'ArrayMessages',
     'check_changes',
     'declare_snapshot',
     'descriptor_of',
@@ -254,6 +256,35 @@ def matrix_msg(m: Any) -> Float64MultiArray:
     return Float64MultiArray(layout=layout_msg(matrix_layout(*a.shape)), data=float_array(a))
 
 
+class ArrayMessages:
+    """``Float64MultiArray`` messages of vectors and matrices, each layout built once per shape.
+
+    The same messages as :func:`vector_msg` and :func:`matrix_msg`, for a node that publishes them
+    every step: building the layout's ``MultiArrayDimension`` objects cost more than the data (about
+    half of :func:`matrix_msg`). The messages share their layout objects: do not change them.
+    """
+
+    def __init__(self) -> None:
+        self._layouts: dict[tuple[int, ...], MultiArrayLayout] = {}
+
+    def _layout(self, shape: tuple[int, ...]) -> MultiArrayLayout:
+        layout = self._layouts.get(shape)
+        if layout is None:
+            dims = vector_layout(shape[0]) if len(shape) == 1 else matrix_layout(*shape)
+            layout = self._layouts[shape] = layout_msg(dims)
+        return layout
+
+    def vector(self, v: Any) -> Float64MultiArray:
+        """What :func:`vector_msg` gives."""
+        a = np.asarray(v, dtype=np.float64).reshape(-1)
+        return Float64MultiArray(layout=self._layout(a.shape), data=float_array(a))
+
+    def matrix(self, m: Any) -> Float64MultiArray:
+        """What :func:`matrix_msg` gives."""
+        a = np.asarray(m, dtype=np.float64)
+        return Float64MultiArray(layout=self._layout(a.shape), data=float_array(a))
+
+
 def vector3(v: Any) -> Vector3:
     """A ``geometry_msgs/Vector3`` of three floats."""
     x, y, z = np.asarray(v, dtype=np.float64).tolist()
@@ -342,10 +373,11 @@ def spin_nodes(factory: Callable[[], Sequence[Node]], args: list[str] | None,
     a consequence of the shutdown). rclpy chains SIGINT to Python's handler, whose
     KeyboardInterrupt would land inside whatever runs -- in a message take it surfaces as a pybind
     ``RuntimeError`` and kills the node with a traceback -- so while spinning the chained handler
-    does nothing. A construction error of type ``config_errors`` (a bad parameter file, a bag
-    that exists) is one line on stderr and exit code 1; ``factory`` destroys the nodes it built
-    before it raises. (``with rclpy.init():`` is not used: Jazzy's rclpy 7.1.6 returns None from
-    ``init``.)
+    does nothing. Once built, the nodes' objects are frozen out of the garbage collector
+    (``gc.freeze``), so that a full collection never stalls the loop. A construction error of type
+    ``config_errors`` (a bad parameter file, a bag that exists) is one line on stderr and exit code
+    1; ``factory`` destroys the nodes it built before it raises. (``with rclpy.init():`` is not
+    used: Jazzy's rclpy 7.1.6 returns None from ``init``.)
 
     Args:
         factory: Builds the nodes (on rclpy's default context).
@@ -379,6 +411,9 @@ def spin_nodes(factory: Callable[[], Sequence[Node]], args: list[str] | None,
                 print(f'[FATAL] {exc}', file=sys.stderr, flush=True)
                 return 1
             raise
+        # What the nodes built is never garbage-collected again: a full collection then scans only
+        # what came since (with the four nodes of pjm_graph, ~60k objects, it took ~0.1 s: periods lost).
+        gc.freeze()
         spinner: Executor | None = None
         try:
             spinning = True
