@@ -51,7 +51,8 @@ class Listener:
     """Arrival times of stamped topics, and of unstamped ones in arrival order, in this process.
 
     Args:
-        stamped: Topic name -> message class, noted by header stamp (first arrival of each stamp).
+        stamped: Topic name -> message class, noted by header stamp (first arrival of each stamp, while
+            ``recording``; every arrival, in order, in :attr:`sequence`).
         unstamped: Topic name -> message class, every arrival noted (also while not ``recording``),
             in order.
         best_effort: Subscribe best effort (else reliable); depth 1000 either way.
@@ -65,6 +66,7 @@ class Listener:
         from rclpy.qos import QoSProfile, ReliabilityPolicy
 
         self.stamps: dict[str, dict[int, float]] = {name: {} for name in stamped}
+        self.sequence: dict[str, list[tuple[int, float]]] = {name: [] for name in stamped}
         self.arrivals: dict[str, list[float]] = {name: [] for name in unstamped or {}}
         self.recording = False
         self.context = Context()
@@ -73,16 +75,19 @@ class Listener:
         reliability = ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE
         qos = QoSProfile(depth=1000, reliability=reliability)
         for name, cls in stamped.items():
-            self.node.create_subscription(cls, name, self._noter(self.stamps[name]), qos, raw=True)
+            self.node.create_subscription(cls, name, self._noter(self.stamps[name], self.sequence[name]), qos,
+                                          raw=True)
         for name, cls in (unstamped or {}).items():
             self.node.create_subscription(cls, name, self._appender(self.arrivals[name]), qos, raw=True)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 
-    def _noter(self, into: dict[int, float]) -> Callable[[bytes], None]:
+    def _noter(self, into: dict[int, float], sequence: list[tuple[int, float]]) -> Callable[[bytes], None]:
         def note(data: bytes) -> None:
+            stamp, now = stamp_of(data), time.monotonic()
+            sequence.append((stamp, now))
             if self.recording:
-                into.setdefault(stamp_of(data), time.monotonic())
+                into.setdefault(stamp, now)
         return note
 
     def _appender(self, into: list[float]) -> Callable[[bytes], None]:

@@ -12,8 +12,8 @@ subscriptions as on a robot, ``sample_time`` = Ts.
 * answered: the share of the published states whose step came back (its /pjm/error, stamped
   like the state);
 * state-to-command latency: from just before the state's first message was published to the
-  arrival of its command on /velocity_controller/commands (the command carries no stamp: a step's
-  command is the last one that arrived before its /pjm/error, published right after it; :func:`figures`);
+  arrival of its command on /velocity_controller/commands (the command carries no stamp: the i-th
+  command is that of the step of the i-th /pjm/error, published right after it; :func:`figures`);
   p50 / p99 / max. This process's own wake-up latency is in it: an upper bound. Where the robot
   could not send at the rate (this process starved), the note says which share it reached.
 * keeps up: the highest rate at which >= 99 % are answered with a p99 latency <= one period.
@@ -27,7 +27,6 @@ Rows (issue 25): at 1 kHz, >= 99 % answered and p99 latency <= 1 ms. The other r
 from __future__ import annotations
 
 import argparse
-import bisect
 import math
 import os
 import subprocess
@@ -123,7 +122,8 @@ def measure(*, rate: float, duration: float, warmup: float, fifo: int | None = N
                                 start_new_session=True)
         try:
             deadline = time.monotonic() + 60.0
-            while not robot.matched() or not listener.node.count_publishers('pjm/error'):
+            # every publisher matched both ways before the first state: the i-th command is the i-th step's
+            while not robot.matched() or not all(sub.get_publisher_count() for sub in listener.node.subscriptions):
                 if time.monotonic() > deadline or proc.poll() is not None:
                     raise RuntimeError('pjm_controller did not come up within 60 s')
                 listener.spin_for(0.05)
@@ -150,32 +150,27 @@ def measure(*, rate: float, duration: float, warmup: float, fifo: int | None = N
         finally:
             stop_processes([[proc]])
             listener.close()
-    return figures(robot.sent, listener.stamps['pjm/error'], listener.arrivals['velocity_controller/commands'],
+    return figures(robot.sent, listener.sequence['pjm/error'], listener.arrivals['velocity_controller/commands'],
                    ts=ts, wall=wall) | {'cpu': cpu, 'load': load}
 
 
-def figures(sent: dict[int, float], errors: dict[int, float], commands: list[float], *, ts: float,
+def figures(sent: dict[int, float], errors: list[tuple[int, float]], commands: list[float], *, ts: float,
             wall: float) -> dict[str, Any]:
-    """Answered share and latency from the publish times (stamp -> time), the /pjm/error arrivals
-    (stamp -> time) and every command arrival (in order).
+    """Answered share and latency from the publish times of the window (stamp -> time) and every
+    /pjm/error (stamp, time) and command (time) that arrived, in order.
 
-    A step's command is published right before its /pjm/error, both reliable: the command of an
-    answered stamp is the last one that arrived before its /pjm/error. Where that command came before
-    the state was sent (it was another step's), the /pjm/error arrival stands in for it (counted
-    in ``unpaired``).
+    The controller publishes one command and then one /pjm/error per step, both reliable, and the
+    listener heard both from the first step on: the i-th command is that of the i-th /pjm/error's
+    step. A step whose command had not come when the benchmark stopped counts with its /pjm/error
+    arrival instead (``unpaired``).
     """
-    answered = [s for s in errors if s in sent]
-    latency, unpaired = [], 0
-    for s in answered:
-        i = bisect.bisect_right(commands, errors[s]) - 1
-        if i >= 0 and commands[i] >= sent[s]:
-            latency.append(commands[i] - sent[s])
-        else:
-            latency.append(errors[s] - sent[s])
-            unpaired += 1
+    command_of = {stamp: commands[i] for i, (stamp, _) in enumerate(errors[:len(commands)])}
+    error_of = dict(reversed(errors))  # the first arrival of each stamp
+    answered = [s for s in sent if s in error_of]
+    latency = [command_of.get(s, error_of[s]) - sent[s] for s in answered]
     return {
         'ts_s': ts, 'wall_s': wall, 'states': len(sent), 'state_rate_hz': len(sent) / wall,
-        'answered': len(answered) / max(len(sent), 1), 'unpaired': unpaired,
+        'answered': len(answered) / max(len(sent), 1), 'unpaired': sum(s not in command_of for s in answered),
         'latency_p50_s': percentile(latency, 0.5), 'latency_p99_s': percentile(latency, 0.99),
         'latency_max_s': max(latency, default=float('nan')),
     }

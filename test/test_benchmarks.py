@@ -79,10 +79,12 @@ def test_realtime_served_counts_the_periods_of_the_window(monkeypatch: pytest.Mo
 def test_controller_latency_pairs_each_command_with_its_step(monkeypatch: pytest.MonkeyPatch) -> None:
     bench = _bench_module('bench_controller_node', monkeypatch)
     sent = {k: k * 1e-3 for k in range(10)}
-    errors = {k: k * 1e-3 + 4e-4 for k in range(10) if k != 3}  # state 3 never answered
+    errors = [(k, k * 1e-3 + 4e-4) for k in range(10) if k != 3]  # state 3 never answered
     commands = [k * 1e-3 + 2e-4 for k in range(10) if k != 3]
     m = bench.figures(sent, errors, commands, ts=1e-3, wall=0.01)
     assert m['unpaired'] == 0 and m['answered'] == pytest.approx(0.9)
     assert m['latency_max_s'] == pytest.approx(2e-4)
-    lost = bench.figures(sent, errors, [t for t in commands if t != 5.2e-3], ts=1e-3, wall=0.01)
-    assert lost['unpaired'] == 1 and lost['latency_max_s'] == pytest.approx(4e-4)  # its /pjm/error stands in
+    cut = bench.figures(sent, errors, commands[:-1], ts=1e-3, wall=0.01)  # the last command still in flight
+    assert cut['unpaired'] == 1 and cut['latency_max_s'] == pytest.approx(4e-4)  # its /pjm/error stands in
+    early = bench.figures({k: t for k, t in sent.items() if k >= 5}, errors, commands, ts=1e-3, wall=0.005)
+    assert early['answered'] == 1.0 and early['latency_max_s'] == pytest.approx(2e-4)  # sent before the window
