@@ -6,8 +6,8 @@ absolute numbers on a shared machine are only indicative, the ratios are what co
     .venv/bin/python benchmarks/run_all.py [--out benchmarks/results.json] [--full]
 
 The default sizes keep the whole table within a few minutes (`make bench`); ``--full`` runs the
-sizes issue 13 names: 20 s per rate of the realtime graph, runs of 30 s and 300 s for the memory
-rows and `pjm report` (`make bench BENCH_ARGS=--full`, about 10 minutes).
+sizes issue 13 names: 20 s per rate of the realtime graphs, 10 s per rate of the controller alone, runs of
+30 s and 300 s for the memory rows and `pjm report` (`make bench BENCH_ARGS=--full`, about 10 minutes).
 """
 
 from __future__ import annotations
@@ -24,7 +24,8 @@ from pathlib import Path
 from _rows import table
 
 HERE = Path(__file__).resolve().parent
-FULL = {'bench_realtime.py': ['--duration', '20'], 'bench_memory.py': ['--short', '30', '--long', '300']}
+FULL = {'bench_realtime.py': ['--duration', '20'], 'bench_controller_node.py': ['--duration', '10'],
+        'bench_memory.py': ['--short', '30', '--long', '300']}
 """Arguments of ``--full`` per script (the quick defaults are each script's own)."""
 
 
