@@ -16,6 +16,7 @@ from pjm_control.excitation import EXCITATIONS, NullspaceExcitation
 from pjm_control.fren import SHAPES, Fren, MembershipFunctions, centres_problem
 from pjm_control.initialization import INIT_METHODS, PAPER_D0, InitSpec
 from pjm_control.param_spec import MIN_SAMPLE_TIME_S, ParamSet, ParamSpec, param
+from pjm_control.pose_init import TASKS, PoseInit
 
 __all__ = ['CONTROLLER_NODE', 'YOUBOT_JOINT_NAMES', 'ControllerParams']
 
@@ -111,7 +112,7 @@ class ControllerParams(ParamSet):
     init_seed: int = param(0, ParamSpec(
         'integer', 'Seed of the random baseline J_hat(0)', low=0))
     init_matrix: tuple[float, ...] = param((), ParamSpec(
-        'double_array', 'J_hat(0) for init_method matrix, 3 x n row-major', 'm/rad'))
+        'double_array', 'J_hat(0) for init_method matrix, 3 x n row-major (6 x n for task pose)', 'm/rad'))
     excitation: str = param('none', ParamSpec(
         'string', 'Extra joint motion for identification: none (the paper) or nullspace, '
                   'omega = sat(omega_task + s N d) with N = I - J_hat_dagger J_hat', choices=EXCITATIONS,
@@ -164,6 +165,35 @@ class ControllerParams(ParamSet):
         'double', 'Kalman: variance r of each component of the measured nu', '(m/s)^2', low=0.0, low_open=True))
     kalman_initial_covariance: float = param(1.0, ParamSpec(
         'double', 'Kalman: variance p0 of each entry of J_hat(0)', '(m/rad)^2', low=0.0, low_open=True))
+    task: str = param('position', ParamSpec(
+        'string', 'Task vector: position (the paper, m = 3) or pose (position and world-frame rotation vector, '
+                  'm = 6; doc/pose.md)', choices=TASKS, equation='26; Sec. 5'))
+    eta_orientation: tuple[float, ...] = param((0.5, 0.5, 0.5), ParamSpec(
+        'double_array', 'task pose: PJM step parameter of the orientation rows (eta_rx, eta_ry, eta_rz)', '',
+        length=3, low=0.0, low_open=True, equation='4, 24'))
+    beta_rx: tuple[float, ...] = param((1.0, 0.75, 0.5, 0.75, 1.0), ParamSpec(
+        'double_array', 'task pose: FREN weights of the x rotation axis for NL, NS, ZE, PS, PL', '1/s', length=5,
+        low=0.0, low_open=True, equation='29, A10'))
+    beta_ry: tuple[float, ...] = param((1.0, 0.75, 0.5, 0.75, 1.0), ParamSpec(
+        'double_array', 'task pose: FREN weights of the y rotation axis for NL, NS, ZE, PS, PL', '1/s', length=5,
+        low=0.0, low_open=True, equation='29, A10'))
+    beta_rz: tuple[float, ...] = param((1.0, 0.75, 0.5, 0.75, 1.0), ParamSpec(
+        'double_array', 'task pose: FREN weights of the z rotation axis for NL, NS, ZE, PS, PL', '1/s', length=5,
+        low=0.0, low_open=True, equation='29, A10'))
+    beta_bound_orientation: tuple[float, ...] = param((2.0, 2.0, 2.0), ParamSpec(
+        'double_array', 'task pose: upper bounds on beta per rotation axis (no Fig. A1 for them: K_s < 2 of A14)',
+        '1/s', length=3, low=0.0, low_open=True, equation='A10, A14'))
+    fren_small_orientation: tuple[float, ...] = param((0.1, 0.1, 0.1), ParamSpec(
+        'double_array', 'task pose: centre of PS (= -centre of NS) per rotation axis, in units of s', 'rad',
+        length=3, low=0.0, low_open=True, equation='28'))
+    fren_large_orientation: tuple[float, ...] = param((0.4, 0.4, 0.4), ParamSpec(
+        'double_array', 'task pose: centre of PL (= -centre of NL) per rotation axis, > fren_small_orientation',
+        'rad', length=3, low=0.0, low_open=True, equation='28'))
+    init_angular_axes: tuple[float, ...] = param((), ParamSpec(
+        'double_array', 'task pose: world-frame rotation axis at q0 of each joint, x, y, z joint by joint (3 n '
+                        'values, normalised): the orientation column of J_hat(0); 0, 0, 0 for prismatic joints '
+                        '(empty: 0, 0, 1 for vertical-axis revolute joints, 0, 0, 0 for prismatic ones)', '',
+        equation='Cor. 1 (i)'))
     allow_unsafe_tuning: bool = param(False, ParamSpec(
         'bool', 'Run even when a tuning bound of the stability analysis is violated (warns)'))
     state_timeout: float = param(0.5, ParamSpec(
@@ -180,8 +210,10 @@ class ControllerParams(ParamSet):
         if len(self.init_joint_types) != n:
             raise ParameterError('init_joint_types', f'expected {n} values (one per joint in joint_names), '
                                                      f'got {len(self.init_joint_types)}')
-        if self.init_matrix and len(self.init_matrix) != 3 * n:
-            raise ParameterError('init_matrix', f'expected 3 x {n} = {3 * n} values, got {len(self.init_matrix)}')
+        m = self.task_rows
+        if self.init_matrix and len(self.init_matrix) != m * n:
+            raise ParameterError('init_matrix', f'expected {m} x {n} = {m * n} values'
+                                                f'{" (task pose)" if m == 6 else ""}, got {len(self.init_matrix)}')
         if self.init_method == 'matrix' and not self.init_matrix:
             raise ParameterError('init_matrix', 'init_method matrix needs init_matrix')
         for i, axis in enumerate('xyz'):
@@ -189,6 +221,13 @@ class ControllerParams(ParamSet):
             if problem:
                 raise ParameterError(f'fren_small[{i}]', f'{problem}; large is fren_large[{i}] (axis {axis})')
         self.init_spec()  # validates the description
+        if self.task == 'pose':
+            self.pose_init()  # validates the orientation block's description
+            for i, axis in enumerate('xyz'):
+                problem = centres_problem(self.fren_small_orientation[i], self.fren_large_orientation[i])
+                if problem:
+                    raise ParameterError(f'fren_small_orientation[{i}]', f'{problem}; large is '
+                                                                         f'fren_large_orientation[{i}] (axis r{axis})')
         self._validate_excitation(n)
         if 0.0 < self.rls_covariance_bound < self.rls_initial_covariance:
             raise ParameterError('rls_covariance_bound', f'{self.rls_covariance_bound!r} must be 0 (unbounded) or '
@@ -236,8 +275,32 @@ class ControllerParams(ParamSet):
                         (self.init_domain[0], self.init_domain[1]), self.jacobian_bound)
 
     def init_matrix_array(self) -> np.ndarray | None:
-        """init_matrix as a 3 x n array (or None)."""
-        return np.array(self.init_matrix).reshape(3, self.n_joints) if self.init_matrix else None
+        """init_matrix as a 3 x n array (6 x n for task pose), or None."""
+        return np.array(self.init_matrix).reshape(self.task_rows, self.n_joints) if self.init_matrix else None
+
+    # --- task pose (doc/pose.md) ----------------------------------------------------------
+    @property
+    def task_rows(self) -> int:
+        """m: 3 for task position, 6 for task pose."""
+        return 6 if self.task == 'pose' else 3
+
+    def pose_init(self) -> PoseInit:
+        """The description of J_hat(0)'s orientation block (raises ParameterError if incomplete)."""
+        return PoseInit.from_spec(self.init_spec(), self.init_angular_axes)
+
+    def orientation_betas(self) -> tuple[tuple[float, ...], ...]:
+        """beta per rotation axis (rx, ry, rz)."""
+        return (self.beta_rx, self.beta_ry, self.beta_rz)
+
+    def orientation_frens(self) -> tuple[Fren, Fren, Fren]:
+        """The three FRENs of the orientation rows, eqs. (28)-(29)."""
+        out = []
+        for axis, betas in enumerate(self.orientation_betas()):
+            b0, b1, b2, b3, b4 = betas
+            mf = MembershipFunctions(self.fren_small_orientation[axis], self.fren_large_orientation[axis],
+                                     self.fren_shape)
+            out.append(Fren((b0, b1, b2, b3, b4), mf))
+        return (out[0], out[1], out[2])
 
     def excitation_term(self) -> NullspaceExcitation | None:
         """The excitation of the command (None for ``excitation: none``)."""
@@ -254,8 +317,9 @@ class ControllerParams(ParamSet):
 
     def jacobian_estimator(self) -> estimators.JacobianEstimator:
         """The online Jacobian estimator ``estimator`` with its settings (:mod:`pjm_control.estimators`)."""
+        eta = self.eta + self.eta_orientation if self.task == 'pose' else self.eta
         return estimators.create(
-            self.estimator, n_joints=self.n_joints, eta=self.eta, mu=self.mu, broyden_step=self.broyden_step,
+            self.estimator, n_joints=self.n_joints, eta=eta, mu=self.mu, broyden_step=self.broyden_step,
             broyden_min_speed=self.broyden_min_speed, rls_forgetting=self.rls_forgetting,
             rls_initial_covariance=self.rls_initial_covariance, rls_covariance_bound=self.rls_covariance_bound,
             kalman_process_noise=self.kalman_process_noise, kalman_measurement_noise=self.kalman_measurement_noise,

@@ -17,6 +17,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 __all__ = [
+    'REFERENCE_POSE',
+    'POSE_TOPICS',
+    'ORIENTATION_GAINS',
+    'ORIENTATION_FREN_INPUT',
+    'ORIENTATION_ERROR',
     'CLOCK',
     'COMMANDS',
     'EE_POSE',
@@ -149,6 +154,10 @@ TF = '/tf'
 TF_STATIC = '/tf_static'
 MARKERS = '/pjm/markers'
 TRUE_EE_POSE = '/pjm/true_ee_pose'
+REFERENCE_POSE = '/pjm/reference_pose'
+ORIENTATION_ERROR = '/pjm/orientation_error'
+ORIENTATION_GAINS = '/pjm/orientation_gains'
+ORIENTATION_FREN_INPUT = '/pjm/orientation_fren_input'
 
 TOPICS: tuple[Topic, ...] = (
     Topic(CLOCK, 'rosgraph_msgs/msg/Clock', _SIM, 'sim time', stamped=False),
@@ -196,6 +205,17 @@ OPTIONAL_TOPICS: tuple[Topic, ...] = (
           'the noise-free, undelayed end-effector pose, same stamps as /ee_pose; only when a measurement knob '
           '(noise, delay) of pjm_sim is on, then recorded by default; diagnostics only'),
 )
+POSE_TOPICS: tuple[Topic, ...] = (
+    Topic(REFERENCE_POSE, 'geometry_msgs/msg/PoseStamped', _REF,
+          'task pose: the goal pose chi_d (position as /pjm/reference, orientation R_goal); same stamp'),
+    Topic(ORIENTATION_ERROR, 'geometry_msgs/msg/Vector3Stamped', _CTRL,
+          'task pose: e_o(k) = Log(R R_goal^T), world-frame rotation vector, rad'),
+    Topic(ORIENTATION_GAINS, 'geometry_msgs/msg/Vector3Stamped', _CTRL, 'task pose: K_srx, K_sry, K_srz'),
+    Topic(ORIENTATION_FREN_INPUT, 'geometry_msgs/msg/Vector3Stamped', _CTRL, 'task pose: s_rx, s_ry, s_rz'),
+)
+"""Published with ``pjm_controller.task: pose`` only (doc/pose.md), then recorded by default; /pjm/error,
+/pjm/gains, /pjm/fren_input keep the position rows and /pjm/jacobian, /pjm/true_jacobian carry 6 x n."""
+OPTIONAL_TOPICS = (*OPTIONAL_TOPICS, *POSE_TOPICS)
 """Topics published only in some configurations, recorded when present (doc/plant_realism.md)."""
 
 STATE_TOPICS = (JOINT_STATES, EE_POSE)

@@ -13,6 +13,8 @@ Each check names the parameter, its value, the bound and the equation:
   K_s < 2I would forbid Table 1's own beta_z up to 8.16.)
 * xi in (0, 1) and mu > 0 are field bounds (eq. 12, eq. 4).
 * ``|omega_0| <= omega_sat``: the first command obeys the saturation too.
+* task pose: the same bounds for the orientation rows (``eta_orientation``, ``beta_rx/ry/rz`` against
+  ``beta_bound_orientation``), :func:`_orientation_rows`.
 """
 
 from __future__ import annotations
@@ -51,13 +53,16 @@ def upper_bound(name: str, p: ControllerParams, *, index: int | None = None) -> 
         index: List entry (unused: every entry of a list shares its bound).
     """
     del index  # every entry of eta and of a beta list has the same bound
-    if name == 'eta':
+    if name in ('eta', 'eta_orientation'):
         return eta_bound(p.mu, p.omega_sat, p.n_joints)
     if name == 'c2':
         return p.c1 * MARGIN
     if name in ('beta_x', 'beta_y', 'beta_z'):
         axis = 'xyz'.index(name[-1])
         return min(p.beta_bound[axis], 2.0 / p.sample_time * MARGIN)
+    if name in ('beta_rx', 'beta_ry', 'beta_rz'):
+        axis = 'xyz'.index(name[-1])
+        return min(p.beta_bound_orientation[axis], 2.0 / p.sample_time * MARGIN)
     return math.inf
 
 
@@ -80,7 +85,33 @@ def check(p: ControllerParams) -> list[TuningError]:
         if not p.sample_time * kmax < 2.0:
             out.append(TuningError(f'beta_{axis}', kmax, f'Ts * max(beta) < 2 with Ts = {p.sample_time:g} s',
                                    'A14 (discrete form)', 'the per-step error map 1 - Ts K_s would not contract'))
+    if p.task == 'pose':
+        out += _orientation_rows(p, bound)
     if not math.fabs(p.omega_0) <= p.omega_sat:
         out.append(TuningError('omega_0', p.omega_0, f'|omega_0| <= omega_sat = {p.omega_sat:g}', 'Sec. 2.2, 4',
                                'the first command must respect the saturation'))
+    return out
+
+
+def _orientation_rows(p: ControllerParams, bound: float) -> list[TuningError]:
+    """Task pose: the same bounds for the three orientation rows (doc/pose.md says why they carry over).
+
+    Eq. (24) is per row (every row of eq. 4 shares omega), so eta_orientation has the position rows'
+    bound; (A10) uses ``beta_bound_orientation``; the discrete (A14) is per axis of the diagonal K_s.
+    """
+    out: list[TuningError] = []
+    for i, eta in enumerate(p.eta_orientation):
+        if not 0.0 < eta <= bound:
+            out.append(TuningError(f'eta_orientation[{i}]', eta,
+                                   f'0 < eta <= 2(mu + ||omega_sat||^2)/||omega_sat||^2 = {bound:.4g}',
+                                   '24', 'the PJM Lyapunov function could grow'))
+    for axis, betas, limit in zip('xyz', p.orientation_betas(), p.beta_bound_orientation):
+        for j, b in enumerate(betas):
+            if not 0.0 < b <= limit:
+                out.append(TuningError(f'beta_r{axis}[{j}]', b, f'0 < beta <= beta_bound_orientation = {limit:g}',
+                                       'A10'))
+        kmax = max(betas)
+        if not p.sample_time * kmax < 2.0:
+            out.append(TuningError(f'beta_r{axis}', kmax, f'Ts * max(beta) < 2 with Ts = {p.sample_time:g} s',
+                                   'A14 (discrete form)', 'the per-step error map 1 - Ts K_s would not contract'))
     return out

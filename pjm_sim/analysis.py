@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 from pjm_control.estimator import p_deviation
 from pjm_control.law import damped_pinv
 from pjm_sim.estimation_metrics import estimator_metrics
+from pjm_sim.pose_metrics import pose_metrics
 from pjm_sim.recording import META_RECOVERED_FROM
 from pjm_sim.run_config import META_ENGINE, META_INIT, META_INTERRUPTED, META_WALL
 from pjm_sim.run_data import REQUIRED, AnalysisError, Coverage, RunData, coverage, load_run
@@ -180,6 +181,7 @@ def metrics(data: RunData, *, tolerance: float = 0.01) -> dict[str, Any]:
         **estimation_metrics(data, est),
         **excitation_metrics(data),
         **estimator_metrics(data, est[0] if est else None),
+        **pose_metrics(data, t_step=t_step, window=window, whole=whole, final=final),
         'wall_time_s': wall,
         'real_time_factor': duration / wall if wall else None,
         'reference_step_time_s': t_step,

@@ -31,7 +31,17 @@ from typing import Any, TextIO
 from pjm_control.errors import ControlError, ParameterError
 from pjm_control.excitation import EXCITATIONS
 from pjm_sim.analysis import NEVER, AnalysisError, peak_joint_velocity
-from pjm_sim.engines import ENGINES, INIT_CHOICES, RunError, apply_init, init_label, metadata_for, preflight, run
+from pjm_sim.engines import (
+    ENGINES,
+    INIT_CHOICES,
+    RunError,
+    apply_init,
+    check_engine_task,
+    init_label,
+    metadata_for,
+    preflight,
+    run,
+)
 from pjm_sim.extras import sweep_extra_hint
 from pjm_sim.plant import SimulatorError
 from pjm_sim.recording import (
@@ -311,6 +321,7 @@ def _check_tolerance(tolerance: float) -> None:
 def _run(args: argparse.Namespace) -> int:
     _check_tolerance(args.tolerance)
     config = _config(args)
+    check_engine_task(args.engine, config)
     out = _out_dir(args)
     preflight(config)
     out.mkdir(parents=True, exist_ok=True)

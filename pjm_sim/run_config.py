@@ -171,6 +171,13 @@ class ScenarioParams(ParamSet):
         'double', 'When the goal moves (disturbance)', 's', low=0.0))
     disturbance_offset: tuple[float, ...] = param((-0.2, 0.2, 0.05), ParamSpec(
         'double_array', 'How far the goal moves (disturbance)', 'm', length=3))
+    goal_orientation_offset: tuple[float, ...] = param((0.0, 0.0, 0.0), ParamSpec(
+        'double_array', 'task pose: goal orientation R_goal = Exp(r) R_0 (regulation, disturbance), r this rotation '
+                        'vector in the world frame, R_0 the orientation at t = 0; circle and identify hold R_0',
+        'rad', length=3))
+    disturbance_orientation_offset: tuple[float, ...] = param((0.0, 0.0, 0.0), ParamSpec(
+        'double_array', 'task pose: how far the goal orientation turns at the disturbance, R_goal <- Exp(r) '
+                        'R_goal (world frame)', 'rad', length=3))
     circle_center_offset: tuple[float, ...] = param((0.1, 0.1, 0.0), ParamSpec(
         'double_array', 'Circle centre minus chi(0); the circle lies at z = chi(0)_z + offset_z',
         'm', length=3))
@@ -250,10 +257,13 @@ class RunConfig:
 
     def recorded_topics(self) -> tuple[str, ...]:
         """The recorder's topics; with the default list and a measuring plant (:attr:`SimParams.measures`)
-        also /pjm/true_ee_pose, the truth the analysis measures task errors against."""
+        also /pjm/true_ee_pose, the truth the analysis measures task errors against; with task pose also
+        :data:`~pjm_control.interface.POSE_TOPICS`."""
         names = self.recorder.topic_names()
         if self.sim.measures and not self.recorder.topics and itf.TRUE_EE_POSE not in names:
             names = (*names, itf.TRUE_EE_POSE)
+        if self.controller.task == 'pose' and not self.recorder.topics:
+            names = (*names, *(t.name for t in itf.POSE_TOPICS))
         return names
 
     def step_count(self) -> int:

@@ -29,6 +29,7 @@ from pjm_control import interface as itf
 from pjm_control.errors import ParameterError
 from pjm_control.interface import step_stamp_ns
 from pjm_control.param_file import parse_ros_yaml
+from pjm_sim.pose_data import PoseSeries, attach_pose
 from pjm_sim.recording import META_RECOVERED_FROM, BagContents, TopicSeries, read_bag
 from pjm_sim.run_config import META_INTERRUPTED, META_PARAMS, RunConfig
 
@@ -73,6 +74,8 @@ class RunData:
         excitation off), or None when the bag has none (recorded before issue 11, or left out).
         true_ee: (K, 3), the noise-free, undelayed end-effector position (/pjm/true_ee_pose, recorded
         when a measurement knob of the plant is on), or None.
+        pose: A task-pose run's orientation series and 6-row Jacobians (:mod:`pjm_sim.pose_data`; J_hat and
+        J_true then hold their position rows), or None.
     """
 
     t: FloatArray
@@ -96,6 +99,7 @@ class RunData:
     state_joint_names: tuple[str, ...] = ()
     excitation: FloatArray | None = None
     true_ee: FloatArray | None = None
+    pose: PoseSeries | None = None
 
     def task_errors(self) -> tuple[FloatArray, str]:
         """The task error chi - chi_d (K, 3) the report's task metrics use, and its source: against the
@@ -314,7 +318,7 @@ def load_run(bag: BagContents | str | Path) -> RunData:
 
     omega_k = stack(omega)
     true_ee = _true_ee(contents, stamps, notes)
-    return RunData(
+    data = RunData(
         t=np.array(stamps, dtype=np.float64) / 1e9,
         error=stack(error), reference=stack(ref), reference_velocity=stack(ref_v, np.zeros(3)),
         ee=stack(ee), gains=stack(gains, nan3), fren_input=stack(fren, nan3),
@@ -326,6 +330,7 @@ def load_run(bag: BagContents | str | Path) -> RunData:
         coverage=cov, state_joint_names=contents.joint_names,
         excitation=stack(excitation) if excitation is not None and all(s in excitation for s in stamps) else None,
         true_ee=true_ee)
+    return attach_pose(data, contents, stamps)
 
 
 def _true_ee(contents: BagContents, stamps: list[int], notes: list[str]) -> FloatArray | None:

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from pjm_control.pose import quat_from_rotvec
+from pjm_control.rotation import quat_mul
 from pjm_sim.run_config import ScenarioParams
 
 __all__ = ['Reference', 'make_reference']
@@ -41,6 +43,19 @@ class Reference:
     params: ScenarioParams
     chi0: tuple[float, float, float]
     sample_time: float | None = None
+    orientation0: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
+
+    def orientation(self, t: float) -> tuple[float, float, float, float]:
+        """Goal orientation at sim time ``t`` as a quaternion (x, y, z, w), for task pose: R_goal = Exp(r) R_0
+        (regulation, disturbance; Exp(r2) R_goal after the disturbance), R_0 (circle, identify). The goal
+        turns only by jumps, so its feed-forward angular velocity is zero."""
+        p = self.params
+        if p.scenario in ('circle', 'identify'):
+            return self.orientation0
+        goal = quat_mul(quat_from_rotvec(p.goal_orientation_offset), self.orientation0)
+        if p.scenario == 'disturbance' and t >= p.disturbance_time:
+            goal = quat_mul(quat_from_rotvec(p.disturbance_orientation_offset), goal)
+        return goal
 
     def __call__(self, t: float) -> tuple[FloatArray, FloatArray]:
         """Reference position chi_d(t) (m) and feed-forward nu_d (m/s) at sim time ``t`` (s)."""
@@ -73,8 +88,8 @@ class Reference:
         return (0.0,)
 
 
-def make_reference(params: ScenarioParams, chi0: FloatArray, *,
-                   sample_time: float | None = None) -> Reference:
+def make_reference(params: ScenarioParams, chi0: FloatArray, *, sample_time: float | None = None,
+                   orientation0: tuple[float, float, float, float] | None = None) -> Reference:
     """The reference of ``params.scenario`` anchored at ``chi0``.
 
     Args:
@@ -82,6 +97,10 @@ def make_reference(params: ScenarioParams, chi0: FloatArray, *,
         chi0: Initial end-effector position, m.
         sample_time: Ts for the discrete feed-forward of eq. (33); ``None`` gives the analytic
             derivative instead.
+        orientation0: Initial end-effector orientation R_0 (quaternion x, y, z, w), for task pose.
     """
     c = np.asarray(chi0, dtype=float).reshape(3)
-    return Reference(params, (float(c[0]), float(c[1]), float(c[2])), sample_time or None)
+    if orientation0 is None:
+        return Reference(params, (float(c[0]), float(c[1]), float(c[2])), sample_time or None)
+    x, y, z, w = (float(v) for v in orientation0)
+    return Reference(params, (float(c[0]), float(c[1]), float(c[2])), sample_time or None, (x, y, z, w))

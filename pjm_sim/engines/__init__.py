@@ -18,6 +18,7 @@ from pjm_sim.engines.common import (
     RunError,
     RunResult,
     apply_init,
+    check_engine_task,
     init_label,
     local_dds_environment,
     metadata_for,
@@ -31,6 +32,7 @@ __all__ = [
     'RunError',
     'RunResult',
     'apply_init',
+    'check_engine_task',
     'init_label',
     'local_dds_environment',
     'metadata_for',
@@ -54,6 +56,7 @@ def run(engine: str, config: RunConfig, bag_path: Path, *, metadata: dict[str, s
         return run_core(config, bag_path, metadata=metadata, progress=progress, stop=stop)
     if engine != 'ros':
         raise RunError(f'--engine {engine!r}: use one of {", ".join(ENGINES)}')
+    check_engine_task(engine, config)
     lease = local_dds_environment()
     try:
         try:

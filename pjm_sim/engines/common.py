@@ -16,7 +16,7 @@ from typing import IO
 
 import numpy as np
 
-from pjm_control.controller import PJMController
+from pjm_control.pose_controller import make_controller
 from pjm_sim.plant import Simulator
 from pjm_sim.run_config import META_ENGINE, META_INIT, META_PARAMS, RunConfig
 
@@ -28,6 +28,7 @@ __all__ = [
     'RunError',
     'RunResult',
     'apply_init',
+    'check_engine_task',
     'check_joint_names',
     'check_sample_times',
     'check_topics',
@@ -87,9 +88,11 @@ def apply_init(config: RunConfig, init: str | None, *, seed: int | None = None) 
 
 
 def true_jacobian(config: RunConfig) -> tuple[float, ...]:
-    """The plant's Jacobian at q0 over the commanded joints, row-major, as ``init_matrix`` takes it."""
+    """The plant's Jacobian at q0 over the commanded joints, row-major, as ``init_matrix`` takes it (6 x n with
+    task pose)."""
     with Simulator(config.sim.replace(gui=False)) as sim:
-        J = np.asarray(sim.reset().jacobian)
+        state = sim.reset()
+        J = np.asarray(sim.pose_jacobian(state.q) if config.controller.task == 'pose' else state.jacobian)
     return tuple(float(v) for v in J.reshape(-1))
 
 
@@ -114,6 +117,17 @@ def check_topics(config: RunConfig) -> None:
     if missing:
         raise RunError(f'pjm_recorder.topics: the report needs {", ".join(missing)}; add them, or leave '
                        f'topics empty to record every interface topic')
+
+
+def check_engine_task(engine: str, config: RunConfig) -> None:
+    """``task: pose`` runs on the core engine only (the nodes carry the 3-row position task; doc/pose.md).
+
+    Raises:
+        RunError: ``engine`` is ros and the controller's task is pose.
+    """
+    if engine == 'ros' and config.controller.task == 'pose':
+        raise RunError('pjm_controller.task pose runs on the core engine only: use --engine core (the ROS nodes '
+                       'carry the 3-row position task, doc/pose.md)')
 
 
 def check_sample_times(config: RunConfig) -> None:
@@ -161,7 +175,7 @@ def preflight(config: RunConfig) -> None:
         sim.reset()
         names = tuple(sim.command_joints)
     check_joint_names(config, names)
-    PJMController(config.controller)
+    make_controller(config.controller)
 
 
 def metadata_for(config: RunConfig, *, engine: str, init: str) -> dict[str, str]:

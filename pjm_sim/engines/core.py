@@ -19,8 +19,10 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from pjm_control import interface as itf
-from pjm_control.controller import ControlOutput, PJMController
+from pjm_control.controller import ControlOutput
+from pjm_control.pose_controller import make_controller
 from pjm_sim.engines.common import RunResult, check_joint_names, check_sample_times
+from pjm_sim.engines.pose_task import PoseMessages, pose_inputs, position_view
 from pjm_sim.plant import SimState, Simulator
 from pjm_sim.recording import (
     BagWriter,
@@ -52,7 +54,8 @@ def run_core(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | No
     check_sample_times(config)
     ts = config.sim.sample_time
     n_steps = config.step_count()
-    controller = PJMController(config.controller)
+    controller = make_controller(config.controller)
+    pose = config.controller.task == 'pose'
     interrupted = False
     k = 0
     t0 = time.perf_counter()
@@ -61,16 +64,25 @@ def run_core(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | No
         record = _Recording(config, RobotModel.from_urdf(sim.urdf_path, frame_id=config.sim.frame_id))
         q_c = sim.commanded  # the controller's joints, as its node maps /joint_states by name
         state = sim.reset()
-        reference = make_reference(config.scenario, state.ee_position, sample_time=ts)
+        reference = make_reference(config.scenario, state.ee_position, sample_time=ts,
+                                   orientation0=tuple(state.ee_orientation.tolist()) if pose else None)
+        if pose:
+            record.pose_task(lambda: sim.pose_jacobian(sim.true_state.q))
         record.start(reference, n_steps)
         with BagWriter(bag_path, topics=record.topics, storage=config.recorder.storage,
                        custom_metadata=metadata) as bag:
             try:
                 for k in range(n_steps + 1):
                     chi_d, nu_d = reference(k * ts)
-                    out = controller.step(q_c(state.q), state.ee_position, chi_d, nu_d)
-                    record(bag, itf.step_stamp_ns(k, ts), sim.joint_names, state, chi_d, nu_d, out,
-                           truth=sim.true_state)
+                    if pose:
+                        chi, goal, nu_d6 = pose_inputs(state, reference, k * ts, chi_d, nu_d)
+                        out = controller.step(q_c(state.q), chi, goal, nu_d6)
+                        record(bag, itf.step_stamp_ns(k, ts), sim.joint_names, state, chi_d, nu_d, out,
+                               truth=sim.true_state, goal=goal)
+                    else:
+                        out = controller.step(q_c(state.q), state.ee_position, chi_d, nu_d)
+                        record(bag, itf.step_stamp_ns(k, ts), sim.joint_names, state, chi_d, nu_d, out,
+                               truth=sim.true_state)
                     if stop is not None and stop.is_set():
                         interrupted = True
                         break
@@ -136,6 +148,14 @@ class _Recording:
         self.truth_pose = PoseStampedSerializer() if itf.TRUE_EE_POSE in self.topics else None
         self.tf_bytes = TfSerializer()
         self.marker_bytes = MarkerSerializer()
+        self.pose: PoseMessages | None = None
+
+    def pose_task(self, true_jacobian: Callable[[], object]) -> None:
+        """Record task pose: the 6 x n true Jacobian and the orientation topics (:mod:`pjm_sim.engines.pose_task`)."""
+        matrix = MatrixSerializer()
+        self.messages = [(t, (lambda stamp, names, state, chi_d, nu_d, out: matrix(true_jacobian()))
+                          if t == itf.TRUE_JACOBIAN else pack) for t, pack in self.messages]
+        self.pose = PoseMessages(self.topics, frame=self.frame, ref_frame=self.ref_frame)
 
     def start(self, reference: Reference, n_steps: int) -> None:
         """Plan the markers of a run of ``n_steps`` steps along ``reference`` (chi_d(k Ts))."""
@@ -145,8 +165,13 @@ class _Recording:
                                      reference=lambda k: reference(k * ts)[0])
 
     def __call__(self, bag: BagWriter, stamp: int, names: Sequence[str], state: SimState,
-                 chi_d: object, nu_d: object, out: ControlOutput, truth: SimState) -> None:
+                 chi_d: object, nu_d: object, out: ControlOutput, truth: SimState, goal: object = None) -> None:
+        full = out
+        if self.pose is not None:
+            out = position_view(out)
         messages = [(topic, pack(stamp, names, state, chi_d, nu_d, out)) for topic, pack in self.messages]
+        if self.pose is not None:
+            messages += self.pose(stamp, goal, full)  # type: ignore[arg-type]
         if self.truth_pose is not None:  # after the sim's other state topics, as the sim node publishes it
             sim_topics = (itf.CLOCK, itf.JOINT_STATES, itf.EE_POSE, itf.TRUE_JACOBIAN)
             at = sum(1 for m in messages if m[0] in sim_topics)

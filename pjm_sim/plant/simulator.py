@@ -424,6 +424,12 @@ class Simulator:
         )
         return self._readout.state(self._steps * self.sample_time, self._jacobian_at)
 
+    def pose_jacobian(self, q: FloatArray) -> FloatArray:
+        """The true 6 x n_c Jacobian (position over world-frame angular rows) at the full joint vector ``q``
+        (``SimState.q``), over the commanded joints; diagnostics of task pose only."""
+        self._check_open()
+        return self._readout.pose_jacobian(np.asarray(q, dtype=np.float64))
+
     def _jacobian_at(self, q: FloatArray) -> FloatArray:
         """The true position Jacobian at ``q`` (the model is the same after a reset)."""
         self._check_open()

@@ -103,3 +103,11 @@ class Readout:
                                         self._zeros, physicsClientId=self._cid)
         J = np.array(jac_t)
         return readonly(J if self._columns is None else J[:, self._columns])
+
+    def pose_jacobian(self, q: FloatArray) -> FloatArray:
+        """The true 6 x n_c Jacobian at ``q``: the position rows of :meth:`jacobian` over the world-frame angular
+        rows (``calculateJacobian``'s angular part), for task pose."""
+        jac_t, jac_r = pb.calculateJacobian(self._body, self._ee_index, _ORIGIN, q.tolist(), self._zeros,
+                                            self._zeros, physicsClientId=self._cid)
+        J = np.vstack([np.array(jac_t), np.array(jac_r)])
+        return readonly(J if self._columns is None else J[:, self._columns])

@@ -45,7 +45,8 @@ class TopicSeries:
         topic: The topic name.
         stamps_ns: int64 ``(N,)``: the header stamp, or the bag timestamp for unstamped topics.
         arrays: Float64 arrays by name: ``position``/``velocity`` ``(N, n)`` (JointState); ``xyz``
-            ``(N, 3)`` (point, vector, pose position); ``data`` ``(N, n)`` or ``(N, rows, cols)``
+            ``(N, 3)`` (point, vector, pose position); ``xyzw`` ``(N, 4)`` (pose orientation); ``data``
+            ``(N, n)`` or ``(N, rows, cols)``
             (Float64MultiArray, by its layout); none for Clock.
     """
 
@@ -81,7 +82,9 @@ def _shaped(msg: Any) -> FloatArray:
 _ARRAYS: dict[str, dict[str, Callable[[Any], Any]]] = {
     'rosgraph_msgs/msg/Clock': {},
     'sensor_msgs/msg/JointState': {'position': lambda m: m.position, 'velocity': lambda m: m.velocity},
-    'geometry_msgs/msg/PoseStamped': {'xyz': lambda m: _xyz(m.pose.position)},
+    'geometry_msgs/msg/PoseStamped': {'xyz': lambda m: _xyz(m.pose.position),
+                                      'xyzw': lambda m: (m.pose.orientation.x, m.pose.orientation.y,
+                                                         m.pose.orientation.z, m.pose.orientation.w)},
     'geometry_msgs/msg/PointStamped': {'xyz': lambda m: _xyz(m.point)},
     'geometry_msgs/msg/Vector3Stamped': {'xyz': lambda m: _xyz(m.vector)},
     'std_msgs/msg/Float64MultiArray': {'data': _shaped},

@@ -1,0 +1,94 @@
+"""Task pose on the core engine (issue 24): the goal pose is reached on the youBot, the iiwa and the Panda,
+confirmed from the bag by test/pose_check.py (numpy quaternions, none of the package's maths), and the
+6-row eq. (4) holds exactly on every recorded step."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pjm_control import interface as itf
+from pjm_sim.analysis import analyse
+from pjm_sim.engines import metadata_for
+from pjm_sim.engines.core import run_core
+from pjm_sim.recording import read_bag
+from pjm_sim.run_config import RunConfig
+from test.pose_check import check, qlog, qmul
+
+ROBOTS = Path(__file__).resolve().parents[2] / 'config' / 'robots'
+CONFIGS = {'youbot': 'youbot_pose.yaml', 'iiwa': 'kuka_iiwa_pose.yaml', 'panda': 'franka_panda_pose.yaml'}
+
+
+def run_pose(out: Path, robot: str, scenario: str = 'regulation') -> tuple[Path, RunConfig]:
+    config = RunConfig.load(ROBOTS / CONFIGS[robot], scenario=scenario)
+    out.mkdir(parents=True)
+    (out / 'params.yaml').write_text(config.dump())
+    run_core(config, out / 'bag', metadata=metadata_for(config, engine='core', init=config.controller.init_method))
+    return out, config
+
+
+@pytest.fixture(scope='module')
+def youbot_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, RunConfig]:
+    return run_pose(tmp_path_factory.mktemp('pose') / 'youbot', 'youbot')
+
+
+@pytest.mark.parametrize('robot', ['iiwa', 'panda'])
+def test_goal_pose_is_reached_on_the_arms(tmp_path: Path, robot: str) -> None:
+    run, _ = run_pose(tmp_path / robot, robot)
+    _assert_goal_reached(run)
+
+
+def test_goal_pose_is_reached_on_the_youbot(youbot_run: tuple[Path, RunConfig]) -> None:
+    _assert_goal_reached(youbot_run[0])
+
+
+def _assert_goal_reached(run: Path) -> None:
+    independent = check(run)
+    assert all(abs(v) <= 1e-3 for v in independent['final_position_error_m'])  # type: ignore[attr-defined]
+    assert independent['final_angle_deg'] <= 0.5  # type: ignore[operator]
+    _, report = analyse(run / 'bag')
+    for i, axis in enumerate('xyz'):
+        ours = report['final_abs_orientation_error_rad'][axis]
+        theirs = abs(math.radians(independent['final_orientation_error_deg'][i]))  # type: ignore[index]
+        assert ours == pytest.approx(theirs, abs=1e-9)
+        assert report['orientation_settling_time_s'][axis] is not None
+        assert report['settling_time_s'][axis] is not None
+    assert set(report['pose_estimation_error_final']) == {'all', 'position', 'orientation'}
+
+
+def test_six_row_eq4_is_exact_on_every_recorded_step(youbot_run: tuple[Path, RunConfig]) -> None:
+    run, config = youbot_run
+    bag = read_bag(run / 'bag')
+    c = config.controller
+    J = bag[itf.JACOBIAN]['data']
+    q = bag[itf.JOINT_STATES]['position']
+    pos, quat = bag[itf.EE_POSE]['xyz'], bag[itf.EE_POSE]['xyzw']
+    assert J.shape[1:] == (6, len(c.joint_names)) and len(J) == len(q) == len(pos)
+    eta = np.array(c.eta + c.eta_orientation)
+    ts = c.sample_time
+    worst = 0.0
+    for k in range(1, len(J)):
+        omega = (q[k] - q[k - 1]) / ts
+        turn = qlog(qmul(quat[k], quat[k - 1] * np.array([-1.0, -1.0, -1.0, 1.0])))
+        nu = np.concatenate([pos[k] - pos[k - 1], turn]) / ts
+        expected = J[k - 1] + np.outer(eta * (nu - J[k - 1] @ omega), omega) / (c.mu + omega @ omega)
+        worst = max(worst, float(np.max(np.abs(J[k] - expected))))
+    assert worst < 1e-9
+    assert np.any(J[-1][3:] != J[0][3:])  # the orientation rows did learn
+
+
+def test_true_jacobian_carries_six_rows(youbot_run: tuple[Path, RunConfig]) -> None:
+    bag = read_bag(youbot_run[0] / 'bag')
+    J_true = bag[itf.TRUE_JACOBIAN]['data']
+    assert J_true.shape[1:] == (6, 8)
+    assert np.allclose(J_true[0][3:, 2], (0.0, 0.0, 1.0))  # base yaw turns the gripper about the vertical
+    for name in (itf.REFERENCE_POSE, itf.ORIENTATION_ERROR, itf.ORIENTATION_GAINS, itf.ORIENTATION_FREN_INPUT):
+        assert len(bag[name]) == len(J_true)
+
+
+def test_the_position_task_records_no_pose_topic() -> None:
+    names = RunConfig().recorded_topics()
+    assert not {t.name for t in itf.POSE_TOPICS} & set(names)
