@@ -56,6 +56,14 @@ pjm_controller:
     kalman_process_noise: 1.0e-06
     kalman_measurement_noise: 0.0001
     kalman_initial_covariance: 1.0
+    task: position
+    eta_orientation: [0.5, 0.5, 0.5]
+    beta_rx: [1.0, 0.75, 0.5, 0.75, 1.0]
+    beta_ry: [1.0, 0.75, 0.5, 0.75, 1.0]
+    beta_rz: [1.0, 0.75, 0.5, 0.75, 1.0]
+    beta_bound_orientation: [2.0, 2.0, 2.0]
+    fren_small_orientation: [0.1, 0.1, 0.1]
+    fren_large_orientation: [0.4, 0.4, 0.4]
     allow_unsafe_tuning: false
     state_timeout: 0.5
     autostart: false

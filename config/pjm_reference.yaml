@@ -7,6 +7,8 @@ pjm_reference:
     goal_offset: [0.4, 0.3, -0.1]
     disturbance_time: 15.0
     disturbance_offset: [-0.2, 0.2, 0.05]
+    goal_orientation_offset: [0.0, 0.0, 0.0]
+    disturbance_orientation_offset: [0.0, 0.0, 0.0]
     circle_center_offset: [0.1, 0.1, 0.0]
     circle_radius: 0.2
     circle_period: 20.0

@@ -200,11 +200,6 @@ VIEW_TOPICS: tuple[Topic, ...] = (
 install without ``tf2_msgs`` in Python cannot publish /tf live: the recorder then derives /tf and /tf_static
 from /joint_states and /robot_description (README, "Watch a run")."""
 
-OPTIONAL_TOPICS: tuple[Topic, ...] = (
-    Topic(TRUE_EE_POSE, 'geometry_msgs/msg/PoseStamped', _SIM,
-          'the noise-free, undelayed end-effector pose, same stamps as /ee_pose; only when a measurement knob '
-          '(noise, delay) of pjm_sim is on, then recorded by default; diagnostics only'),
-)
 POSE_TOPICS: tuple[Topic, ...] = (
     Topic(REFERENCE_POSE, 'geometry_msgs/msg/PoseStamped', _REF,
           'task pose: the goal pose chi_d (position as /pjm/reference, orientation R_goal); same stamp'),
@@ -215,7 +210,12 @@ POSE_TOPICS: tuple[Topic, ...] = (
 )
 """Published with ``pjm_controller.task: pose`` only (doc/pose.md), then recorded by default; /pjm/error,
 /pjm/gains, /pjm/fren_input keep the position rows and /pjm/jacobian, /pjm/true_jacobian carry 6 x n."""
-OPTIONAL_TOPICS = (*OPTIONAL_TOPICS, *POSE_TOPICS)
+OPTIONAL_TOPICS: tuple[Topic, ...] = (
+    Topic(TRUE_EE_POSE, 'geometry_msgs/msg/PoseStamped', _SIM,
+          'the noise-free, undelayed end-effector pose, same stamps as /ee_pose; only when a measurement knob '
+          '(noise, delay) of pjm_sim is on, then recorded by default; diagnostics only'),
+    *POSE_TOPICS,
+)
 """Topics published only in some configurations, recorded when present (doc/plant_realism.md)."""
 
 STATE_TOPICS = (JOINT_STATES, EE_POSE)

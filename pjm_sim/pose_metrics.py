@@ -3,7 +3,7 @@
 Keys (SI units, per rotation axis x, y, z of the world-frame rotation vector e_o = Log(R R_goal^T)):
 
 * ``orientation_tolerance_rad`` -- the band of the settling times (default 1 degree);
-* ``orientation_settling_time_s`` -- first time after the last reference step from which |e_o,i| stays
+* ``orientation_settling_time_s`` -- first time after the last reference step from which abs(e_o,i) stays
   within the band (null if never);
 * ``final_abs_orientation_error_rad``, ``final_orientation_angle_rad`` (= ||e_o|| at the last step);
 * ``orientation_rms_error_rad`` -- over the same window as ``rms_error_m``;

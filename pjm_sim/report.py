@@ -13,9 +13,10 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from pjm_control.controller import PJMController
 from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import ControlError
+from pjm_control.pose_controller import make_controller
+from pjm_sim import pose_figures
 from pjm_sim.analysis import NEVER, RunData, analyse, peak_joint_velocity, rms_window
 from pjm_sim.estimation_metrics import estimator_text, markdown_rows
 from pjm_sim.figures import FigureStatus, scenario_figure_number, write_figures
@@ -196,6 +197,7 @@ def markdown(report: dict[str, Any], data: RunData, figures: Mapping[str, Figure
         'circle or the membership breakpoints, and its plant is not this PyBullet model. The choices',
         'made here are documented in doc/choices.md ("Choices the paper leaves open").',
         '',
+        *pose_figures.markdown_lines(report),
         '## Figures',
         '',
     ]
@@ -228,7 +230,7 @@ def _excitation_text(c: ControllerParams) -> str:
 
 def _init_lines(data: RunData) -> list[str]:
     try:
-        report = PJMController(data.config.controller).init_report
+        report = make_controller(data.config.controller).init_report
     except ControlError as exc:
         return [f'- not rebuilt: {exc}']
     return [f'- {line}' for line in report.summary().splitlines()]
@@ -264,6 +266,7 @@ def write_report(bag: Path, out_dir: Path, *, tolerance: float = 0.01) -> dict[s
     """Compute and write report.json, report.md, the rendered picture and figures/ for ``bag`` into ``out_dir``."""
     data, report = analyse(bag, tolerance=tolerance)
     figures = write_figures(data, report, out_dir / 'figures')
+    figures.update(pose_figures.write_pose_figures(data, report, out_dir / 'figures'))
     name = picture_name(report)
     picture = write_picture(bag, data, out_dir / name)
     (out_dir / 'report.json').write_text(json.dumps(report, indent=2) + '\n')

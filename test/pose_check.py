@@ -3,9 +3,10 @@
     .venv/bin/python test/pose_check.py RUN_DIR [RUN_DIR ...]
 
 Reads /ee_pose with rosbags and the goal offsets from the run's params.yaml with PyYAML, builds the
-goal orientation q_goal = q(r) * q_0 (world frame, R_goal = Exp(r) R_0) and prints, per run, the
-final position error per axis (m) against chi(0) + goal_offset and the angle (deg) between q_goal
-and the final orientation, plus its per-axis rotation-vector components (deg).
+goal orientation q_goal = q(r) * q_0 (world frame, R_goal = Exp(r) R_0; after a disturbance
+q(r2) * q_goal; q_0 itself for the circle) and prints, per run, the final position error per axis (m)
+against chi(0) + goal_offset (+ disturbance_offset; NaN for the circle, whose goal moves) and the angle
+(deg) between q_goal and the final orientation, plus its per-axis rotation-vector components (deg).
 """
 
 from __future__ import annotations
@@ -61,9 +62,16 @@ def check(run: Path) -> dict[str, object]:
     params = yaml.safe_load((run / 'params.yaml').read_text())
     ref = params['pjm_reference']['ros__parameters']
     pos, quat = ee_poses(run)
+    scenario = ref.get('scenario', 'regulation')
     r = np.array(ref.get('goal_orientation_offset', [0.0, 0.0, 0.0]), dtype=float)
     offset = np.array(ref.get('goal_offset', [0.4, 0.3, -0.1]), dtype=float)
     q_goal = qmul(qexp(r), quat[0])
+    if scenario == 'disturbance':  # the goal as it is after the step
+        offset = offset + np.array(ref.get('disturbance_offset', [-0.2, 0.2, 0.05]), dtype=float)
+        q_goal = qmul(qexp(np.array(ref.get('disturbance_orientation_offset', [0.0, 0.0, 0.0]), dtype=float)), q_goal)
+    if scenario in ('circle', 'identify'):  # the orientation is held at R_0; the position goal moves or is chi(0)
+        q_goal = quat[0]
+        offset = np.full(3, np.nan) if scenario == 'circle' else np.zeros(3)
     # Error rotation q * q_goal^-1 (world frame), its vector the per-axis error.
     conj = q_goal * np.array([-1.0, -1.0, -1.0, 1.0])
     e_o = qlog(qmul(quat[-1], conj))

@@ -22,7 +22,7 @@ from pjm_control import interface as itf
 from pjm_control.controller import ControlOutput
 from pjm_control.pose_controller import make_controller
 from pjm_sim.engines.common import RunResult, check_joint_names, check_sample_times
-from pjm_sim.engines.pose_task import PoseMessages, pose_inputs, position_view
+from pjm_sim.engines.pose_task import PoseMessages, goal_transform, pose_inputs, position_view
 from pjm_sim.plant import SimState, Simulator
 from pjm_sim.recording import (
     BagWriter,
@@ -178,10 +178,11 @@ class _Recording:
             messages.insert(at, (itf.TRUE_EE_POSE, self.truth_pose(stamp, self.frame, truth.ee_position,
                                                                    truth.ee_orientation)))
         if self.view:
-            self._view(messages, stamp, names, state)
+            self._view(messages, stamp, names, state, goal)
         bag.write_step(stamp, messages)
 
-    def _view(self, messages: list[tuple[str, bytes]], stamp: int, names: Sequence[str], state: SimState) -> None:
+    def _view(self, messages: list[tuple[str, bytes]], stamp: int, names: Sequence[str], state: SimState,
+              goal: object = None) -> None:
         """Add the viewer topics of one state (:mod:`pjm_sim.visualization`) to ``messages``."""
         f, model = self.factory, self.model
         if stamp == 0 and itf.ROBOT_DESCRIPTION in self.view:
@@ -189,7 +190,10 @@ class _Recording:
         if stamp == 0 and itf.TF_STATIC in self.view:
             messages.append((itf.TF_STATIC, self.tf_bytes(stamp, model.static_transforms())))
         if itf.TF in self.view:
-            messages.append((itf.TF, self.tf_bytes(stamp, model.transforms(dict(zip(names, state.q.tolist()))))))
+            transforms = model.transforms(dict(zip(names, state.q.tolist())))
+            if self.pose is not None:  # task pose: the goal frame beside the robot's
+                transforms.append(goal_transform(self.ref_frame, goal))  # type: ignore[arg-type]
+            messages.append((itf.TF, self.tf_bytes(stamp, transforms)))
         k = round(stamp / (self.ts * 1e9))
         if self.trail is not None and self.trail.due(k):
             messages.append((itf.MARKERS, self.marker_bytes(stamp, self.ref_frame,

@@ -3,7 +3,8 @@
 The controller takes the 7-vector pose (position, quaternion) and the goal pose, and returns 6-row
 errors, gains and FREN inputs. On the interface the position rows keep their topics (/pjm/error,
 /pjm/gains, /pjm/fren_input, /pjm/reference) and the orientation rows go out on
-:data:`~pjm_control.interface.POSE_TOPICS`; /pjm/jacobian and /pjm/true_jacobian carry 6 x n.
+:data:`~pjm_control.interface.POSE_TOPICS`; /pjm/jacobian and /pjm/true_jacobian carry 6 x n; /tf carries
+the goal frame :data:`GOAL_FRAME`.
 """
 
 from __future__ import annotations
@@ -18,11 +19,20 @@ from pjm_control.controller import ControlOutput
 from pjm_sim.plant import SimState
 from pjm_sim.recording import PoseStampedSerializer, Vector3StampedSerializer
 from pjm_sim.scenarios import Reference
+from pjm_sim.visualization import Transform
 
-__all__ = ['PoseMessages', 'pose_inputs', 'position_view']
+__all__ = ['GOAL_FRAME', 'PoseMessages', 'goal_transform', 'pose_inputs', 'position_view']
 
 FloatArray = NDArray[np.float64]
 _ZERO3 = np.zeros(3)
+GOAL_FRAME = 'pjm_goal'
+"""TF frame of the goal pose (task pose), child of the reference's frame, on /tf beside the robot's frames."""
+
+
+def goal_transform(frame: str, goal: FloatArray) -> Transform:
+    """The /tf transform ``frame -> pjm_goal`` of the goal pose (x, y, z, qx, qy, qz, qw)."""
+    x, y, z, qx, qy, qz, qw = (float(v) for v in goal)
+    return Transform(frame, GOAL_FRAME, (x, y, z), (qx, qy, qz, qw))
 
 
 def pose_inputs(state: SimState, reference: Reference, t: float, chi_d: FloatArray,

@@ -12,9 +12,11 @@ import pytest
 
 from pjm_control import interface as itf
 from pjm_sim.analysis import analyse
-from pjm_sim.engines import metadata_for
+from pjm_sim.engines import RunError, check_engine_task, metadata_for
 from pjm_sim.engines.core import run_core
+from pjm_sim.engines.pose_task import GOAL_FRAME
 from pjm_sim.recording import read_bag
+from pjm_sim.report import write_report
 from pjm_sim.run_config import RunConfig
 from test.pose_check import check, qlog, qmul
 
@@ -92,3 +94,31 @@ def test_true_jacobian_carries_six_rows(youbot_run: tuple[Path, RunConfig]) -> N
 def test_the_position_task_records_no_pose_topic() -> None:
     names = RunConfig().recorded_topics()
     assert not {t.name for t in itf.POSE_TOPICS} & set(names)
+
+
+def test_report_shows_the_orientation_and_draws_its_figures(youbot_run: tuple[Path, RunConfig],
+                                                            tmp_path: Path) -> None:
+    report = write_report(youbot_run[0] / 'bag', tmp_path)
+    text = (tmp_path / 'report.md').read_text()
+    assert '## Orientation (task pose)' in text and 'rank 6 of 6' in text
+    for stem in ('orientation_errors', 'pose_estimation'):
+        assert (tmp_path / 'figures' / f"{stem}_regulation_{report['init']}.png").stat().st_size > 0
+
+
+def test_goal_frame_rides_on_tf(youbot_run: tuple[Path, RunConfig]) -> None:
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([youbot_run[0] / 'bag']) as reader:
+        conns = [c for c in reader.connections if c.topic == itf.TF]
+        conn, _, raw = next(iter(reader.messages(connections=conns)))
+        frames = [t.child_frame_id for t in reader.deserialize(raw, conn.msgtype).transforms]
+    assert GOAL_FRAME in frames
+
+
+def test_the_ros_engine_refuses_task_pose_in_one_line() -> None:
+    config = RunConfig.load(ROBOTS / CONFIGS['youbot'], scenario='regulation')
+    with pytest.raises(RunError, match='task pose runs on the core engine only') as info:
+        check_engine_task('ros', config)
+    assert '\n' not in str(info.value)
+    check_engine_task('core', config)
+    check_engine_task('ros', RunConfig())

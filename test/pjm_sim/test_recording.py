@@ -82,7 +82,7 @@ def _build_all(k: int, stamp: int) -> dict[str, tuple[Any, dict[str, np.ndarray]
     return {
         '/clock': (F.clock(stamp), {}),
         '/joint_states': (F.joint_state(stamp, JOINTS, pos, vel), {'position': pos, 'velocity': vel}),
-        '/ee_pose': (F.pose_stamped(stamp, 'odom', ee, quat), {'xyz': ee}),
+        '/ee_pose': (F.pose_stamped(stamp, 'odom', ee, quat), {'xyz': ee, 'xyzw': quat}),
         '/pjm/true_jacobian': (F.matrix_msg(jac_true), {'data': jac_true}),
         '/velocity_controller/commands': (F.vector_msg(cmd), {'data': cmd}),
         '/pjm/jacobian': (F.matrix_msg(jac), {'data': jac}),
