@@ -22,9 +22,10 @@ from collections.abc import Callable
 from pathlib import Path
 
 from pjm_control import interface as itf
-from pjm_control.controller import PJMController
+from pjm_control.pose_controller import make_controller
 from pjm_sim.engines.bag_process import BagProcess
 from pjm_sim.engines.common import RunResult, check_joint_names, check_sample_times
+from pjm_sim.engines.pose_task import pose_inputs
 from pjm_sim.engines.steps import StepLayout, StepSeries
 from pjm_sim.plant import Simulator
 from pjm_sim.run_config import META_INTERRUPTED, META_STEPS, META_WALL, RunConfig
@@ -45,7 +46,8 @@ def run_core(config: RunConfig, bag_path: Path | None, *, metadata: dict[str, st
     check_sample_times(config)
     ts = config.sim.sample_time
     n_steps = config.step_count()
-    controller = PJMController(config.controller)
+    controller = make_controller(config.controller)
+    pose = config.controller.task == 'pose'  # doc/pose.md: 6-row task, 7-vector pose in, 6 x n Jacobians
     topics = config.recorded_topics()
     interrupted = False
     k = 0
@@ -54,19 +56,27 @@ def run_core(config: RunConfig, bag_path: Path | None, *, metadata: dict[str, st
     with writer if writer is not None else contextlib.nullcontext(), Simulator(config.sim) as sim:
         check_joint_names(config, sim.command_joints)  # before the bag exists: a refusal leaves nothing behind
         layout = StepLayout(n_state=len(sim.joint_names), n_joints=len(config.controller.joint_names),
-                            true_jacobian=itf.TRUE_JACOBIAN in topics, true_pose=itf.TRUE_EE_POSE in topics)
+                            true_jacobian=itf.TRUE_JACOBIAN in topics, true_pose=itf.TRUE_EE_POSE in topics, pose=pose)
         series = StepSeries(layout, topics=topics, joint_names=sim.joint_names, sample_time=ts,
                             capacity=n_steps + 1) if keep_series else None
         q_c = sim.commanded  # the controller's joints, as its node maps /joint_states by name
         state = sim.reset()
-        reference = make_reference(config.scenario, state.ee_position, sample_time=ts)
+        reference = make_reference(config.scenario, state.ee_position, sample_time=ts,
+                                   orientation0=tuple(state.ee_orientation.tolist()) if pose else None)
         if writer is not None:
             writer.open(layout=layout, joint_names=sim.joint_names, urdf_path=sim.urdf_path, n_steps=n_steps)
         try:
             for k in range(n_steps + 1):
                 chi_d, nu_d = reference(k * ts)
-                out = controller.step(q_c(state.q), state.ee_position, chi_d, nu_d)
-                row = layout.row(state, sim.true_state, chi_d, nu_d, out)
+                if pose:
+                    chi, goal, nu_d6 = pose_inputs(state, reference, k * ts, chi_d, nu_d)
+                    out = controller.step(q_c(state.q), chi, goal, nu_d6)
+                    J6 = sim.pose_jacobian(sim.true_state.q) if layout.true_jacobian else None
+                    row = layout.row(state, sim.true_state, chi_d, nu_d, out, pose_jacobian=J6,
+                                     goal_orientation=goal[3:])
+                else:
+                    out = controller.step(q_c(state.q), state.ee_position, chi_d, nu_d)
+                    row = layout.row(state, sim.true_state, chi_d, nu_d, out)
                 if writer is not None:
                     writer.put(row)
                 if series is not None:

@@ -6,14 +6,19 @@ Every interface topic as the nodes publish it, in the same order, and the viewer
 bytes are those of :class:`~pjm_sim.recording.MessageFactory`'s messages through rosbags, packed
 straight from the numbers by :mod:`pjm_sim.recording`'s checked serializers (no message objects per
 step); the numbers come from the step's row (:class:`~pjm_sim.engines.steps.StepLayout`), the same
-float64 values the loop computed.
+float64 values the loop computed. With task pose (doc/pose.md) the Jacobians are 6 x n, the
+:data:`~pjm_control.interface.POSE_TOPICS` follow the interface topics (in that order) and /tf carries
+the goal frame (:func:`~pjm_sim.engines.pose_task.goal_transform`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
+import numpy as np
+
 from pjm_control import interface as itf
+from pjm_sim.engines.pose_task import goal_transform
 from pjm_sim.engines.steps import FloatArray, StepLayout
 from pjm_sim.recording import (
     ClockSerializer,
@@ -58,6 +63,17 @@ def _step_messages(frame: str, ref_frame: str, names: Sequence[str]) -> list[tup
     ]
 
 
+def _pose_messages(frame: str, ref_frame: str) -> list[tuple[str, _Pack]]:
+    """(topic, CDR bytes) of the task-pose topics: the goal pose and the controller's orientation rows."""
+    pose, v3 = PoseStampedSerializer(), Vector3StampedSerializer()
+    return [
+        (itf.REFERENCE_POSE, lambda stamp, f: pose(stamp, ref_frame, f['chi_d'], f['goal_orientation'])),
+        (itf.ORIENTATION_ERROR, lambda stamp, f: v3(stamp, frame, f['orientation_error'])),
+        (itf.ORIENTATION_GAINS, lambda stamp, f: v3(stamp, frame, f['orientation_gains'])),
+        (itf.ORIENTATION_FREN_INPUT, lambda stamp, f: v3(stamp, frame, f['orientation_fren_input'])),
+    ]
+
+
 class StepMessages:
     """One step's ``(topic, CDR bytes)`` pairs, in the order the nodes publish them, on the recorded topics.
 
@@ -80,7 +96,10 @@ class StepMessages:
         self.view = [t for t in (itf.ROBOT_DESCRIPTION, itf.TF_STATIC, itf.TF, itf.MARKERS) if t in self.topics]
         self.marker_every = marker_every(config.scenario.marker_period, config.sim.sample_time)
         self.trail: MarkerTrail | None = None
-        self.messages = [m for m in _step_messages(self.frame, self.ref_frame, self.names) if m[0] in self.topics]
+        packers = _step_messages(self.frame, self.ref_frame, self.names)
+        if layout.pose:
+            packers += _pose_messages(self.frame, self.ref_frame)
+        self.messages = [m for m in packers if m[0] in self.topics]
         self.truth_pose = PoseStampedSerializer() if itf.TRUE_EE_POSE in self.topics else None
         self.tf_bytes = TfSerializer()
         self.marker_bytes = MarkerSerializer()
@@ -112,7 +131,11 @@ class StepMessages:
         if stamp == 0 and itf.TF_STATIC in self.view:
             messages.append((itf.TF_STATIC, self.tf_bytes(stamp, model.static_transforms())))
         if itf.TF in self.view:
-            messages.append((itf.TF, self.tf_bytes(stamp, model.transforms(dict(zip(self.names, f['q'].tolist()))))))
+            transforms = model.transforms(dict(zip(self.names, f['q'].tolist())))
+            if self.layout.pose:  # task pose: the goal frame beside the robot's
+                goal = np.concatenate([f['chi_d'], f['goal_orientation']])
+                transforms.append(goal_transform(self.ref_frame, goal))
+            messages.append((itf.TF, self.tf_bytes(stamp, transforms)))
         k = round(stamp / (self.ts * 1e9))
         if self.trail is not None and self.trail.due(k):
             messages.append((itf.MARKERS, self.marker_bytes(stamp, self.ref_frame,

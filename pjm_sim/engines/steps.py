@@ -35,17 +35,25 @@ class StepLayout:
         n_joints: Commanded joints (the controller's).
         true_jacobian: The row carries the true Jacobian (when /pjm/true_jacobian is recorded).
         true_pose: The row carries the true end-effector pose (when /pjm/true_ee_pose is recorded).
+        pose: Task pose (doc/pose.md): the Jacobians are 6 x n and the row also carries the goal
+            orientation and the orientation rows of error, gains and FREN input (after every field of the
+            position task, whose layout it leaves as it is).
     """
 
-    def __init__(self, *, n_state: int, n_joints: int, true_jacobian: bool, true_pose: bool) -> None:
+    def __init__(self, *, n_state: int, n_joints: int, true_jacobian: bool, true_pose: bool,
+                 pose: bool = False) -> None:
         n = n_joints
+        self.task_rows = 6 if pose else 3
         sizes = [('q', n_state), ('dq', n_state), ('ee_position', 3), ('ee_orientation', 4)]
         if true_jacobian:
-            sizes.append(('true_jacobian', 3 * n))
+            sizes.append(('true_jacobian', self.task_rows * n))
         if true_pose:
             sizes += [('true_position', 3), ('true_orientation', 4)]
-        sizes += [('chi_d', 3), ('nu_d', 3), ('omega', n), ('J_hat', 3 * n), ('error', 3), ('gains', 3),
+        sizes += [('chi_d', 3), ('nu_d', 3), ('omega', n), ('J_hat', self.task_rows * n), ('error', 3), ('gains', 3),
                   ('fren_input', 3), ('excitation', n)]
+        if pose:
+            sizes += [('goal_orientation', 4), ('orientation_error', 3), ('orientation_gains', 3),
+                      ('orientation_fren_input', 3)]
         self.fields: dict[str, slice] = {}
         at = 0
         for name, size in sizes:
@@ -55,41 +63,52 @@ class StepLayout:
         self.n_joints = n
         self.true_jacobian = true_jacobian
         self.true_pose = true_pose
+        self.pose = pose
 
-    def row(self, state: SimState, truth: SimState, chi_d: object, nu_d: object, out: ControlOutput) -> FloatArray:
-        """The numbers of one state (``truth``: the plant's true state, read when the row carries it)."""
+    def row(self, state: SimState, truth: SimState, chi_d: object, nu_d: object, out: ControlOutput, *,
+            pose_jacobian: FloatArray | None = None, goal_orientation: FloatArray | None = None) -> FloatArray:
+        """The numbers of one state (``truth``: the plant's true state, read when the row carries it).
+
+        With task pose, ``out`` is the 6-row output, ``pose_jacobian`` the plant's true 6 x n Jacobian
+        (when the row carries one) and ``goal_orientation`` the goal quaternion (x, y, z, w).
+        """
         parts: list[Any] = [state.q, state.dq, state.ee_position, state.ee_orientation]
         if self.true_jacobian:
-            parts.append(np.ravel(state.jacobian))
+            parts.append(np.ravel(state.jacobian if pose_jacobian is None else pose_jacobian))
         if self.true_pose:
             parts += [truth.ee_position, truth.ee_orientation]
-        parts += [chi_d, nu_d, out.omega, np.ravel(out.J_hat), out.error, out.gains, out.fren_input, out.excitation]
+        if not self.pose:
+            parts += [chi_d, nu_d, out.omega, np.ravel(out.J_hat), out.error, out.gains, out.fren_input,
+                      out.excitation]
+            return np.concatenate(parts, dtype=np.float64)
+        parts += [chi_d, nu_d, out.omega, np.ravel(out.J_hat), out.error[:3], out.gains[:3], out.fren_input[:3],
+                  out.excitation, goal_orientation, out.error[3:], out.gains[3:], out.fren_input[3:]]
         return np.concatenate(parts, dtype=np.float64)
 
     def views(self, row: FloatArray) -> dict[str, FloatArray]:
-        """Each field of one row, a view of it; the Jacobians as (3, n)."""
+        """Each field of one row, a view of it; the Jacobians as (3, n), or (6, n) with task pose."""
         out = {name: row[s] for name, s in self.fields.items()}
         for name in ('true_jacobian', 'J_hat'):
             if name in out:
-                out[name] = out[name].reshape(3, self.n_joints)
+                out[name] = out[name].reshape(self.task_rows, self.n_joints)
         return out
 
     def split(self, rows: FloatArray) -> dict[str, FloatArray]:
         """Each field of ``rows`` (one row, or a stack of them, steps first) as its own contiguous array;
-        the Jacobians as (..., 3, n)."""
+        the Jacobians as (..., 3, n), or (..., 6, n) with task pose."""
         out = {name: np.ascontiguousarray(rows[..., s]) for name, s in self.fields.items()}
         for name in ('true_jacobian', 'J_hat'):
             if name in out:
-                out[name] = out[name].reshape(*out[name].shape[:-1], 3, self.n_joints)
+                out[name] = out[name].reshape(*out[name].shape[:-1], self.task_rows, self.n_joints)
         return out
 
 
 _SERIES: dict[str, tuple[tuple[str, str], ...]] = {
     itf.CLOCK: (),
     itf.JOINT_STATES: (('position', 'q'), ('velocity', 'dq')),
-    itf.EE_POSE: (('xyz', 'ee_position'),),
+    itf.EE_POSE: (('xyz', 'ee_position'), ('xyzw', 'ee_orientation')),
     itf.TRUE_JACOBIAN: (('data', 'true_jacobian'),),
-    itf.TRUE_EE_POSE: (('xyz', 'true_position'),),
+    itf.TRUE_EE_POSE: (('xyz', 'true_position'), ('xyzw', 'true_orientation')),
     itf.REFERENCE: (('xyz', 'chi_d'),),
     itf.REFERENCE_VELOCITY: (('xyz', 'nu_d'),),
     itf.COMMANDS: (('data', 'omega'),),
@@ -98,8 +117,13 @@ _SERIES: dict[str, tuple[tuple[str, str], ...]] = {
     itf.GAINS: (('xyz', 'gains'),),
     itf.FREN_INPUT: (('xyz', 'fren_input'),),
     itf.EXCITATION: (('data', 'excitation'),),
+    itf.REFERENCE_POSE: (('xyz', 'chi_d'), ('xyzw', 'goal_orientation')),
+    itf.ORIENTATION_ERROR: (('xyz', 'orientation_error'),),
+    itf.ORIENTATION_GAINS: (('xyz', 'orientation_gains'),),
+    itf.ORIENTATION_FREN_INPUT: (('xyz', 'orientation_fren_input'),),
 }
 """Interface topic -> its arrays as :func:`~pjm_sim.recording.read_bag` names them, and the row field of each."""
+_POSE_ONLY = frozenset(t.name for t in itf.POSE_TOPICS)
 
 
 class StepSeries:
@@ -117,7 +141,7 @@ class StepSeries:
     def __init__(self, layout: StepLayout, *, topics: Sequence[str], joint_names: Sequence[str],
                  sample_time: float, capacity: int) -> None:
         self.layout = layout
-        self.topics = tuple(t for t in topics if t in _SERIES)
+        self.topics = tuple(t for t in topics if t in _SERIES and (layout.pose or t not in _POSE_ONLY))
         self.joint_names = tuple(joint_names)
         self.sample_time = sample_time
         self._rows = np.empty((capacity, layout.width), dtype=np.float64)

@@ -37,6 +37,7 @@ __all__ = ['BagContents', 'TopicSeries', 'read_bag', 'read_robot_description']
 
 FloatArray = NDArray[np.float64]
 
+
 def _xyz(p: Any) -> tuple[float, float, float]:
     return (p.x, p.y, p.z)
 
@@ -48,7 +49,9 @@ def _shaped(msg: Any) -> FloatArray:
 _ARRAYS: dict[str, dict[str, Callable[[Any], Any]]] = {
     'rosgraph_msgs/msg/Clock': {},
     'sensor_msgs/msg/JointState': {'position': lambda m: m.position, 'velocity': lambda m: m.velocity},
-    'geometry_msgs/msg/PoseStamped': {'xyz': lambda m: _xyz(m.pose.position)},
+    'geometry_msgs/msg/PoseStamped': {'xyz': lambda m: _xyz(m.pose.position),
+                                      'xyzw': lambda m: (m.pose.orientation.x, m.pose.orientation.y,
+                                                         m.pose.orientation.z, m.pose.orientation.w)},
     'geometry_msgs/msg/PointStamped': {'xyz': lambda m: _xyz(m.point)},
     'geometry_msgs/msg/Vector3Stamped': {'xyz': lambda m: _xyz(m.vector)},
     'std_msgs/msg/Float64MultiArray': {'data': _shaped},

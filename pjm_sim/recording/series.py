@@ -28,8 +28,8 @@ class TopicSeries:
         topic: The topic name.
         stamps_ns: int64 ``(N,)``: the header stamp, or the bag timestamp for unstamped topics.
         arrays: Float64 arrays by name: ``position``/``velocity`` ``(N, n)`` (JointState); ``xyz``
-            ``(N, 3)`` (point, vector, pose position); ``data`` ``(N, n)`` or ``(N, rows, cols)``
-            (Float64MultiArray, by its layout); none for Clock.
+            ``(N, 3)`` (point, vector, pose position); ``xyzw`` ``(N, 4)`` (pose orientation); ``data``
+            ``(N, n)`` or ``(N, rows, cols)`` (Float64MultiArray, by its layout); none for Clock.
     """
 
     topic: str

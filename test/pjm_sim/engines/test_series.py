@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +14,8 @@ from pjm_sim.engines.core import run_core
 from pjm_sim.recording import read_bag
 from pjm_sim.run_config import RunConfig
 
+ROBOTS = Path(__file__).resolve().parents[3] / 'config' / 'robots'
+
 SCENARIOS = {
     'regulation': {'duration': 6.0},
     'disturbance': {'duration': 6.0, 'disturbance_time': 3.0},
@@ -22,11 +25,15 @@ SCENARIOS = {
 
 
 def _config(scenario: str) -> RunConfig:
-    config = RunConfig.from_sections({}, scenario=scenario)
+    if scenario.startswith('pose-'):  # task pose (doc/pose.md): 6 x n Jacobians and the orientation topics
+        scenario = scenario.removeprefix('pose-')
+        config = RunConfig.load(ROBOTS / 'youbot_pose.yaml', scenario=scenario)
+    else:
+        config = RunConfig.from_sections({}, scenario=scenario)
     return RunConfig(config.sim, config.controller, config.scenario.replace(**SCENARIOS[scenario]), config.recorder)
 
 
-@pytest.mark.parametrize('scenario', sorted(SCENARIOS))
+@pytest.mark.parametrize('scenario', [*sorted(SCENARIOS), 'pose-disturbance', 'pose-circle'])
 def test_series_equal_the_bag_and_give_the_same_report(tmp_path, scenario):
     config = _config(scenario)
     bag = tmp_path / 'bag'
@@ -48,6 +55,10 @@ def test_series_equal_the_bag_and_give_the_same_report(tmp_path, scenario):
     for key in report_bag:  # key by key, to the last digit (json: NaN and None compare as text)
         assert json.dumps(report_memory[key]) == json.dumps(report_bag[key]), key
     assert report_bag['steps'] == config.step_count() + 1
+    if config.controller.task == 'pose':
+        assert {'/pjm/reference_pose', '/pjm/orientation_error'} <= set(from_bag.topics)
+        assert from_bag['/pjm/jacobian']['data'].shape[1:] == (6, len(config.controller.joint_names))
+        assert 'final_abs_orientation_error_rad' in report_bag
 
 
 def test_a_run_without_a_bag_writes_nothing(tmp_path, monkeypatch):
