@@ -36,7 +36,6 @@ from pjm_sim.engines import (
     INIT_CHOICES,
     RunError,
     apply_init,
-    check_engine_task,
     init_label,
     metadata_for,
     preflight,
@@ -321,7 +320,6 @@ def _check_tolerance(tolerance: float) -> None:
 def _run(args: argparse.Namespace) -> int:
     _check_tolerance(args.tolerance)
     config = _config(args)
-    check_engine_task(args.engine, config)
     out = _out_dir(args)
     preflight(config)
     out.mkdir(parents=True, exist_ok=True)

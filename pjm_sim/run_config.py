@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 from pjm_control import interface as itf
-from pjm_control.controller_params import ControllerParams
+from pjm_control.controller_params import CONTROLLER_NODE, ControllerParams
 from pjm_control.errors import ParameterError
 from pjm_control.param_spec import (
     MAX_DURATION_S,
@@ -81,6 +81,10 @@ class SimParams(ParamSet):
         'string', 'realtime: steps on a wall timer, like a driver; lockstep: one step per received command '
                   '(the experiment mode pjm run selects)',
         choices=('lockstep', 'realtime')))
+    task: str = param('position', ParamSpec(
+        'string', 'The controller\'s task (pjm_controller.task; pjm run sets it from there): position publishes '
+                  'the 3 x n /pjm/true_jacobian, pose the 6 x n one (position over world-frame angular rows, '
+                  'doc/pose.md)', choices=('position', 'pose')))
     real_time_factor: float = param(1.0, ParamSpec(
         'double', 'Sim seconds per wall second in realtime mode', '', low=0.0, low_open=True))
     command_timeout: float = param(0.5, ParamSpec(
@@ -315,12 +319,16 @@ class RunConfig:
                                                                    f'asks for {scenario!r}: make them agree')
         if ref.get('scenario') in DEFAULT_DURATION_S and 'duration' not in ref:
             ref['duration'] = DEFAULT_DURATION_S[ref['scenario']]
-        sim = {'mode': 'lockstep', **part(SimParams)}  # a run is an experiment: lockstep unless a file says so
         ctrl = part(ControllerParams)
         if ref.get('scenario') == 'identify':  # identification is excitation: on unless a file says otherwise
             ctrl.setdefault('excitation', 'nullspace')
-        return cls(SimParams.from_dict(sim), ControllerParams.from_dict(ctrl),
-                   ScenarioParams.from_dict(ref), RecorderParams.from_dict(part(RecorderParams)))
+        controller = ControllerParams.from_dict(ctrl)
+        sim = {'mode': 'lockstep', 'task': controller.task, **part(SimParams)}  # lockstep unless a file says so
+        if sim['task'] != controller.task:
+            raise ParameterError(f'{SIM_NODE}.task', f'{sim["task"]!r} but {CONTROLLER_NODE}.task is '
+                                                     f'{controller.task!r}: make them agree (or leave it out)')
+        return cls(SimParams.from_dict(sim), controller, ScenarioParams.from_dict(ref),
+                   RecorderParams.from_dict(part(RecorderParams)))
 
     def dump(self) -> str:
         """All four sections as one ROS 2 parameter file."""

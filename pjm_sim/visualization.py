@@ -44,6 +44,7 @@ from pjm_control.rotation import IDENTITY, Quat, Vec3, compose, quat_from_rpy, q
 
 __all__ = [
     'BASE_CHAIN_COMMENT',
+    'GOAL_FRAME',
     'MAX_PATH_POINTS',
     'MAX_TRACE_POINTS',
     'MARKER_GOAL',
@@ -55,6 +56,7 @@ __all__ = [
     'Transform',
     'UrdfError',
     'compose',
+    'goal_transform',
     'marker_every',
 ]
 
@@ -68,6 +70,9 @@ MAX_PATH_POINTS = 200
 MAX_TRACE_POINTS = 500
 """At most this many points in the end-effector trace (the latest ones; sampled like the path)."""
 MARKER_GOAL, MARKER_PATH, MARKER_TRACE = 'goal', 'reference_path', 'ee_trace'
+GOAL_FRAME = 'pjm_goal'
+"""TF frame of the goal pose (task pose, doc/pose.md), child of the reference's frame: its own /tf message
+per state, after the robot's (the recorder derives it from /pjm/reference_pose on the node graph)."""
 """Marker namespaces (each holds one marker, id 0)."""
 BASE_CHAIN_COMMENT = 'pjm_base_chain'
 """First word of the description's comment that keeps the joints composed into ``frame_id -> root``."""
@@ -380,3 +385,9 @@ class MarkerTrail:
 
 def _vec(values: _Point) -> _Vec:
     return (float(values[0]), float(values[1]), float(values[2]))
+
+
+def goal_transform(frame: str, goal: Sequence[float] | FloatArray) -> Transform:
+    """The /tf transform ``frame -> pjm_goal`` of the goal pose (x, y, z, qx, qy, qz, qw)."""
+    x, y, z, qx, qy, qz, qw = (float(v) for v in goal)
+    return Transform(frame, GOAL_FRAME, (x, y, z), (qx, qy, qz, qw))

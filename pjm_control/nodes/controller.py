@@ -34,6 +34,12 @@ joints, e.g. held gripper fingers), and the command carries exactly ``joint_name
 joint_names that /joint_states lacks is refused (an error naming both lists, no step). That the
 simulator commands the same joints in the same order cannot be seen from the topics (the command
 names no joints); ``pjm run`` checks it before anything runs.
+
+Task pose (``task: pose``, doc/pose.md; fixed at start-up): the reference slot takes
+/pjm/reference_pose (the goal pose: chi_d and R_goal) instead of /pjm/reference, the measurement is
+/ee_pose's position and orientation, /pjm/jacobian carries 6 x n, /pjm/error, /pjm/gains and
+/pjm/fren_input keep the position rows and the orientation rows go out on /pjm/orientation_error,
+/pjm/orientation_gains and /pjm/orientation_fren_input (:data:`~pjm_control.interface.POSE_TOPICS`).
 """
 
 from __future__ import annotations
@@ -67,6 +73,7 @@ from pjm_control.nodes.ros_adapters import (
     vector3,
     vector_msg,
 )
+from pjm_control.pose_controller import PoseController, make_controller
 from pjm_control.synchronizer import StampSynchronizer
 
 __all__ = ['ControllerNode', 'main']
@@ -96,7 +103,8 @@ class ControllerNode(LifecycleNode):
                  **kwargs: Any) -> None:
         super().__init__(CONTROLLER_NODE, automatically_declare_parameters_from_overrides=True, **kwargs)
         self._params = declare_snapshot(self, ControllerParams)
-        self._controller: PJMController | None = None
+        self._controller: PJMController | PoseController | None = None
+        self._pose = self._params.task == 'pose'
         self._active = False
         self._resend = resend_on_repeat
         self._arrays = ArrayMessages()
@@ -112,11 +120,18 @@ class ControllerNode(LifecycleNode):
         self._gain_pub = self.create_lifecycle_publisher(Vector3Stamped, itf.topic(itf.GAINS).relative, pub)
         self._fren_pub = self.create_lifecycle_publisher(Vector3Stamped, itf.topic(itf.FREN_INPUT).relative, pub)
         self._exc_pub = self.create_lifecycle_publisher(Float64MultiArray, itf.topic(itf.EXCITATION).relative, pub)
+        self._orientation_pubs = [self.create_lifecycle_publisher(Vector3Stamped, itf.topic(name).relative, pub)
+                                  for name in (itf.ORIENTATION_ERROR, itf.ORIENTATION_GAINS,
+                                               itf.ORIENTATION_FREN_INPUT)] if self._pose else []
         sq = state_qos or qos_profile(itf.QOS_STATE)
         cq = qos_profile(itf.QOS_COMMAND)
         self.create_subscription(JointState, itf.topic(itf.JOINT_STATES).relative, self._on_joint_state, sq)
         self.create_subscription(PoseStamped, itf.topic(itf.EE_POSE).relative, lambda m: self._put(_POSE, m), sq)
-        self.create_subscription(PointStamped, itf.topic(itf.REFERENCE).relative, lambda m: self._put(_REF, m), cq)
+        if self._pose:  # the goal pose carries chi_d too
+            self.create_subscription(PoseStamped, itf.topic(itf.REFERENCE_POSE).relative,
+                                     lambda m: self._put(_REF, m), cq)
+        else:
+            self.create_subscription(PointStamped, itf.topic(itf.REFERENCE).relative, lambda m: self._put(_REF, m), cq)
         self.create_subscription(Vector3Stamped, itf.topic(itf.REFERENCE_VELOCITY).relative,
                                  lambda m: self._put(_REFV, m), cq)
         self.create_service(Trigger, '~/reset', self._on_reset)
@@ -132,7 +147,7 @@ class ControllerNode(LifecycleNode):
         return self._params
 
     @property
-    def controller(self) -> PJMController | None:
+    def controller(self) -> PJMController | PoseController | None:
         """The ROS-free controller (None until configured)."""
         return self._controller
 
@@ -152,7 +167,7 @@ class ControllerNode(LifecycleNode):
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Build the controller from the current snapshot (validates J_hat(0))."""
         try:
-            self._controller = PJMController(self._params)
+            self._controller = make_controller(self._params)
         except ControlError as exc:
             self.get_logger().error(f'configure: {exc}')
             return TransitionCallbackReturn.FAILURE
@@ -237,6 +252,9 @@ class ControllerNode(LifecycleNode):
     def _on_set_parameters(self, params: list[Any]) -> SetParametersResult:
         try:
             new = check_changes(ControllerParams, self._params, params)
+            if new.task != self._params.task:
+                raise ValueError(f'task: {new.task!r}: the task is fixed at start-up (it chooses the topics); '
+                                 f'restart the node with task {new.task}')
             if new is not self._params and self._controller is not None:
                 self._controller.set_params(new)
         except (ControlError, ValueError) as exc:
@@ -312,7 +330,7 @@ class ControllerNode(LifecycleNode):
         self._joint_map = (key, order)
         return order
 
-    def _step(self, t: int, js: JointState, pose: PoseStamped, ref: PointStamped,
+    def _step(self, t: int, js: JointState, pose: PoseStamped, ref: PointStamped | PoseStamped,
               refv: Vector3Stamped) -> None:
         order = self._joint_order(js.name)
         if order is None or self._controller is None:
@@ -322,10 +340,8 @@ class ControllerNode(LifecycleNode):
                                     throttle_duration_sec=_THROTTLE_S)
             return
         q = np.asarray(js.position, dtype=np.float64)[order]
-        p, r, v = pose.pose.position, ref.point, refv.vector
         try:
-            out = self._controller.step(q, np.array((p.x, p.y, p.z)), np.array((r.x, r.y, r.z)),
-                                        np.array((v.x, v.y, v.z)))
+            out = self._controller.step(q, *self._task_inputs(pose, ref, refv))
         except InvalidInputError as exc:
             self._cmd_pub.publish(self._zero_command())
             self.get_logger().error(f'state at {t} ns: {exc}: commanding zero velocity',
@@ -339,14 +355,28 @@ class ControllerNode(LifecycleNode):
             self.get_logger().info('control steps resumed')
         self._publish(*self._last_out)
 
+    def _task_inputs(self, pose: PoseStamped, ref: PointStamped | PoseStamped,
+                     refv: Vector3Stamped) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The controller's chi, chi_d and nu_d: 3-vectors, or with task pose the 7-vector poses and the
+        6-vector feed-forward (zero angular part: the goal orientation only jumps, doc/pose.md)."""
+        p, v = pose.pose.position, refv.vector
+        if not isinstance(ref, PoseStamped):
+            r = ref.point
+            return np.array((p.x, p.y, p.z)), np.array((r.x, r.y, r.z)), np.array((v.x, v.y, v.z))
+        o, r, g = pose.pose.orientation, ref.pose.position, ref.pose.orientation
+        return (np.array((p.x, p.y, p.z, o.x, o.y, o.z, o.w)), np.array((r.x, r.y, r.z, g.x, g.y, g.z, g.w)),
+                np.array((v.x, v.y, v.z, 0.0, 0.0, 0.0)))
+
     def _publish(self, stamp: Any, frame_id: str, out: ControlOutput) -> None:
         header = Header(stamp=stamp, frame_id=frame_id)
         self._cmd_pub.publish(self._arrays.vector(out.omega))
         self._jac_pub.publish(self._arrays.matrix(out.J_hat))
-        self._err_pub.publish(Vector3Stamped(header=header, vector=vector3(out.error)))
-        self._gain_pub.publish(Vector3Stamped(header=header, vector=vector3(out.gains)))
-        self._fren_pub.publish(Vector3Stamped(header=header, vector=vector3(out.fren_input)))
+        self._err_pub.publish(Vector3Stamped(header=header, vector=vector3(out.error[:3])))
+        self._gain_pub.publish(Vector3Stamped(header=header, vector=vector3(out.gains[:3])))
+        self._fren_pub.publish(Vector3Stamped(header=header, vector=vector3(out.fren_input[:3])))
         self._exc_pub.publish(self._arrays.vector(out.excitation))
+        for publisher, values in zip(self._orientation_pubs, (out.error, out.gains, out.fren_input)):
+            publisher.publish(Vector3Stamped(header=header, vector=vector3(values[3:])))
 
     def _warn_tuning(self, params: ControllerParams) -> None:
         if params.allow_unsafe_tuning:

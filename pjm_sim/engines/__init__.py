@@ -18,7 +18,6 @@ from pjm_sim.engines.common import (
     RunError,
     RunResult,
     apply_init,
-    check_engine_task,
     init_label,
     local_dds_environment,
     metadata_for,
@@ -32,7 +31,6 @@ __all__ = [
     'RunError',
     'RunResult',
     'apply_init',
-    'check_engine_task',
     'init_label',
     'local_dds_environment',
     'metadata_for',
@@ -56,7 +54,6 @@ def run(engine: str, config: RunConfig, bag_path: Path, *, metadata: dict[str, s
         return run_core(config, bag_path, metadata=metadata, progress=progress, stop=stop)
     if engine != 'ros':
         raise RunError(f'--engine {engine!r}: use one of {", ".join(ENGINES)}')
-    check_engine_task(engine, config)
     lease = local_dds_environment()
     try:
         try:

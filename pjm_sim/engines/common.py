@@ -29,7 +29,6 @@ __all__ = [
     'RunError',
     'RunResult',
     'apply_init',
-    'check_engine_task',
     'check_joint_names',
     'check_sample_times',
     'check_topics',
@@ -121,17 +120,6 @@ def check_topics(config: RunConfig) -> None:
     if missing:
         raise RunError(f'pjm_recorder.topics: the report needs {", ".join(missing)}; add them, or leave '
                        f'topics empty to record every interface topic')
-
-
-def check_engine_task(engine: str, config: RunConfig) -> None:
-    """``task: pose`` runs on the core engine only (the nodes carry the 3-row position task; doc/pose.md).
-
-    Raises:
-        RunError: ``engine`` is ros and the controller's task is pose.
-    """
-    if engine == 'ros' and config.controller.task == 'pose':
-        raise RunError('pjm_controller.task pose runs on the core engine only: use --engine core (the ROS nodes '
-                       'carry the 3-row position task, doc/pose.md)')
 
 
 def check_sample_times(config: RunConfig) -> None:

@@ -15,20 +15,12 @@ from numpy.typing import NDArray
 
 from pjm_sim.plant import SimState
 from pjm_sim.scenarios import Reference
-from pjm_sim.visualization import Transform
+from pjm_sim.visualization import GOAL_FRAME, goal_transform
 
 __all__ = ['GOAL_FRAME', 'goal_transform', 'pose_inputs']
 
 FloatArray = NDArray[np.float64]
 _ZERO3 = np.zeros(3)
-GOAL_FRAME = 'pjm_goal'
-"""TF frame of the goal pose (task pose), child of the reference's frame, on /tf beside the robot's frames."""
-
-
-def goal_transform(frame: str, goal: FloatArray) -> Transform:
-    """The /tf transform ``frame -> pjm_goal`` of the goal pose (x, y, z, qx, qy, qz, qw)."""
-    x, y, z, qx, qy, qz, qw = (float(v) for v in goal)
-    return Transform(frame, GOAL_FRAME, (x, y, z), (qx, qy, qz, qw))
 
 
 def pose_inputs(state: SimState, reference: Reference, t: float, chi_d: FloatArray,

@@ -72,7 +72,7 @@ def graph_overrides(config: RunConfig, bag_path: Path) -> dict[str, list[rclpy.p
     ts = config.sim.sample_time
     n = config.step_count()
     return {
-        'sim': overrides_of(config.sim.replace(mode='lockstep', duration=n * ts)),
+        'sim': overrides_of(config.sim.replace(mode='lockstep', duration=n * ts, task=config.controller.task)),
         'controller': overrides_of(config.controller.replace(state_timeout=STATE_TIMEOUT_S, autostart=False),
                                    use_sim_time=True),
         'reference': overrides_of(config.scenario.replace(sample_time=ts), use_sim_time=True),
@@ -82,18 +82,23 @@ def graph_overrides(config: RunConfig, bag_path: Path) -> dict[str, list[rclpy.p
 
 
 def _recorder_topics(config: RunConfig) -> tuple[str, ...]:
-    """The recorder's ``topics``: as configured, or every one with /pjm/true_ee_pose for a measuring plant."""
-    if config.sim.measures and not config.recorder.topics:
+    """The recorder's ``topics``: as configured, or every one with /pjm/true_ee_pose for a measuring plant
+    and the :data:`~pjm_control.interface.POSE_TOPICS` for task pose."""
+    if (config.sim.measures or config.controller.task == 'pose') and not config.recorder.topics:
         return config.recorded_topics()
     return config.recorder.topics
 
 
 def expected_counts(config: RunConfig, topics: Iterable[str]) -> dict[str, int]:
     """Messages each recorded topic carries in a complete run: N + 1 per state topic and /tf, one
-    /robot_description and /tf_static, one /pjm/markers every ``marker_period``."""
+    /robot_description and /tf_static, one /pjm/markers every ``marker_period``; with task pose two /tf
+    per state (the robot's and the goal frame's)."""
+    topics = tuple(topics)
     n = config.step_count()
     every = marker_every(config.scenario.marker_period, config.sim.sample_time)
     special = {itf.ROBOT_DESCRIPTION: 1, itf.TF_STATIC: 1, itf.MARKERS: n // every + 1 if every else 0}
+    if config.controller.task == 'pose' and itf.REFERENCE_POSE in topics:  # and the goal frame's (doc/pose.md)
+        special[itf.TF] = 2 * (n + 1)
     return {t: special.get(t, n + 1) for t in topics}
 
 

@@ -8,7 +8,7 @@ straight from the numbers by :mod:`pjm_sim.recording`'s checked serializers (no 
 step); the numbers come from the step's row (:class:`~pjm_sim.engines.steps.StepLayout`), the same
 float64 values the loop computed. With task pose (doc/pose.md) the Jacobians are 6 x n, the
 :data:`~pjm_control.interface.POSE_TOPICS` follow the interface topics (in that order) and /tf carries
-the goal frame (:func:`~pjm_sim.engines.pose_task.goal_transform`).
+the goal frame in a second message (:func:`~pjm_sim.visualization.goal_transform`).
 """
 
 from __future__ import annotations
@@ -18,7 +18,6 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from pjm_control import interface as itf
-from pjm_sim.engines.pose_task import goal_transform
 from pjm_sim.engines.steps import FloatArray, StepLayout
 from pjm_sim.recording import (
     ClockSerializer,
@@ -34,7 +33,7 @@ from pjm_sim.recording import (
 )
 from pjm_sim.run_config import RunConfig
 from pjm_sim.scenarios import Reference
-from pjm_sim.visualization import MarkerTrail, RobotModel, marker_every
+from pjm_sim.visualization import MarkerTrail, RobotModel, goal_transform, marker_every
 
 __all__ = ['StepMessages']
 
@@ -131,11 +130,10 @@ class StepMessages:
         if stamp == 0 and itf.TF_STATIC in self.view:
             messages.append((itf.TF_STATIC, self.tf_bytes(stamp, model.static_transforms())))
         if itf.TF in self.view:
-            transforms = model.transforms(dict(zip(self.names, f['q'].tolist())))
-            if self.layout.pose:  # task pose: the goal frame beside the robot's
+            messages.append((itf.TF, self.tf_bytes(stamp, model.transforms(dict(zip(self.names, f['q'].tolist()))))))
+            if self.layout.pose:  # task pose: the goal frame, its own message (as the recorder derives it)
                 goal = np.concatenate([f['chi_d'], f['goal_orientation']])
-                transforms.append(goal_transform(self.ref_frame, goal))
-            messages.append((itf.TF, self.tf_bytes(stamp, transforms)))
+                messages.append((itf.TF, self.tf_bytes(stamp, [goal_transform(self.ref_frame, goal)])))
         k = round(stamp / (self.ts * 1e9))
         if self.trail is not None and self.trail.due(k):
             messages.append((itf.MARKERS, self.marker_bytes(stamp, self.ref_frame,

@@ -17,7 +17,10 @@ Viewer topics (:data:`pjm_control.interface.VIEW_TOPICS`): /robot_description an
 subscribed transient local. Where ``tf2_msgs`` cannot be imported (the PyPI wheels), nobody publishes
 /tf live, so the recorder derives /tf (one message per /joint_states, at its bag time) and /tf_static
 from /joint_states and /robot_description with :mod:`pjm_sim.visualization`: the bytes the ROS-free
-engine records for the same state.
+engine records for the same state. Task pose (doc/pose.md): when /tf and /pjm/reference_pose are both
+recorded, each goal pose also gives a /tf message with the goal frame
+(:data:`~pjm_sim.visualization.GOAL_FRAME`), as the core engine records it; a live viewer shows the
+goal as the /pjm/reference_pose PoseStamped.
 ``metadata_file``: a parameter file whose text goes into the bag's custom metadata under
 ``pjm/params.yaml``; several files joined by ``os.pathsep`` (``a.yaml:b.yaml``, the files the other
 nodes were given) are merged first as rcl merges them, a later file's key winning, so that
@@ -43,7 +46,7 @@ from pjm_control.param_spec import parse_ros_yaml, to_ros_yaml
 from pjm_sim.nodes import RECORDER_FAILED, RECORDER_READY
 from pjm_sim.recording import FLUSH_PERIOD_NS, BagWriter, RecordingError, TfSerializer, deserialize
 from pjm_sim.run_config import META_PARAMS, RECORDER_NODE, RecorderParams
-from pjm_sim.visualization import RobotModel
+from pjm_sim.visualization import RobotModel, goal_transform
 
 __all__ = ['META_PARAMS', 'SETTLE_S', 'RecorderNode', 'main']
 
@@ -88,6 +91,8 @@ class RecorderNode(Node):
         self._model: RobotModel | None = None
         self._tf_bytes: TfSerializer | None = None
         self._waiting: list[tuple[int, bytes]] = []  # joint states that came before the description
+        # Task pose: the goal frame on /tf, one message per goal pose (doc/pose.md), as the core engine records it.
+        self._goal_tf = TfSerializer() if {itf.TF, itf.REFERENCE_POSE} <= set(topics) else None
         listened = [t for t in topics if not (self._derive_tf and t in (itf.TF, itf.TF_STATIC))]
         if self._derive_tf:
             listened += [t for t in (itf.ROBOT_DESCRIPTION, itf.JOINT_STATES) if t not in listened]
@@ -172,6 +177,8 @@ class RecorderNode(Node):
                 self._writer.write_raw(topic, now, data)
             if self._derive_tf:
                 self._derive(topic, now, data)
+            if self._goal_tf is not None and topic == itf.REFERENCE_POSE:
+                self._derive_goal(now, data)
         except RecordingError as exc:
             self._fail(exc)
 
@@ -189,6 +196,16 @@ class RecorderNode(Node):
         self.get_logger().error(f'recording stopped after {written} messages: {self._failure}; the bag '
                                 f'{self._writer.path} stays recoverable with `pjm report`')
         self._failed_pub.publish(String(data=self._failure))
+
+    def _derive_goal(self, now: int, data: bytes) -> None:
+        """/tf's goal frame (:func:`~pjm_sim.visualization.goal_transform`) from one /pjm/reference_pose."""
+        if self._goal_tf is None:
+            return
+        msg = deserialize(data, itf.topic(itf.REFERENCE_POSE).msgtype)
+        p, o = msg.pose.position, msg.pose.orientation
+        stamp = itf.time_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
+        transform = goal_transform(msg.header.frame_id, (p.x, p.y, p.z, o.x, o.y, o.z, o.w))
+        self._writer.write_raw(itf.TF, now, self._goal_tf(stamp, [transform]))
 
     def _derive(self, topic: str, now: int, data: bytes) -> None:
         """/tf_static from the description, /tf from each joint state (held until the description came)."""

@@ -8,6 +8,11 @@ Time: the reference is evaluated at :func:`pjm_control.interface.step_time` of t
 ``sample_time`` (k Ts exactly, as in the ROS-free engine; the stamp in seconds when 0).
 A pose stamped before the previous one (the simulator was reset) re-anchors the scenario.
 
+/pjm/reference_pose (the goal pose of task pose, doc/pose.md): chi_d and the goal orientation
+R_goal (:meth:`~pjm_sim.scenarios.Reference.orientation`, anchored at the first /ee_pose's orientation
+R_0), same stamp, after the two others; published whatever the controller's task (a position
+controller ignores it and the recorder records it only for task pose).
+
 /pjm/markers (goal, planned path, end-effector trace; :class:`pjm_sim.visualization.MarkerTrail`)
 every ``marker_period`` of sim time, published as the CDR bytes the ROS-free engine records; it needs
 ``sample_time`` > 0 (the path is planned over the states 0..duration / Ts): with 0, no markers.
@@ -18,7 +23,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from geometry_msgs.msg import Point, PointStamped, PoseStamped, Vector3Stamped
+from geometry_msgs.msg import Point, PointStamped, Pose, PoseStamped, Quaternion, Vector3Stamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from std_msgs.msg import Header
@@ -52,6 +57,7 @@ class ReferenceNode(Node):
         pub = qos_profile(itf.QOS_PUBLISH)
         self._ref_pub = self.create_publisher(PointStamped, itf.topic(itf.REFERENCE).relative, pub)
         self._vel_pub = self.create_publisher(Vector3Stamped, itf.topic(itf.REFERENCE_VELOCITY).relative, pub)
+        self._pose_pub = self.create_publisher(PoseStamped, itf.topic(itf.REFERENCE_POSE).relative, pub)
         self._marker_every = marker_every(self._params.marker_period, self._ts) if self._ts > 0.0 else 0
         self._trail: MarkerTrail | None = None
         self._marker_bytes = MarkerSerializer()
@@ -69,11 +75,15 @@ class ReferenceNode(Node):
         if self._reference is None or stamp < self._last_stamp:
             self._anchor(msg)
         self._last_stamp = stamp
-        chi_d, nu_d = self._reference(itf.step_time(stamp, self._ts))
+        t = itf.step_time(stamp, self._ts)
+        chi_d, nu_d = self._reference(t)
         header = Header(stamp=msg.header.stamp, frame_id=self._params.frame_id)
         x, y, z = chi_d.tolist()
         self._ref_pub.publish(PointStamped(header=header, point=Point(x=x, y=y, z=z)))
         self._vel_pub.publish(Vector3Stamped(header=header, vector=vector3(nu_d)))
+        qx, qy, qz, qw = self._reference.orientation(t)
+        self._pose_pub.publish(PoseStamped(header=header, pose=Pose(
+            position=Point(x=x, y=y, z=z), orientation=Quaternion(x=qx, y=qy, z=qz, w=qw))))
         if self._trail is not None:
             k = round(stamp / (self._ts * 1e9))
             if self._trail.due(k):
@@ -82,9 +92,10 @@ class ReferenceNode(Node):
                 self._marker_pub.publish(self._marker_bytes(stamp, self._params.frame_id, markers))
 
     def _anchor(self, msg: PoseStamped) -> None:
-        p = msg.pose.position
+        p, o = msg.pose.position, msg.pose.orientation
         self._reference = reference = make_reference(self._params, np.array((p.x, p.y, p.z)),
-                                                     sample_time=self._ts or None)
+                                                     sample_time=self._ts or None,
+                                                     orientation0=(o.x, o.y, o.z, o.w))
         if self._marker_every:
             ts = self._ts
             self._trail = MarkerTrail(every=self._marker_every,

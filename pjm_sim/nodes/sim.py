@@ -248,7 +248,7 @@ class SimNode(LifecycleNode):
         s, t, frame = self._state, itf.step_stamp_ns(self._gate.k, self._params.sample_time), self._params.frame_id
         clock, js, pose, jac, tf = self._bytes
         data = [clock(t), js(t, self._names, s.q, s.dq), pose(t, frame, s.ee_position, s.ee_orientation),
-                jac(s.jacobian)]
+                jac(self._true_jacobian(s))]
         if self._params.measures:
             truth = self._sim.true_state
             data.append(pose(t, frame, truth.ee_position, truth.ee_orientation))
@@ -257,6 +257,12 @@ class SimNode(LifecycleNode):
         if self._tf_pub is not None:
             self._tf_pub.publish(tf(t, self._model.transforms(dict(zip(self._names, s.q.tolist())))))
         self._gate.published(now=time.monotonic())
+
+
+    def _true_jacobian(self, s: SimState) -> np.ndarray:
+        """/pjm/true_jacobian: 3 x n, or with ``task: pose`` the 6 x n position-over-angular rows at the
+        true q, as the core engine records it (doc/pose.md)."""
+        return self._sim.pose_jacobian(self._sim.true_state.q) if self._params.task == 'pose' else s.jacobian
 
 
 def main(args: list[str] | None = None) -> int:

@@ -12,7 +12,7 @@ import pytest
 
 from pjm_control import interface as itf
 from pjm_sim.analysis import analyse
-from pjm_sim.engines import RunError, check_engine_task, metadata_for
+from pjm_sim.engines import metadata_for
 from pjm_sim.engines.core import run_core
 from pjm_sim.engines.pose_task import GOAL_FRAME
 from pjm_sim.recording import read_bag
@@ -110,15 +110,6 @@ def test_goal_frame_rides_on_tf(youbot_run: tuple[Path, RunConfig]) -> None:
 
     with AnyReader([youbot_run[0] / 'bag']) as reader:
         conns = [c for c in reader.connections if c.topic == itf.TF]
-        conn, _, raw = next(iter(reader.messages(connections=conns)))
-        frames = [t.child_frame_id for t in reader.deserialize(raw, conn.msgtype).transforms]
-    assert GOAL_FRAME in frames
-
-
-def test_the_ros_engine_refuses_task_pose_in_one_line() -> None:
-    config = RunConfig.load(ROBOTS / CONFIGS['youbot'], scenario='regulation')
-    with pytest.raises(RunError, match='task pose runs on the core engine only') as info:
-        check_engine_task('ros', config)
-    assert '\n' not in str(info.value)
-    check_engine_task('core', config)
-    check_engine_task('ros', RunConfig())
+        first = [(c, raw) for c, t, raw in reader.messages(connections=conns) if t == 0]
+        frames = [[t.child_frame_id for t in reader.deserialize(raw, c.msgtype).transforms] for c, raw in first]
+    assert len(frames) == 2 and frames[1] == [GOAL_FRAME] and GOAL_FRAME not in frames[0]  # its own message
