@@ -5,6 +5,8 @@ pjm_sim:
     sample_time: 0.01
     substeps: 4
     mode: realtime
+    # The controller's task (pjm_controller.task): pose publishes the 6 x n /pjm/true_jacobian (doc/pose.md).
+    task: position
     real_time_factor: 1.0
     command_timeout: 0.5
     urdf_path: ''

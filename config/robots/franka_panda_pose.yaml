@@ -7,6 +7,8 @@
 # joints) and holds the fingers where q0 puts them. /joint_states still carries all 9.
 pjm_sim:
   ros__parameters:
+    # pjm run sets it from pjm_controller.task; the launch file and the nodes need it here (doc/pose.md).
+    task: pose
     urdf_path: franka_panda/panda.urdf
     # Between the fingertips, fixed to the hand: the fingers do not move it.
     ee_link: panda_grasptarget

@@ -5,6 +5,8 @@
 # An empty urdf_path means the youBot; a relative one is looked up in pybullet_data.
 pjm_sim:
   ros__parameters:
+    # pjm run sets it from pjm_controller.task; the launch file and the nodes need it here (doc/pose.md).
+    task: pose
     urdf_path: kuka_iiwa/model.urdf
     ee_link: lbr_iiwa_link_7
     # Bent posture: the straight-up zero configuration is singular for a position task.

@@ -1,5 +1,9 @@
 # Full pose (issue 24, doc/pose.md): the youBot regulating position and orientation (m = 6, n = 8).
 #   .venv/bin/pjm run regulation --params config/robots/youbot_pose.yaml --engine core
+pjm_sim:
+  ros__parameters:
+    # pjm run sets it from pjm_controller.task; the launch file and the nodes need it here (doc/pose.md).
+    task: pose
 pjm_controller:
   ros__parameters:
     task: pose

@@ -30,7 +30,8 @@ def test_unknown_override_is_refused_naming_it_and_the_known_ones(ros: Harness) 
     with pytest.raises(ParameterError) as info:
         _controller(ros, Parameter('etta', value=0.5))
     assert info.value.key == 'etta' and '\n' not in str(info.value)
-    assert 'unknown parameter of pjm_controller' in str(info.value) and 'eta, excitation, ' in str(info.value)
+    assert 'unknown parameter of pjm_controller' in str(info.value)
+    assert 'eta, eta_orientation, excitation, ' in str(info.value)
 
 
 def test_unknown_key_in_a_params_file_is_refused(tmp_path: Path) -> None:
