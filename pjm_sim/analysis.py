@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pjm_sim.estimation_metrics import estimator_metrics
-from pjm_sim.pose_metrics import pose_metrics
+from pjm_sim.pose_metrics import ORIENTATION_TOLERANCE_RAD, pose_metrics
 from pjm_sim.recording import META_RECOVERED_FROM
 from pjm_sim.run_config import META_ENGINE, META_INIT, META_INTERRUPTED, META_WALL
 from pjm_sim.run_data import REQUIRED, AnalysisError, Coverage, RunData, coverage, load_run
@@ -137,8 +137,10 @@ def rms_window(t: FloatArray, t_step: float) -> tuple[float, float]:
     return 0.5 * (start + float(t[-1])), float(t[-1])
 
 
-def metrics(data: RunData, *, tolerance: float = 0.01) -> dict[str, Any]:
-    """The report.json dictionary (SI units; see README for each key)."""
+def metrics(data: RunData, *, tolerance: float = 0.01,
+            orientation_tolerance: float = ORIENTATION_TOLERANCE_RAD) -> dict[str, Any]:
+    """The report.json dictionary (SI units; see README for each key); ``orientation_tolerance`` (rad) is the
+    settling band of a task-pose run's orientation (doc/pose.md)."""
     cfg = data.config
     t = data.t
     ts = cfg.sim.sample_time if data.has_params else float(np.median(np.diff(t))) if t.size > 1 else 0.0
@@ -185,7 +187,8 @@ def metrics(data: RunData, *, tolerance: float = 0.01) -> dict[str, Any]:
         **estimation_metrics(data, est),
         **excitation_metrics(data),
         **estimator_metrics(data, est[0] if est else None),
-        **pose_metrics(data, t_step=t_step, window=window, whole=whole, final=final),
+        **pose_metrics(data, t_step=t_step, window=window, whole=whole, final=final,
+                       tolerance=orientation_tolerance),
         'wall_time_s': wall,
         'real_time_factor': duration / wall if wall else None,
         'reference_step_time_s': t_step,
@@ -214,7 +217,8 @@ def _float_or_none(text: str | None) -> float | None:
     return v if v is not None and math.isfinite(v) else None
 
 
-def analyse(bag: str | Path, *, tolerance: float = 0.01) -> tuple[RunData, dict[str, Any]]:
+def analyse(bag: str | Path, *, tolerance: float = 0.01,
+            orientation_tolerance: float = ORIENTATION_TOLERANCE_RAD) -> tuple[RunData, dict[str, Any]]:
     """Load a bag and compute its report dictionary."""
     data = load_run(bag)
-    return data, metrics(data, tolerance=tolerance)
+    return data, metrics(data, tolerance=tolerance, orientation_tolerance=orientation_tolerance)

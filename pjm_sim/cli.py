@@ -5,7 +5,7 @@ Usage::
     pjm run {regulation,disturbance,circle,identify} [--params FILE] [--out DIR] [--engine ros|core]
             [--init paper|paper_literal|zero|random|true] [--seed N] [--duration S]
             [--excitation none|nullspace] [--gui]
-    pjm report PATH [--out DIR] [--tolerance M]
+    pjm report PATH [--out DIR] [--tolerance M] [--orientation-tolerance RAD]
     pjm sweep SPEC [--out DIR] [--max-runs N] [--workers N | --scheduler ADDRESS]
     pjm init-study [--out DIR] [--size full|small|smoke] [--workers N | --scheduler ADDRESS]
     pjm tune SPEC [--out DIR] [--trials N] [--workers N | --scheduler ADDRESS]
@@ -43,6 +43,7 @@ from pjm_sim.engines import (
 )
 from pjm_sim.extras import sweep_extra_hint
 from pjm_sim.plant import SimulatorError
+from pjm_sim.pose_metrics import ORIENTATION_TOLERANCE_RAD
 from pjm_sim.recording import (
     OPEN_METADATA_FILE,
     Damage,
@@ -62,6 +63,8 @@ EXIT_TERMINATED = 128 + signal.SIGTERM  # 143
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 TOLERANCE_HELP = ('settling tolerance in metres: an axis has settled once |e_i| stays within it '
                   '(default 0.01)')
+ORIENTATION_HELP = ('task pose: orientation settling tolerance in radians, per rotation axis '
+                    f'(default {ORIENTATION_TOLERANCE_RAD:.6g}, 1 degree; doc/pose.md)')
 
 
 class Progress:
@@ -156,6 +159,8 @@ def _parser() -> argparse.ArgumentParser:
                           "excitation_* parameters' values; default: excitation of --params, else the scenario's")
     run.add_argument('--gui', action='store_true', help='watch in the PyBullet GUI')
     run.add_argument('--tolerance', type=float, default=0.01, metavar='M', help=TOLERANCE_HELP)
+    run.add_argument('--orientation-tolerance', type=float, default=ORIENTATION_TOLERANCE_RAD, metavar='RAD',
+                     help=ORIENTATION_HELP)
     report = sub.add_parser('report', help='recompute the report of a run folder or a bag',
                             description='Recompute report.json, report.md and figures/ from a bag alone. A bag that '
                                         'was never closed (a killed run) is first recovered '
@@ -164,6 +169,8 @@ def _parser() -> argparse.ArgumentParser:
     report.add_argument('--out', type=Path, metavar='DIR', help='where to write, must be new or empty '
                         '(default: the run folder, or <bag>-report beside a bare bag)')
     report.add_argument('--tolerance', type=float, default=0.01, metavar='M', help=TOLERANCE_HELP)
+    report.add_argument('--orientation-tolerance', type=float, default=ORIENTATION_TOLERANCE_RAD, metavar='RAD',
+                        help=ORIENTATION_HELP)
     _add_sweep_parsers(sub)
     return parser
 
@@ -312,13 +319,16 @@ def _summary(report: dict[str, Any], out: Path) -> str:
     return '\n'.join(rows)
 
 
-def _check_tolerance(tolerance: float) -> None:
+def _check_tolerance(tolerance: float, orientation: float = ORIENTATION_TOLERANCE_RAD) -> None:
     if not (tolerance > 0.0 and math.isfinite(tolerance)):
         raise RunError(f'--tolerance {tolerance!r}: give a settling tolerance > 0 in metres')
+    if not (orientation > 0.0 and math.isfinite(orientation)):
+        raise RunError(f'--orientation-tolerance {orientation!r}: give an orientation settling tolerance > 0 '
+                       f'in radians')
 
 
 def _run(args: argparse.Namespace) -> int:
-    _check_tolerance(args.tolerance)
+    _check_tolerance(args.tolerance, args.orientation_tolerance)
     config = _config(args)
     out = _out_dir(args)
     preflight(config)
@@ -331,7 +341,7 @@ def _run(args: argparse.Namespace) -> int:
     with stop_on_signals(stop) as received:
         result = run(args.engine, config, bag, metadata=metadata, progress=progress, stop=stop)
         from pjm_sim.report import write_report
-        report = write_report(bag, out, tolerance=args.tolerance)
+        report = write_report(bag, out, tolerance=args.tolerance, orientation_tolerance=args.orientation_tolerance)
         print(_summary(report, out))
         _print_notes(report)
     if result.interrupted:
@@ -351,7 +361,7 @@ def _write_synced(path: Path, text: str) -> None:
 
 
 def _report(args: argparse.Namespace) -> int:
-    _check_tolerance(args.tolerance)
+    _check_tolerance(args.tolerance, args.orientation_tolerance)
     path: Path = args.path
     if (path / 'bag').is_dir():
         bag, default = path / 'bag', path
@@ -368,7 +378,7 @@ def _report(args: argparse.Namespace) -> int:
     if unclosed_storage(bag) is not None or check.damage is not None:
         bag = _recovered(bag, check.damage)
     from pjm_sim.report import write_report
-    report = write_report(bag, out, tolerance=args.tolerance)
+    report = write_report(bag, out, tolerance=args.tolerance, orientation_tolerance=args.orientation_tolerance)
     print(_summary(report, out))
     _print_notes(report)
     return 0

@@ -20,6 +20,7 @@ from pjm_sim import pose_figures
 from pjm_sim.analysis import NEVER, RunData, analyse, peak_joint_velocity, rms_window
 from pjm_sim.estimation_metrics import estimator_text, markdown_rows
 from pjm_sim.figures import FigureStatus, scenario_figure_number, write_figures
+from pjm_sim.pose_metrics import ORIENTATION_TOLERANCE_RAD
 from pjm_sim.recording import RecordingError, read_robot_description
 
 __all__ = ['NEVER', 'PAPER', 'PAPER_ESTIMATION', 'PICTURE_CAPTION', 'fmt_seconds', 'fmt_settling', 'init_text',
@@ -262,9 +263,11 @@ def write_picture(bag: Path, data: RunData, out: Path) -> FigureStatus:
     return FigureStatus(PICTURE_CAPTION, True)
 
 
-def write_report(bag: Path, out_dir: Path, *, tolerance: float = 0.01) -> dict[str, Any]:
-    """Compute and write report.json, report.md, the rendered picture and figures/ for ``bag`` into ``out_dir``."""
-    data, report = analyse(bag, tolerance=tolerance)
+def write_report(bag: Path, out_dir: Path, *, tolerance: float = 0.01,
+                 orientation_tolerance: float = ORIENTATION_TOLERANCE_RAD) -> dict[str, Any]:
+    """Compute and write report.json, report.md, the rendered picture and figures/ for ``bag`` into ``out_dir``
+    (``orientation_tolerance``, rad: the orientation settling band of a task-pose run)."""
+    data, report = analyse(bag, tolerance=tolerance, orientation_tolerance=orientation_tolerance)
     figures = write_figures(data, report, out_dir / 'figures')
     figures.update(pose_figures.write_pose_figures(data, report, out_dir / 'figures'))
     name = picture_name(report)

@@ -113,3 +113,21 @@ def test_goal_frame_rides_on_tf(youbot_run: tuple[Path, RunConfig]) -> None:
         first = [(c, raw) for c, t, raw in reader.messages(connections=conns) if t == 0]
         frames = [[t.child_frame_id for t in reader.deserialize(raw, c.msgtype).transforms] for c, raw in first]
     assert len(frames) == 2 and frames[1] == [GOAL_FRAME] and GOAL_FRAME not in frames[0]  # its own message
+
+
+def test_the_orientation_tolerance_is_a_report_option(youbot_run: tuple[Path, RunConfig], tmp_path: Path,
+                                                      capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from pjm_sim.cli import main
+
+    assert main(['report', str(youbot_run[0]), '--out', str(tmp_path / 'wide'), '--orientation-tolerance', '0.05']) == 0
+    wide = json.loads((tmp_path / 'wide' / 'report.json').read_text())
+    _, narrow = analyse(youbot_run[0] / 'bag')
+    assert wide['orientation_tolerance_rad'] == 0.05 and narrow['orientation_tolerance_rad'] == math.radians(1.0)
+    for axis in 'xyz':  # a wider band is entered no later
+        assert wide['orientation_settling_time_s'][axis] <= narrow['orientation_settling_time_s'][axis]
+    assert any(wide['orientation_settling_time_s'][a] < narrow['orientation_settling_time_s'][a] for a in 'xyz')
+    assert main(['report', str(youbot_run[0]), '--out', str(tmp_path / 'bad'), '--orientation-tolerance', '0']) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith('pjm: error: --orientation-tolerance 0.0:') and not (tmp_path / 'bad').exists()
