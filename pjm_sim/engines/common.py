@@ -16,6 +16,7 @@ from typing import IO
 
 import numpy as np
 
+from pjm_control import interface as itf
 from pjm_control.pose_controller import make_controller
 from pjm_sim.plant import Simulator
 from pjm_sim.recording import BagContents
@@ -112,7 +113,7 @@ def check_topics(config: RunConfig) -> None:
     """``pjm run`` reports on its bag: the recorded topics must include the ones the report needs.
 
     Raises:
-        RunError: naming the missing topics.
+        RunError: naming the missing topics, or a task-pose topic of a position run.
     """
     from pjm_sim.analysis import REQUIRED
 
@@ -120,6 +121,10 @@ def check_topics(config: RunConfig) -> None:
     if missing:
         raise RunError(f'pjm_recorder.topics: the report needs {", ".join(missing)}; add them, or leave '
                        f'topics empty to record every interface topic')
+    pose_only = [t.name for t in itf.POSE_TOPICS if t.name in config.recorder.topic_names()]
+    if pose_only and config.controller.task != 'pose':
+        raise RunError(f'pjm_recorder.topics: {", ".join(pose_only)} carry task pose only (doc/pose.md); remove '
+                       f'them or set pjm_controller.task pose')
 
 
 def check_sample_times(config: RunConfig) -> None:

@@ -131,3 +131,16 @@ def test_the_orientation_tolerance_is_a_report_option(youbot_run: tuple[Path, Ru
     assert main(['report', str(youbot_run[0]), '--out', str(tmp_path / 'bad'), '--orientation-tolerance', '0']) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith('pjm: error: --orientation-tolerance 0.0:') and not (tmp_path / 'bad').exists()
+
+
+def test_a_position_run_refuses_the_pose_topics_in_one_line() -> None:
+    from pjm_sim.engines import RunError
+    from pjm_sim.engines.common import check_topics
+
+    config = RunConfig.from_sections({'pjm_recorder': {'topics': [t.name for t in itf.TOPICS]
+                                                       + [itf.ORIENTATION_ERROR]}})
+    with pytest.raises(RunError, match='carry task pose only') as info:
+        check_topics(config)
+    assert '\n' not in str(info.value) and itf.ORIENTATION_ERROR in str(info.value)
+    pose = RunConfig.load(ROBOTS / CONFIGS['youbot'])
+    check_topics(RunConfig(pose.sim, pose.controller, pose.scenario, config.recorder))
