@@ -93,7 +93,7 @@ def main() -> None:
     if args.json:  # the row of `make bench` (run_all.py)
         emit([Row(f'sweep, runs/s with {args.workers} workers', out[f'runs_per_s_{args.workers}'], 'runs/s',
                   '1 worker', out['runs_per_s_1'], 0.8 * args.workers, higher_is_better=True,
-                  note=f"{args.runs} regulation runs of {args.duration:g} s")], as_json=True)
+                  note=f"{args.runs} regulation runs of {args.duration:g} s, no bag kept")], as_json=True)
         return
     print('| workers | runs/s |')
     print('|---|---|')
