@@ -82,3 +82,21 @@ def test_an_existing_bag_is_refused_before_the_run_and_left_alone(tmp_path):
         run_core(config, bag)
     assert [p.name for p in bag.iterdir()] == ['keep.txt']
     assert _children(os.getpid()) == [] or all(_gone(p) for p in _children(os.getpid()))
+
+
+@pytest.mark.skipif(not Path('/proc/self/task').exists(), reason='needs /proc (Linux)')
+def test_a_killed_writer_stops_the_run_with_one_line(tmp_path):
+    from pjm_sim.recording import RecordingError
+
+    config = RunConfig.from_sections({'pjm_reference': {'duration': 600.0}}, scenario='regulation')
+    killed: list[int] = []
+
+    def progress(fraction: float) -> None:
+        if fraction > 0 and not killed:
+            killed.extend(p for p in _children(os.getpid()) if not _gone(p))
+            for pid in killed:
+                os.kill(pid, signal.SIGKILL)
+
+    with pytest.raises(RecordingError, match='the bag writer of .* died'):
+        run_core(config, tmp_path / 'bag', progress=progress)
+    assert len(killed) == 1 and _gone(killed[0])
