@@ -13,15 +13,20 @@ behind the anchor is dropped on arrival (counted in :attr:`~StampSynchronizer.fu
 :attr:`~StampSynchronizer.stale`); before the first anchor message every stamp is taken. At most
 ``max_pending`` incomplete stamps are kept: beyond that the one farthest from the anchor is dropped
 (:attr:`~StampSynchronizer.evicted`), which is never the set the plant is at.
+
+:func:`header_stamp_ns` reads the stamp of a serialized stamped message without deserializing it,
+so that a node can file the raw bytes and deserialize only the sets that complete (a flood of bogus
+stamps then costs a few microseconds a message).
 """
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Generic, TypeVar
 
-__all__ = ['Complete', 'StampSynchronizer', 'SynchronizerError']
+__all__ = ['Complete', 'StampSynchronizer', 'SynchronizerError', 'header_stamp_ns']
 
 T = TypeVar('T')
 
@@ -127,3 +132,18 @@ class StampSynchronizer(Generic[T]):
     def clear_slot(self, slot: int) -> None:
         """Forget every incomplete stamp that already holds ``slot`` (its source restarted)."""
         self._pending = {s: e for s, e in self._pending.items() if e[slot] is None}
+
+
+def header_stamp_ns(data: bytes) -> int:
+    """The ``header.stamp`` [ns] of a CDR-serialized message that starts with a ``std_msgs/Header``.
+
+    The 4-byte encapsulation (its second byte: 1 little endian, 0 big endian) is followed by
+    ``stamp.sec`` (int32) and ``stamp.nanosec`` (uint32).
+
+    Raises:
+        SynchronizerError: ``data`` is shorter than an encapsulation and a stamp.
+    """
+    if len(data) < 12:
+        raise SynchronizerError(f'a stamped message has at least 12 bytes, not {len(data)}')
+    sec, nanosec = struct.unpack_from('<iI' if data[1] else '>iI', data, 4)
+    return sec * 1_000_000_000 + nanosec

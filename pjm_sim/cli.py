@@ -354,12 +354,12 @@ def _report(args: argparse.Namespace) -> int:
     if args.out is not None and out.resolve() != default.resolve():  # the default rewrites its own report
         _check_new_or_empty(out)
     check = check_storage(bag)
-    for note in check.notes:
-        print(f'pjm: note: {note}', file=sys.stderr)
     if unclosed_storage(bag) is not None or check.damage is not None:
         bag = _recovered(bag, check.damage)
     from pjm_sim.report import write_report
     report = write_report(bag, out, tolerance=args.tolerance)
+    for note in check.notes:  # once the bag has been read: a refusal stays one line
+        print(f'pjm: note: {note}', file=sys.stderr)
     print(_summary(report, out))
     _print_notes(report)
     return 0

@@ -21,6 +21,8 @@ CASES = {
                         ['core engine, peak RSS growth per step', 'pjm report on a 0.4 s bag, wall time']),
     'bench_realtime.py': (['--duration', '0.5', '--warmup', '1.5', '--rates', '100'],
                           ['realtime 100 Hz, periods served', 'realtime 100 Hz, p99 period jitter']),
+    'bench_flood.py': (['--duration', '0.5', '--warmup', '0.5', '--flood-rate', '200'],
+                       ['reference flood, control steps served']),
 }
 
 

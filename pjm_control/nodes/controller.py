@@ -23,6 +23,12 @@ stamped t are all in and t is newer than the last step (deterministic in lockste
 ``SYNC_HORIZON_NS`` (1 s) before or after the last /joint_states are dropped and counted, and at
 most 256 incomplete stamps are kept (the farthest from /joint_states goes first), so a flood of
 bogus stamps neither grows the buffer nor stops the loop; one throttled warning gives the counts.
+The two reference topics are taken raw and drained: one executor wake-up takes the message and up
+to ``_DRAIN`` queued behind it, files each by its serialized stamp and deserializes only a set that
+completes, so a flood costs microseconds a message instead of an executor turn each; their queue
+(``_REFERENCE_DEPTH``, KEEP_LAST) keeps the real reference through a busy spell, and the drop
+warning is throttled before rclpy's logger is called; control keeps its rate
+(benchmarks/bench_flood.py).
 A complete set at the last step's stamp re-publishes that step's outputs; /joint_states stamped before the
 last step (the simulator was reset) restarts at J_hat(0). A wall-time watchdog commands zero
 velocity once when no step happened for ``state_timeout``; a non-finite state commands zero.
@@ -39,6 +45,7 @@ names no joints); ``pjm run`` checks it before anything runs.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -47,6 +54,8 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
+from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header
 from std_srvs.srv import Trigger
@@ -56,6 +65,7 @@ from pjm_control.controller import ControlOutput, PJMController
 from pjm_control.controller_params import CONTROLLER_NODE, ControllerParams
 from pjm_control.errors import ControlError, InvalidInputError
 from pjm_control.nodes.ros_adapters import (
+    LogThrottle,
     check_changes,
     declare_snapshot,
     guard_change_state,
@@ -67,7 +77,7 @@ from pjm_control.nodes.ros_adapters import (
     vector3,
     vector_msg,
 )
-from pjm_control.synchronizer import StampSynchronizer
+from pjm_control.synchronizer import StampSynchronizer, header_stamp_ns
 
 __all__ = ['ControllerNode', 'main']
 
@@ -76,6 +86,8 @@ _JS, _POSE, _REF, _REFV = range(4)
 _MAX_PENDING = 256  # buffered stamps (a few are in flight in lockstep)
 SYNC_HORIZON_NS = 1_000_000_000  # inputs stamped farther than 1 s from the last /joint_states are dropped
 _THROTTLE_S = 2.0
+_REFERENCE_DEPTH = 1000  # a flood's 0.5 s at 2,000 messages/s: the real reference outlives a busy spell
+_DRAIN = 256  # queued reference messages taken per wake-up beyond the first (the states get their turn)
 
 
 class ControllerNode(LifecycleNode):
@@ -99,6 +111,7 @@ class ControllerNode(LifecycleNode):
         self._controller: PJMController | None = None
         self._active = False
         self._resend = resend_on_repeat
+        self._drop_warning = LogThrottle(_THROTTLE_S)
         self._reset_loop()
         self._joint_map: tuple[tuple[str, ...], np.ndarray] | None = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -112,12 +125,15 @@ class ControllerNode(LifecycleNode):
         self._fren_pub = self.create_lifecycle_publisher(Vector3Stamped, itf.topic(itf.FREN_INPUT).relative, pub)
         self._exc_pub = self.create_lifecycle_publisher(Float64MultiArray, itf.topic(itf.EXCITATION).relative, pub)
         sq = state_qos or qos_profile(itf.QOS_STATE)
-        cq = qos_profile(itf.QOS_COMMAND)
+        rq = qos_profile(replace(itf.QOS_COMMAND, depth=_REFERENCE_DEPTH))
         self.create_subscription(JointState, itf.topic(itf.JOINT_STATES).relative, self._on_joint_state, sq)
-        self.create_subscription(PoseStamped, itf.topic(itf.EE_POSE).relative, lambda m: self._put(_POSE, m), sq)
-        self.create_subscription(PointStamped, itf.topic(itf.REFERENCE).relative, lambda m: self._put(_REF, m), cq)
-        self.create_subscription(Vector3Stamped, itf.topic(itf.REFERENCE_VELOCITY).relative,
-                                 lambda m: self._put(_REFV, m), cq)
+        self.create_subscription(PoseStamped, itf.topic(itf.EE_POSE).relative,
+                                 lambda m: self._put(_POSE, stamp_ns(m.header.stamp), m), sq)
+        self._refs = {slot: self.create_subscription(cls, itf.topic(name).relative,
+                                                     lambda data, slot=slot: self._on_reference(slot, data), rq,
+                                                     raw=True)
+                      for slot, cls, name in ((_REF, PointStamped, itf.REFERENCE),
+                                              (_REFV, Vector3Stamped, itf.REFERENCE_VELOCITY))}
         self.create_service(Trigger, '~/reset', self._on_reset)
         self._watchdog = self.create_timer(self._watchdog_period(), self._check_stale, clock=steady_clock())
         if self._params.autostart:
@@ -205,15 +221,27 @@ class ControllerNode(LifecycleNode):
         if self._last_stamp is not None and t < self._last_stamp:
             self.get_logger().warn(f'time went back ({self._last_stamp} -> {t} ns): restarting at J_hat(0)')
             self._restart()
-        self._put(_JS, msg)
+        self._put(_JS, t, msg)
 
-    def _put(self, slot: int, msg: Any) -> None:
+    def _on_reference(self, slot: int, data: bytes) -> None:
+        """A raw reference message and up to ``_DRAIN`` queued behind it, filed by their stamps."""
+        sub: Subscription = self._refs[slot]
+        for _ in range(_DRAIN):
+            self._put(slot, header_stamp_ns(data), data)
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, True)
+            if taken is None:
+                return
+            data = taken[0]
+        self._put(slot, header_stamp_ns(data), data)
+
+    def _put(self, slot: int, t: int, msg: Any) -> None:
         if not self._active:
             return
         sync = self._sync
         dropped = sync.dropped
         try:
-            done = sync.put(slot, stamp_ns(msg.header.stamp), msg)
+            done = sync.put(slot, t, msg)
             if done is None:
                 return
             t = done.stamp_ns
@@ -226,12 +254,12 @@ class ControllerNode(LifecycleNode):
             self._command_zero('an exception in a control callback')
             raise
         finally:
-            if sync.dropped != dropped:
+            if sync.dropped != dropped and self._drop_warning.due():
                 self.get_logger().warn(
                     f'inputs dropped so far: {sync.stale} stamped more than {SYNC_HORIZON_NS / 1e9:g} s before '
                     f'and {sync.future} after the last /joint_states, {sync.evicted} stamps without a complete '
                     f'set (joint_states, ee_pose, reference, reference_velocity) beyond {sync.max_pending}; '
-                    f'do the publishers share the simulator\'s stamps?', throttle_duration_sec=_THROTTLE_S)
+                    f'do the publishers share the simulator\'s stamps?')
 
     def _on_set_parameters(self, params: list[Any]) -> SetParametersResult:
         try:
@@ -311,8 +339,7 @@ class ControllerNode(LifecycleNode):
         self._joint_map = (key, order)
         return order
 
-    def _step(self, t: int, js: JointState, pose: PoseStamped, ref: PointStamped,
-              refv: Vector3Stamped) -> None:
+    def _step(self, t: int, js: JointState, pose: PoseStamped, ref_cdr: bytes, refv_cdr: bytes) -> None:
         order = self._joint_order(js.name)
         if order is None or self._controller is None:
             return
@@ -321,7 +348,9 @@ class ControllerNode(LifecycleNode):
                                     throttle_duration_sec=_THROTTLE_S)
             return
         q = np.asarray(js.position, dtype=np.float64)[order]
-        p, r, v = pose.pose.position, ref.point, refv.vector
+        p = pose.pose.position
+        r = deserialize_message(ref_cdr, PointStamped).point
+        v = deserialize_message(refv_cdr, Vector3Stamped).vector
         try:
             out = self._controller.step(q, np.array((p.x, p.y, p.z)), np.array((r.x, r.y, r.z)),
                                         np.array((v.x, v.y, v.z)))

@@ -11,8 +11,10 @@ It imports rclpy, messages, numpy and :mod:`pjm_control`, never :mod:`pjm_sim`.
 from __future__ import annotations
 
 import array
+import math
 import signal
 import sys
+import time
 from collections.abc import Callable, Iterable
 from typing import Any, TypeVar
 
@@ -33,6 +35,7 @@ from pjm_control.interface import ArrayDim, QosSpec, matrix_layout, ns_to_time, 
 from pjm_control.param_spec import RCLPY_PARAMETERS, ParamSet, ParamSpec, specs_of
 
 __all__ = [
+    'LogThrottle',
     'check_changes',
     'declare_snapshot',
     'descriptor_of',
@@ -287,6 +290,26 @@ def guard_change_state(node: Any) -> None:
         return handle(request, response)
 
     service.callback = guarded
+
+
+class LogThrottle:
+    """Whether a throttled log line is due: at most one per ``period_s`` wall seconds.
+
+    rclpy's own ``throttle_duration_sec`` finds the caller's frame and its source file on every call,
+    also when it then logs nothing (milliseconds a call on a loaded machine): too slow for a line
+    that a flood asks for once per message. Ask :meth:`due` first, then log without throttling.
+    """
+
+    def __init__(self, period_s: float, *, clock: Callable[[], float] = time.monotonic) -> None:
+        self._period, self._next, self._clock = period_s, -math.inf, clock
+
+    def due(self) -> bool:
+        """True at most once per period (the first call is due)."""
+        now = self._clock()
+        if now < self._next:
+            return False
+        self._next = now + self._period
+        return True
 
 
 # --------------------------------------------------------------------------- main()

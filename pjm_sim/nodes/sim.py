@@ -28,6 +28,7 @@ from std_srvs.srv import Trigger
 from pjm_control import interface as itf
 from pjm_control.errors import ControlError
 from pjm_control.nodes.ros_adapters import (
+    LogThrottle,
     declare_snapshot,
     guard_change_state,
     qos_profile,
@@ -73,6 +74,7 @@ class SimNode(LifecycleNode):
         self._limits = self._sim.commanded(self._sim.velocity_limits)
         self._zero = np.zeros(self._sim.n_commands)
         self._hold = CommandHold(timeout=p.command_timeout, zero=self._zero)
+        self._command_log = LogThrottle(_THROTTLE_S)
         self._bytes = (rec.ClockSerializer(), rec.JointStateSerializer(), rec.PoseStampedSerializer(),
                        rec.MatrixSerializer(), rec.TfSerializer())
         self._active = self._recorder_ready = False
@@ -170,9 +172,8 @@ class SimNode(LifecycleNode):
         if not self._active:
             return
         verdict = check_command(msg.data, limits=self._limits, names=self._commanded_names)
-        if verdict.error or verdict.warning:
-            log = self.get_logger().error if verdict.error else self.get_logger().warn
-            log(verdict.error or verdict.warning, throttle_duration_sec=_THROTTLE_S)
+        if (verdict.error or verdict.warning) and self._command_log.due():  # a flood of bad ones costs little
+            (self.get_logger().error if verdict.error else self.get_logger().warn)(verdict.error or verdict.warning)
         if self._lockstep:
             self._act(self._gate.command(verdict.omega), verdict.omega)
         else:

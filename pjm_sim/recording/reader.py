@@ -224,7 +224,8 @@ def _unreadable(bag_path: Path, exc: BaseException) -> RecordingError:
             pass
         if damage:
             return RecordingError(damaged_message(bag_path, damage[0]))
-    return RecordingError(f'cannot read bag {str(bag_path)!r}: {type(exc).__name__}: {exc}; its metadata.yaml '
+    why = ' '.join(str(exc).split())  # one line: a YAML error quotes the damaged line under a caret
+    return RecordingError(f'cannot read bag {str(bag_path)!r}: {type(exc).__name__}: {why}; its metadata.yaml '
                           f'or storage file is damaged or was changed after the bag closed')
 
 

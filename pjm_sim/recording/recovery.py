@@ -8,12 +8,15 @@ from __future__ import annotations
 
 import shutil
 import sqlite3
+import struct
 import tempfile
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
 
 from pjm_control.interface import OPTIONAL_TOPICS, TOPICS, VIEW_TOPICS
 from pjm_sim.recording.bag import OPEN_METADATA_FILE, BagWriter
@@ -77,8 +80,9 @@ class StorageCheck:
 
 
 def check_storage(path: str | Path) -> StorageCheck:
-    """Check the MCAP storage of a closed bag against its CRCs and its metadata.yaml counts (a bag
-    that is not closed, or sqlite3, gives an empty check)."""
+    """Check the MCAP storage of a closed bag against its CRCs, and its metadata.yaml counts and
+    custom data against the storage (the counts) and the copy of metadata.yaml the writer put
+    inside it (a bag that is not closed, or sqlite3, gives an empty check)."""
     path = Path(path)
     storage = mcap_storage(path) if (path / 'metadata.yaml').is_file() else None
     if storage is None:
@@ -90,7 +94,28 @@ def check_storage(path: str | Path) -> StorageCheck:
     notes = () if damage else tuple(
         f'{name}: metadata.yaml counts {n} messages, the storage holds {counts.get(name, 0)} (the bag was '
         f'changed after it closed)' for name, n in _metadata_counts(path).items() if n != counts.get(name, 0))
-    return StorageCheck(damage[0] if damage else None, notes)
+    return StorageCheck(damage[0] if damage else None, notes + _custom_data_notes(path, storage))
+
+
+def _custom_data_notes(path: Path, storage: Path) -> tuple[str, ...]:
+    """The custom_data entries in which metadata.yaml and the copy inside ``storage`` (the rosbag2
+    metadata record the writer adds at close) disagree: a flipped digit of pjm/params.yaml would
+    otherwise change what the report says the run was."""
+    try:
+        with storage.open('rb') as f:
+            embedded = next((m.metadata.get('serialized_metadata') for m in make_reader(f).iter_metadata()
+                             if m.name == 'rosbag2'), None)
+        if embedded is None:
+            return ()
+        inside = yaml.safe_load(embedded).get('custom_data') or {}
+        info = yaml.safe_load((path / 'metadata.yaml').read_text(encoding='utf-8'))['rosbag2_bagfile_information']
+        outside = info.get('custom_data') or {}
+    except (OSError, McapError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError, ValueError, AttributeError,
+            struct.error):
+        return ()  # read_bag names an unreadable metadata.yaml; a damaged storage is named as damage
+    keys = sorted(k for k in set(inside) | set(outside) if inside.get(k) != outside.get(k))
+    return (f'metadata.yaml custom_data {", ".join(map(str, keys))} differ from the copy inside {storage.name} '
+            f'(the bag was changed after it closed): the report uses metadata.yaml\'s',) if keys else ()
 
 
 def _metadata_counts(path: Path) -> dict[str, int]:

@@ -80,3 +80,18 @@ def test_a_flood_never_evicts_the_set_at_the_anchor() -> None:
         sync.drop_through(t)
     assert done == [k * 10_000_000 for k in range(50)]
     assert sync.evicted > 0 and len(sync.pending) <= 8
+
+
+def test_the_stamp_of_a_serialized_message_is_read_without_deserializing() -> None:
+    from geometry_msgs.msg import PointStamped
+    from rclpy.serialization import serialize_message
+
+    from pjm_control.synchronizer import header_stamp_ns
+
+    msg = PointStamped()
+    msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id = 1234, 567_890_123, 'odom'
+    assert header_stamp_ns(serialize_message(msg)) == 1234_567_890_123
+    big_endian = b'\x00\x00\x00\x00' + (7).to_bytes(4, 'big') + (9).to_bytes(4, 'big')
+    assert header_stamp_ns(big_endian) == 7_000_000_009
+    with pytest.raises(SynchronizerError, match='at least 12 bytes, not 5'):
+        header_stamp_ns(b'\x00\x01\x00\x00\x01')

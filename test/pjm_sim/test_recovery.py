@@ -235,6 +235,19 @@ def test_metadata_counts_that_disagree_with_the_storage_are_noted(tmp_path: Path
     assert check_storage(bag) == StorageCheck(None, (got.notes[0],))  # what pjm report prints
 
 
+def test_custom_data_changed_in_metadata_yaml_is_noted(tmp_path: Path) -> None:
+    """A flipped bit in a digit of custom_data still parses: the copy inside the MCAP tells."""
+    bag = _closed_bag(tmp_path / 'bag', steps=20)
+    meta = bag / 'metadata.yaml'
+    assert check_storage(bag) == StorageCheck(None, ())
+    text = meta.read_bytes()
+    at = text.index(b"a: '1'") + 4
+    meta.write_bytes(text[:at] + bytes([text[at] ^ 1]) + text[at + 1:])  # '1' -> '0'
+    assert read_bag(bag).custom_metadata['a'] == '0'
+    (note,) = check_storage(bag).notes
+    assert note.startswith('metadata.yaml custom_data a differ from the copy inside bag.mcap')
+
+
 @pytest.fixture
 def small_disk(tmp_path: Path) -> Iterator[Path]:
     """A 1 MB tmpfs, mounted for the test (root with mount rights; skipped otherwise)."""

@@ -461,3 +461,49 @@ def test_a_flood_of_bogus_reference_stamps_does_not_stop_the_loop(ros: Harness, 
     sync = node._sync
     assert sync.future > 0 and sync.stale > 0
     assert capfd.readouterr().err.count('inputs dropped so far') < steps  # throttled
+
+
+FLOODER = r'''
+import time
+import rclpy
+from geometry_msgs.msg import PointStamped
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+rclpy.init()
+node = rclpy.create_node('flooder')
+qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+pub = node.create_publisher(PointStamped, 'pjm/reference', qos)
+msg, ns, sent, start = PointStamped(), 100 * 10**9, 0, time.monotonic()
+try:
+    while True:  # 2,000 a second (issue 19 saw 2,800), stamps from 100 s on: far ahead of the loop's
+        ns = 100 * 10**9 + (ns * 48271) % (3500 * 10**9)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 10**9)
+        pub.publish(msg)
+        sent += 1
+        if sent % 20 == 0:
+            time.sleep(max(0.0, sent / 2000 - (time.monotonic() - start)))
+except KeyboardInterrupt:
+    pass
+'''
+
+
+def test_the_loop_keeps_stepping_while_another_process_floods_the_reference(ros: Harness, rig: Rig) -> None:
+    """Another process publishes 2,000 bogus /pjm/reference stamps a second: every real stamp still steps
+    (its output is the sentinel), while the flood is seen arriving throughout."""
+    import sys
+
+    graph, node = rig()
+    graph.send(200, Q0, CHI0, GOAL)  # the anchor: the flood's stamps are then far ahead of it
+    assert ros.spin_until(lambda: len(graph.errors) == 1)
+    flooder = subprocess.Popen([sys.executable, '-c', FLOODER], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        assert ros.spin_until(lambda: node._sync.future >= 500, timeout=60.0), 'the flood never arrived'
+        before = node._sync.future
+        for k in range(201, 241):
+            graph.send(k, Q0 + 1e-4 * (k - 200), CHI0, GOAL)
+            assert ros.spin_until(lambda n=k - 199: len(graph.errors) == n, timeout=30.0), k
+        assert node._sync.future - before >= 200  # it flooded while the loop stepped
+    finally:
+        flooder.send_signal(subprocess.signal.SIGINT)
+        flooder.wait(timeout=30)
+    assert _stamps(graph.errors) == [k * 10_000_000 for k in range(200, 241)]
+    assert node.controller.k == 41

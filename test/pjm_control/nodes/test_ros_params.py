@@ -90,3 +90,15 @@ def test_check_changes_validates_the_whole_snapshot() -> None:
     with pytest.raises(ParameterError) as info:
         check_changes(ControllerParams, current, [Parameter('c2', value=0.9)])
     assert info.value.key == 'c2'
+
+
+def test_a_log_throttle_is_due_once_per_period() -> None:
+    from pjm_control.nodes.ros_adapters import LogThrottle
+
+    now = [100.0]
+    throttle = LogThrottle(2.0, clock=lambda: now[0])
+    assert throttle.due() and not throttle.due()
+    now[0] = 101.9
+    assert not throttle.due()
+    now[0] = 102.0
+    assert throttle.due() and not throttle.due()

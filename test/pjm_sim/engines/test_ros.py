@@ -28,13 +28,13 @@ def _config(scenario: str = 'regulation', duration: float = 2.0) -> RunConfig:
 
 
 def test_regulation_converges_over_topics(tmp_path: Path) -> None:
-    config = _config(duration=15.0)
-    n = 1500
+    config = _config(duration=6.0)  # at 6 s the error is 1.8 % of the initial one (core engine, same bytes)
+    n = 600
     fractions: list[float] = []
     result = run_ros(config, tmp_path / 'bag', metadata={'pjm/engine': 'ros'}, progress=fractions.append,
                        timeout_s=120.0)
     assert not result.interrupted and not result.timed_out
-    assert result.steps == n and result.sim_time_s == pytest.approx(15.0)
+    assert result.steps == n and result.sim_time_s == pytest.approx(6.0)
     assert fractions[-1] == 1.0 and fractions == sorted(fractions)
     bag = read_bag(tmp_path / 'bag')
     assert set(bag.topics) == {t.name for t in TOPICS}
