@@ -248,15 +248,18 @@ def test_help_on_every_subcommand():
 
 def test_ros_and_core_engines_agree_and_report_reproduces(tmp_path):
     reports = {}
+    early = tmp_path / 'early.yaml'  # the goal jumps at 1 s instead of 15 s: the same case in 2 s of sim time
+    early.write_text('pjm_reference:\n  ros__parameters:\n    disturbance_time: 1.0\n')
     for engine in ('ros', 'core'):
         out = tmp_path / engine
-        assert main(['run', 'disturbance', '--engine', engine, '--duration', '16.0', '--out', str(out)]) == 0
+        assert main(['run', 'disturbance', '--engine', engine, '--duration', '2.0', '--params', str(early),
+                     '--out', str(out)]) == 0
         reports[engine] = json.loads((out / 'report.json').read_text())
     text = (tmp_path / 'ros' / 'report.json').read_text()
     assert main(['report', str(tmp_path / 'ros')]) == 0
     assert (tmp_path / 'ros' / 'report.json').read_text() == text
     ros, core = reports['ros'], reports['core']
-    assert ros['engine'] == 'ros' and core['engine'] == 'core'
+    assert ros['engine'] == 'ros' and core['engine'] == 'core' and ros['steps'] == 201
     for key in ('engine', 'wall_time_s', 'real_time_factor'):
         ros.pop(key), core.pop(key)
     assert ros == core
