@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import array
 import gc
+import math
 import signal
 import sys
+import time
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any, TypeVar
 
@@ -38,6 +40,7 @@ from pjm_control.param_spec import RCLPY_PARAMETERS, ParamSet, ParamSpec, specs_
 __all__ = [
     'EXECUTOR_KINDS',
     'ArrayMessages',
+    'LogThrottle',
     'check_changes',
     'declare_snapshot',
     'descriptor_of',
@@ -323,6 +326,26 @@ def guard_change_state(node: Any) -> None:
         return handle(request, response)
 
     service.callback = guarded
+
+
+class LogThrottle:
+    """Whether a throttled log line is due: at most one per ``period_s`` wall seconds.
+
+    rclpy's own ``throttle_duration_sec`` finds the caller's frame and its source file on every call,
+    also when it then logs nothing (milliseconds a call on a loaded machine): too slow for a line
+    that a flood asks for once per message. Ask :meth:`due` first, then log without throttling.
+    """
+
+    def __init__(self, period_s: float, *, clock: Callable[[], float] = time.monotonic) -> None:
+        self._period, self._next, self._clock = period_s, -math.inf, clock
+
+    def due(self) -> bool:
+        """True at most once per period (the first call is due)."""
+        now = self._clock()
+        if now < self._next:
+            return False
+        self._next = now + self._period
+        return True
 
 
 # --------------------------------------------------------------------------- main()
