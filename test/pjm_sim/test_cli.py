@@ -155,7 +155,8 @@ def test_sigint_and_sigterm_close_the_bag_and_still_report(tmp_path, engine, sig
                 break
             time.sleep(0.05)
         proc.send_signal(signum)
-        stdout, stderr = proc.communicate(timeout=60)
+        # a hang guard, not a measure: the report and figures after the signal took > 60 s at load 11-20
+        stdout, stderr = proc.communicate(timeout=300)
     finally:
         if proc.poll() is None:
             proc.kill()
