@@ -144,7 +144,9 @@ def test_realtime_holds_the_command_then_zeros_after_the_timeout(ros: Harness) -
     held = driver.states[-1].position[0]
     # 0.2 m/s for at most 0.3 s of wall time (sim time never runs ahead of wall time at RTF 1)
     assert 0.0 < held <= 0.2 * 0.3 + 0.2 * 0.02
-    assert held >= 0.2 * 0.05  # and for a good part of it
+    # and for more than one step (Ts = 0.01 s): how many steps the wall timer makes in the 0.3 s depends
+    # on the machine's load (4 were seen at load 24), so the bound asks for two, not for the whole hold
+    assert held >= 0.2 * 0.01 * 1.5
     stamps = [stamp_ns(s.header.stamp) for s in driver.states]
     assert stamps == sorted(stamps) and len(set(stamps)) == len(stamps)
 
