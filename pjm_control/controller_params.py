@@ -13,6 +13,7 @@ import numpy as np
 from pjm_control import estimators, tuning
 from pjm_control.errors import ParameterError, TuningError
 from pjm_control.excitation import EXCITATIONS, NullspaceExcitation
+from pjm_control.excitation_budget import Budget
 from pjm_control.fren import SHAPES, Fren, MembershipFunctions, centres_problem
 from pjm_control.initialization import INIT_METHODS, PAPER_D0, InitSpec
 from pjm_control.param_spec import MIN_SAMPLE_TIME_S, ParamSet, ParamSpec, param
@@ -140,6 +141,17 @@ class ControllerParams(ParamSet):
     excitation_residual_window: float = param(1.0, ParamSpec(
         'double', 'Time constant of the low-pass filter of the relative residual (adaptive fade)', 's',
         low=0.0, low_open=True))
+    excitation_budget_rms: float = param(0.0, ParamSpec(
+        'double', 'Budgeted excitation: largest RMS end-effector deviation per axis it may cause on the model '
+                  'J_hat; with the peak budget or joint_acceleration_limits, scale and share are chosen every step '
+                  '(doc/excitation.md; 0: no RMS bound)', 'm', low=0.0))
+    excitation_budget_peak: float = param(0.0, ParamSpec(
+        'double', 'Budgeted excitation: largest peak end-effector deviation per axis (0: no peak bound)', 'm',
+        low=0.0))
+    joint_acceleration_limits: tuple[float, ...] = param((), ParamSpec(
+        'double_array', 'Acceleration limit per joint (joint_names order) that a budgeted excitation keeps its '
+                        'commands within, e.g. the plant\'s ramp (empty: none; the controller limits nothing else)',
+        'm/s^2 or rad/s^2', low=0.0, low_open=True))
     estimator: str = param('pjm', ParamSpec(
         'string', 'Online Jacobian estimator: pjm (the paper, eq. 4), broyden (rank-one secant), rls '
                   '(recursive least squares with forgetting) or kalman (random-walk Kalman filter)',
@@ -207,6 +219,13 @@ class ControllerParams(ParamSet):
         if self.excitation != 'none' and not low < high < nyquist:
             raise ParameterError('excitation_band', f'{[low, high]} must satisfy 0 < low < high < '
                                                     f'1 / (2 sample_time) = {nyquist:g} Hz')
+        if self.joint_acceleration_limits and len(self.joint_acceleration_limits) != n:
+            raise ParameterError('joint_acceleration_limits', f'has {len(self.joint_acceleration_limits)} values for '
+                                                              f'{n} joint_names: give one per joint, or none')
+        if 0.0 < self.excitation_budget_peak < self.excitation_budget_rms:
+            raise ParameterError('excitation_budget_peak', f'{self.excitation_budget_peak!r} is below '
+                                                           f'excitation_budget_rms = {self.excitation_budget_rms!r}'
+                                                           f': a peak is at least the RMS; give 0 or more')
         if self.excitation_duration > 0.0 and self.excitation_fade > self.excitation_duration:
             raise ParameterError('excitation_fade', f'{self.excitation_fade!r} must be at most '
                                                     f'excitation_duration = {self.excitation_duration!r}')
@@ -250,7 +269,14 @@ class ControllerParams(ParamSet):
             seed=self.excitation_seed, sample_time=self.sample_time, duration=self.excitation_duration,
             fade=self.excitation_fade, stop_residual=self.excitation_stop_residual,
             residual_window=self.excitation_residual_window, omega_sat=self.omega_sat, xi=self.xi,
-            task_share=self.excitation_task_share)
+            task_share=self.excitation_task_share, budget=self.excitation_budget())
+
+    def excitation_budget(self) -> Budget | None:
+        """The excitation's disturbance budget, or None when no budget parameter is set."""
+        acc = self.joint_acceleration_limits
+        if not (self.excitation_budget_rms > 0.0 or self.excitation_budget_peak > 0.0 or acc):
+            return None
+        return Budget(self.excitation_budget_rms, self.excitation_budget_peak, np.array(acc) if acc else None)
 
     def jacobian_estimator(self) -> estimators.JacobianEstimator:
         """The online Jacobian estimator ``estimator`` with its settings (:mod:`pjm_control.estimators`)."""

@@ -20,6 +20,10 @@ both from one seed; ``|d_j| <= a_j``. The envelope g is 1, then a cosine fade ov
 that ends at ``duration`` (0: never ends). The adaptive rule fades early: once the low-passed
 relative prediction residual ||nu - J_hat omega|| / ||omega|| falls below ``stop_residual``,
 the fade starts at that step (and the excitation stays off).
+
+With a :class:`~pjm_control.excitation_budget.Budget` the command is ``c (N + rho (I - N)) d``,
+c and rho chosen every step from the budget and the current J_hat
+(:mod:`pjm_control.excitation_budget`); ``task_share`` is then the largest rho it may choose.
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from pjm_control.excitation_budget import Budget, BudgetChoice, Spectrum, choose
 from pjm_control.law import saturate
 
 __all__ = [
@@ -130,17 +135,35 @@ class NullspaceExcitation:
         residual_window: Time constant of the residual's low-pass filter (s).
         omega_sat: Per-joint saturation (m/s or rad/s).
         xi: Damping factor of the pseudo-inverse.
-        task_share: Share rho of d's row-space part kept (0: pure null space).
+        task_share: Share rho of d's row-space part kept (0: pure null space); with a budget the
+            largest share it may choose.
+        budget: Disturbance budget that scales the excitation every step (None: the fixed amplitude
+            and share).
     """
 
     def __init__(self, *, amplitude: FloatArray, components: int, band: tuple[float, float], seed: int,
                  sample_time: float, duration: float, fade: float, stop_residual: float,
-                 residual_window: float, omega_sat: float, xi: float, task_share: float = 0.0) -> None:
+                 residual_window: float, omega_sat: float, xi: float, task_share: float = 0.0,
+                 budget: Budget | None = None) -> None:
         amp = np.asarray(amplitude, dtype=np.float64)
         freqs, phases = multisine_plan(amp.size, components=components, band=band, seed=seed)
         self._plan = _Plan(amp / components, 2.0 * math.pi * freqs, phases, sample_time, duration, fade,
                            stop_residual, residual_window, task_share, omega_sat, xi)
+        self._budget = budget
+        per_component = np.repeat((amp / components)[:, None], components, axis=1)
+        self._spectrum = Spectrum.of(per_component, self._plan.omega, phases, sample_time=sample_time)
+        self._choice: BudgetChoice | None = None
         self.reset()
+
+    @property
+    def spectrum(self) -> Spectrum:
+        """The multisine's per-joint spectrum sums at scale 1 (:class:`~pjm_control.excitation_budget.Spectrum`)."""
+        return self._spectrum
+
+    @property
+    def last_choice(self) -> BudgetChoice | None:
+        """The budget's choice at the last excited step (None without a budget, or before one)."""
+        return self._choice
 
     @property
     def frequencies_hz(self) -> FloatArray:
@@ -157,6 +180,7 @@ class NullspaceExcitation:
         p = self._plan
         self._fade_start: float | None = max(0.0, p.duration - p.fade) if p.duration > 0.0 else None
         self._residual: float | None = None
+        self._choice = None
 
     def envelope(self, t: float) -> float:
         """g(t) in [0, 1]: 1, then a cosine fade of ``fade`` s from :attr:`fade_start`, then 0."""
@@ -201,6 +225,11 @@ class NullspaceExcitation:
         d = self.signal(k)
         if not np.any(d):
             return saturate(omega_task, p.omega_sat), d
-        nd = project_nullspace(J_hat, p.xi, d, task_share=p.task_share)
+        share = p.task_share
+        if self._budget is not None:
+            choice = choose(J_hat, p.xi, self._spectrum, self._budget, max_share=share)
+            self._choice = choice
+            d, share = choice.scale * d, choice.task_share
+        nd = project_nullspace(J_hat, p.xi, d, task_share=share)
         part = priority_scale(omega_task, nd, p.omega_sat) * nd
         return saturate(omega_task + part, p.omega_sat), part

@@ -43,6 +43,7 @@ __all__ = [
     'TF_STATIC',
     'TOPICS',
     'TRUE_EE_POSE',
+    'UNEXCITED_EE_POSE',
     'TRUE_JACOBIAN',
     'VECTOR_DIM_LABEL',
     'VIEW_TOPICS',
@@ -149,6 +150,7 @@ TF = '/tf'
 TF_STATIC = '/tf_static'
 MARKERS = '/pjm/markers'
 TRUE_EE_POSE = '/pjm/true_ee_pose'
+UNEXCITED_EE_POSE = '/pjm/unexcited_ee_pose'
 
 TOPICS: tuple[Topic, ...] = (
     Topic(CLOCK, 'rosgraph_msgs/msg/Clock', _SIM, 'sim time', stamped=False),
@@ -195,6 +197,9 @@ OPTIONAL_TOPICS: tuple[Topic, ...] = (
     Topic(TRUE_EE_POSE, 'geometry_msgs/msg/PoseStamped', _SIM,
           'the noise-free, undelayed end-effector pose, same stamps as /ee_pose; only when a measurement knob '
           '(noise, delay) of pjm_sim is on, then recorded by default; diagnostics only'),
+    Topic(UNEXCITED_EE_POSE, 'geometry_msgs/msg/PoseStamped', _SIM,
+          'the true end-effector pose of the same run with `excitation: none`, same stamps as /ee_pose; only '
+          'with `pjm_recorder.unexcited_twin` (core engine), then recorded by default; diagnostics only'),
 )
 """Topics published only in some configurations, recorded when present (doc/plant_realism.md)."""
 

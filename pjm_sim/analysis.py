@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 from pjm_control.estimator import p_deviation
 from pjm_control.law import damped_pinv
 from pjm_sim.estimation_metrics import estimator_metrics
+from pjm_sim.excitation_cost import excitation_cost_metrics
 from pjm_sim.recording import META_RECOVERED_FROM
 from pjm_sim.run_config import META_ENGINE, META_INIT, META_INTERRUPTED, META_WALL
 from pjm_sim.run_data import REQUIRED, AnalysisError, Coverage, RunData, coverage, load_run
@@ -179,6 +180,7 @@ def metrics(data: RunData, *, tolerance: float = 0.01) -> dict[str, Any]:
         'p_deviation_max': run_wide(float(est[1].max())) if est else None,
         **estimation_metrics(data, est),
         **excitation_metrics(data),
+        **excitation_cost_metrics(data),
         **estimator_metrics(data, est[0] if est else None),
         'wall_time_s': wall,
         'real_time_factor': duration / wall if wall else None,

@@ -209,6 +209,9 @@ class RecorderParams(ParamSet):
     tf_frame_id: str = param('odom', ParamSpec(
         'string', 'pjm_recorder node: world frame of the /tf it derives where tf2_msgs is not importable '
                   '(the simulator\'s frame_id)'))
+    unexcited_twin: bool = param(False, ParamSpec(
+        'bool', 'pjm run, core engine: also run the scenario with excitation none and record its true end-effector '
+                'pose on /pjm/unexcited_ee_pose, the baseline of the excitation cost (doc/plant_realism.md)'))
     metadata_file: str = param('', ParamSpec(
         'string', f'pjm_recorder node: parameter file whose text is stored in the bag custom metadata '
                   f'{META_PARAMS}; several joined by the path separator are merged, later keys winning '
@@ -254,6 +257,8 @@ class RunConfig:
         names = self.recorder.topic_names()
         if self.sim.measures and not self.recorder.topics and itf.TRUE_EE_POSE not in names:
             names = (*names, itf.TRUE_EE_POSE)
+        if self.recorder.unexcited_twin and not self.recorder.topics:
+            names = (*names, itf.UNEXCITED_EE_POSE)
         return names
 
     def step_count(self) -> int:

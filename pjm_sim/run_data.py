@@ -73,6 +73,8 @@ class RunData:
         excitation off), or None when the bag has none (recorded before issue 11, or left out).
         true_ee: (K, 3), the noise-free, undelayed end-effector position (/pjm/true_ee_pose, recorded
         when a measurement knob of the plant is on), or None.
+        unexcited_ee: (K, 3), the true end-effector position of the run's unexcited twin
+        (/pjm/unexcited_ee_pose, ``pjm_recorder.unexcited_twin``), or None.
     """
 
     t: FloatArray
@@ -96,6 +98,7 @@ class RunData:
     state_joint_names: tuple[str, ...] = ()
     excitation: FloatArray | None = None
     true_ee: FloatArray | None = None
+    unexcited_ee: FloatArray | None = None
 
     def task_errors(self) -> tuple[FloatArray, str]:
         """The task error chi - chi_d (K, 3) the report's task metrics use, and its source: against the
@@ -325,7 +328,17 @@ def load_run(bag: BagContents | str | Path) -> RunData:
         config=config, metadata=dict(contents.custom_metadata), has_params=has_params, notes=notes,
         coverage=cov, state_joint_names=contents.joint_names,
         excitation=stack(excitation) if excitation is not None and all(s in excitation for s in stamps) else None,
-        true_ee=true_ee)
+        true_ee=true_ee, unexcited_ee=_positions_at(contents, itf.UNEXCITED_EE_POSE, stamps))
+
+
+def _positions_at(contents: BagContents, topic: str, stamps: list[int]) -> FloatArray | None:
+    """A pose topic's positions at every step of ``stamps`` (K, 3), or None if it lacks one."""
+    if topic not in contents:
+        return None
+    poses = _keyed(contents[topic], 'xyz')
+    if not all(s in poses for s in stamps):
+        return None
+    return np.array([poses[s] for s in stamps], dtype=np.float64)
 
 
 def _true_ee(contents: BagContents, stamps: list[int], notes: list[str]) -> FloatArray | None:

@@ -54,6 +54,9 @@ def run(engine: str, config: RunConfig, bag_path: Path, *, metadata: dict[str, s
         return run_core(config, bag_path, metadata=metadata, progress=progress, stop=stop)
     if engine != 'ros':
         raise RunError(f'--engine {engine!r}: use one of {", ".join(ENGINES)}')
+    if config.recorder.unexcited_twin:
+        raise RunError('pjm_recorder.unexcited_twin: only the core engine runs the unexcited twin; use '
+                       '--engine core or set it false')
     lease = local_dds_environment()
     try:
         try:

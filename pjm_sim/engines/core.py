@@ -21,6 +21,7 @@ from pathlib import Path
 from pjm_control import interface as itf
 from pjm_control.controller import ControlOutput, PJMController
 from pjm_sim.engines.common import RunResult, check_joint_names, check_sample_times
+from pjm_sim.engines.twin import FloatArray, TwinInterrupted, unexcited_poses
 from pjm_sim.plant import SimState, Simulator
 from pjm_sim.recording import (
     BagWriter,
@@ -42,6 +43,18 @@ from pjm_sim.visualization import MarkerTrail, RobotModel, marker_every
 __all__ = ['run_core']
 
 
+def _twin(config: RunConfig, stop: threading.Event | None) -> tuple[tuple[FloatArray, FloatArray] | None,
+                                                                     threading.Event | None]:
+    """The unexcited twin's poses (:mod:`pjm_sim.engines.twin`); interrupted, None and a set stop
+    event, so that the run records its first state only and ends as interrupted."""
+    try:
+        return unexcited_poses(config, stop=stop), stop
+    except (TwinInterrupted, KeyboardInterrupt):
+        stopped = threading.Event()
+        stopped.set()
+        return None, stopped
+
+
 def run_core(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | None = None,
              progress: Callable[[float], None] | None = None,
              stop: threading.Event | None = None) -> RunResult:
@@ -59,6 +72,8 @@ def run_core(config: RunConfig, bag_path: Path, *, metadata: dict[str, str] | No
     with Simulator(config.sim) as sim:
         check_joint_names(config, sim.command_joints)  # before the bag exists: a refusal leaves nothing behind
         record = _Recording(config, RobotModel.from_urdf(sim.urdf_path, frame_id=config.sim.frame_id))
+        if record.twin_pose is not None:
+            record.twin, stop = _twin(config, stop)
         q_c = sim.commanded  # the controller's joints, as its node maps /joint_states by name
         state = sim.reset()
         reference = make_reference(config.scenario, state.ee_position, sample_time=ts)
@@ -115,6 +130,9 @@ def _step_messages(frame: str, ref_frame: str) -> list[tuple[str, _StepMessage]]
     ]
 
 
+_SIM_TOPICS = (itf.CLOCK, itf.JOINT_STATES, itf.EE_POSE, itf.TRUE_JACOBIAN, itf.TRUE_EE_POSE)
+
+
 class _Recording:
     """Writes one step's interface messages, as the nodes publish them, on the recorder's topics.
 
@@ -134,6 +152,9 @@ class _Recording:
         self.trail: MarkerTrail | None = None
         self.messages = [m for m in _step_messages(self.frame, self.ref_frame) if m[0] in self.topics]
         self.truth_pose = PoseStampedSerializer() if itf.TRUE_EE_POSE in self.topics else None
+        self.twin_pose = (PoseStampedSerializer() if config.recorder.unexcited_twin
+                          and itf.UNEXCITED_EE_POSE in self.topics else None)
+        self.twin: tuple[FloatArray, FloatArray] | None = None
         self.tf_bytes = TfSerializer()
         self.marker_bytes = MarkerSerializer()
 
@@ -152,9 +173,18 @@ class _Recording:
             at = sum(1 for m in messages if m[0] in sim_topics)
             messages.insert(at, (itf.TRUE_EE_POSE, self.truth_pose(stamp, self.frame, truth.ee_position,
                                                                    truth.ee_orientation)))
+        if self.twin is not None and self.twin_pose is not None:
+            self._add_twin(messages, stamp, self.twin_pose, self.twin)
         if self.view:
             self._view(messages, stamp, names, state)
         bag.write_step(stamp, messages)
+
+    def _add_twin(self, messages: list[tuple[str, bytes]], stamp: int, pack: PoseStampedSerializer,
+                  twin: tuple[FloatArray, FloatArray]) -> None:
+        """/pjm/unexcited_ee_pose of this state, after the truth (or the sim's state topics)."""
+        k = round(stamp / (self.ts * 1e9))
+        at = 1 + max((i for i, m in enumerate(messages) if m[0] in _SIM_TOPICS), default=-1)
+        messages.insert(at, (itf.UNEXCITED_EE_POSE, pack(stamp, self.frame, twin[0][k], twin[1][k])))
 
     def _view(self, messages: list[tuple[str, bytes]], stamp: int, names: Sequence[str], state: SimState) -> None:
         """Add the viewer topics of one state (:mod:`pjm_sim.visualization`) to ``messages``."""

@@ -2,10 +2,11 @@
 
 A compare spec is a sweep spec (:mod:`pjm_sim.sweep.spec`) with one more key, ``robots``: a mapping
 from a robot's name to its parameter file (relative to the spec; empty for the youBot defaults),
-which becomes that robot's ``base``. Every robot runs every scenario x case; the runs go through the
-sweep machinery (Dask, resumable ``results/`` parts, one ``results.parquet``), with the bags kept
-just long enough to take ||epsilon||_F(t) from them (``series.parquet``, every
-:data:`SERIES_STEP_S`). Then:
+which becomes that robot's ``base``, or to a list of files merged in order (a later file's keys win
+per node: a robot file, then a plant overlay such as ``config/plant_realistic.yaml``). Every robot
+runs every scenario x case; the runs go through the sweep machinery (Dask, resumable ``results/``
+parts, one ``results.parquet``), with the bags kept just long enough to take ||epsilon||_F(t)
+from them (``series.parquet``, every :data:`SERIES_STEP_S`). Then:
 
 * ``comparison.parquet`` / ``comparison.md``: one row per robot x scenario x case
   (:data:`TABLE_COLUMNS`);
@@ -37,6 +38,7 @@ SERIES_STEP_S = 0.1
 """Spacing of the ||epsilon||_F(t) samples kept per run, s."""
 ROBOTS_KEY = 'robots'
 TABLE_COLUMNS: dict[str, str] = {
+    'estimation_error_at_2_s': '‖eps‖ 2 s',
     'estimation_error_final': '‖eps‖ final',
     'relative_estimation_error_final': '‖eps‖/‖J*‖ final',
     'estimation_error_first_below_0_16_s': 't < 0.16 (s)',
@@ -44,6 +46,8 @@ TABLE_COLUMNS: dict[str, str] = {
     'settling_max_s': 'settling max x,y,z (s)',
     'final_error_max_m': 'max abs e final (m)',
     'rms_error_while_exciting_norm_m': 'RMS norm e exciting (m)',
+    'excitation_deviation_rms_max_m': 'dev. from twin RMS max axis (m)',
+    'excitation_deviation_peak_max_m': 'dev. from twin peak max axis (m)',
     'held_out_prediction_error.relative': 'held-out pred. err (rel.)',
     'excitation_eigenvalue_min.median': 'exc. eig median',
     'saturated_fraction': 'saturated',
@@ -116,9 +120,24 @@ def _axes_max(table: pd.DataFrame, prefix: str) -> pd.Series:
     return values.max(axis=1).where(values.notna().all(axis=1))  # null if an axis never settled
 
 
-def build_table(results: pd.DataFrame) -> pd.DataFrame:
-    """One row per run: robot, scenario, case and :data:`TABLE_COLUMNS` (null where a run failed)."""
+def _at(series: pd.DataFrame, t_s: float) -> pd.Series:
+    """||epsilon||_F per run id at the last sample with t <= ``t_s``."""
+    if not len(series):
+        return pd.Series(dtype=float)
+    early = series[series['t'] <= t_s + 1e-9]
+    return early.sort_values('t').groupby('id')['estimation_error'].last()
+
+
+def build_table(results: pd.DataFrame, series: pd.DataFrame | None = None) -> pd.DataFrame:
+    """One row per run: robot, scenario, case and :data:`TABLE_COLUMNS` (null where a run failed or,
+    for ``‖eps‖ 2 s``, where ``series`` lacks the run)."""
     t = results.copy()
+    if series is not None and 'id' in t:
+        t['estimation_error_at_2_s'] = t['id'].map(_at(series, 2.0))
+    for name, key in (('rms', 'excitation_deviation_rms_max_m'), ('peak', 'excitation_deviation_peak_max_m')):
+        cols = [f'excitation_deviation.{name}_m.{a}' for a in 'xyz']
+        if all(c in t for c in cols):
+            t[key] = t[cols].astype(float).max(axis=1)
     t['settling_max_s'] = _axes_max(t, 'settling_time_s')
     t['final_error_max_m'] = t[[f'final_abs_error_m.{a}' for a in 'xyz']].astype(float).max(axis=1)
     rms = t[[f'rms_error_while_exciting_m.{a}' for a in 'xyz']].astype(float)
@@ -207,7 +226,7 @@ def compare(args: argparse.Namespace) -> int:
     with dask_client(scheduler=args.scheduler, workers=args.workers) as client:
         outcome = run_tasks(client, tasks, store, label=name)
     series = collect_series(out, outcome.table, keep_bags=args.keep_bags)
-    table = build_table(outcome.table)
+    table = build_table(outcome.table, series)
     table.to_parquet(out / 'comparison.parquet', index=False)
     command = ' '.join(['pjm compare', *sys.argv[2:]]) if sys.argv[1:2] == ['compare'] else f'pjm compare {args.spec}'
     (out / 'comparison.md').write_text(markdown_table(table, command=command))

@@ -278,16 +278,23 @@ def _name(doc: Mapping[str, Any], default: str) -> str:
 
 
 def _base(raw: Any, where: Path | None) -> dict[str, dict[str, Any]]:
+    """The base file's sections; a list of files is merged in order, a later file's keys winning per node."""
     if raw is None:
         return {}
-    if not isinstance(raw, str):
-        raise SpecError('base', f'expected the path of a parameter file, got {quote(raw)}')
-    path = Path(raw)
-    if not path.is_absolute() and where is not None:
-        path = where / path
-    if not path.exists():
-        raise SpecError('base', f'{path}: no such parameter file')
-    return read_ros_yaml(path)
+    files = raw if isinstance(raw, list) and raw else [raw]
+    sections: dict[str, dict[str, Any]] = {}
+    for i, file in enumerate(files):
+        key = f'base[{i}]' if isinstance(raw, list) else 'base'
+        if not isinstance(file, str):
+            raise SpecError(key, f'expected the path of a parameter file, got {quote(file)}')
+        path = Path(file)
+        if not path.is_absolute() and where is not None:
+            path = where / path
+        if not path.exists():
+            raise SpecError(key, f'{path}: no such parameter file')
+        for node, params in read_ros_yaml(path).items():
+            sections.setdefault(node, {}).update(params)
+    return sections
 
 
 def _check_base(spec: SweepSpec) -> None:

@@ -34,7 +34,19 @@ def test_the_shipped_spec_is_every_estimator_on_every_robot_scenario_and_excitat
     assert panels(tasks)['pjm eta_z 0.5726 + exc'] == ('estimator=pjm, eta[2]=0.5726', 'nullspace')
 
 
+def test_the_realistic_spec_merges_each_arm_with_its_plant_overlay() -> None:
+    name, tasks = load_compare(SPEC.with_name('estimators_realistic.yaml'))
+    assert name == 'estimators-realistic' and len(tasks) == 6 * 2 * 4
+    bases = {dict(t.tags)['robot']: t.base for t in tasks}
+    iiwa = bases['iiwa-realistic']['pjm_sim']
+    assert iiwa['urdf_path'] == 'kuka_iiwa/model.urdf' and len(iiwa['joint_acceleration_limits']) == 7
+    assert 'joint_acceleration_limits' not in bases['iiwa']['pjm_sim']
+    assert bases['youbot-realistic']['pjm_sim']['measurement_delay_steps'] == 1 and bases['youbot'] == {}
+    assert all(dict(t.assignments)['unexcited_twin'] is True for t in tasks)
+
+
 @pytest.mark.parametrize(('text', 'key'), [
+    ('robots: {youbot: [missing.yaml]}\n', 'base[0]'),
     ('scenarios: [identify]\n', 'robots'),
     ('robots: {youbot: ""}\nbase: x.yaml\n', 'base'),
     ('robots: {youbot: ""}\ncases: [{estimator: newton}]\n', 'estimator'),
