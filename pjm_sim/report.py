@@ -159,6 +159,11 @@ def _model_rows(report: Mapping[str, Any]) -> list[str]:
         rms = report['rms_error_while_exciting_m']
         rows.append(f'| excitation active over t in [{window[0]:.4g}, {window[1]:.4g}] s: RMS error (x, y, z) | '
                     + ', '.join(_fmt(rms[a], ' m') for a in 'xyz') + ' | - (not in the paper) |')
+    cost = report.get('excitation_deviation')
+    if cost:
+        rows.append('| deviation from the unexcited twin while exciting: RMS; peak (x, y, z) | '
+                    + ', '.join(_fmt(cost['rms_m'][a], ' m') for a in 'xyz') + '; '
+                    + ', '.join(_fmt(cost['peak_m'][a], ' m') for a in 'xyz') + ' | - (not in the paper) |')
     return rows
 
 

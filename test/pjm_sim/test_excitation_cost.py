@@ -43,19 +43,22 @@ def test_no_exciting_step_gives_no_cost():
 
 def test_the_twin_of_an_unexcited_run_is_the_run_and_an_excited_run_deviates_from_it(tmp_path):
     recorder = {'unexcited_twin': True}
-    plain = RunConfig.from_sections({'pjm_reference': {'duration': 0.5}, 'pjm_recorder': recorder},
-                                    scenario='regulation')
+    noisy = {'ee_position_noise_std': 1e-4, 'joint_position_noise_std': 1e-4, 'measurement_delay_steps': 1}
+    plain = RunConfig.from_sections({'pjm_reference': {'duration': 0.5}, 'pjm_recorder': recorder,
+                                     'pjm_sim': noisy}, scenario='regulation')
     run_core(plain, tmp_path / 'plain', metadata=metadata_for(plain, engine='core', init='paper'))
     contents = read_bag(tmp_path / 'plain')
-    twin, ee = contents[itf.UNEXCITED_EE_POSE], contents[itf.EE_POSE]
-    assert np.array_equal(twin.stamps_ns, ee.stamps_ns) and len(twin) == plain.step_count() + 1
-    np.testing.assert_array_equal(twin['xyz'], ee['xyz'])  # the same run, bit for bit
+    twin, truth = contents[itf.UNEXCITED_EE_POSE], contents[itf.TRUE_EE_POSE]
+    assert np.array_equal(twin.stamps_ns, truth.stamps_ns) and len(twin) == plain.step_count() + 1
+    # The same run, bit for bit: the twin's plant draws the same noise.
+    np.testing.assert_array_equal(twin['xyz'], truth['xyz'])
+    assert np.any(twin['xyz'][1:] != contents[itf.EE_POSE]['xyz'][1:])  # and it is the truth, not the measurement
     assert analyse(tmp_path / 'plain')[1][COST_KEY] is None  # no excitation acted
     excited = RunConfig.from_sections({'pjm_reference': {'duration': 1.0}, 'pjm_recorder': recorder},
                                       scenario='identify')
     run_core(excited, tmp_path / 'excited', metadata=metadata_for(excited, engine='core', init='paper'))
     cost = analyse(tmp_path / 'excited')[1][COST_KEY]
-    assert cost['against'] == itf.UNEXCITED_EE_POSE and cost['pose'] == itf.EE_POSE
+    assert cost['against'] == itf.UNEXCITED_EE_POSE and cost['pose'] == itf.EE_POSE  # ideal plant: no truth topic
     assert cost['window_s'] == [0.01, 1.0] and cost['steps'] == 100
     assert all(0.0 < cost['rms_m'][a] <= cost['peak_m'][a] < 0.02 for a in 'xyz')
 
