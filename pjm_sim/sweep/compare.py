@@ -128,6 +128,13 @@ def _at(series: pd.DataFrame, t_s: float) -> pd.Series:
     return early.sort_values('t').groupby('id')['estimation_error'].last()
 
 
+def _axes_of_mapping(value: Any) -> float:
+    """max over the axes of an ``{x, y, z}`` mapping (NaN when it is not one, or an axis is null)."""
+    if not isinstance(value, Mapping) or any(value.get(a) is None for a in 'xyz'):
+        return float('nan')
+    return float(max(value[a] for a in 'xyz'))
+
+
 def build_table(results: pd.DataFrame, series: pd.DataFrame | None = None) -> pd.DataFrame:
     """One row per run: robot, scenario, case and :data:`TABLE_COLUMNS` (null where a run failed or,
     for ``‖eps‖ 2 s``, where ``series`` lacks the run)."""
@@ -135,9 +142,9 @@ def build_table(results: pd.DataFrame, series: pd.DataFrame | None = None) -> pd
     if series is not None and 'id' in t:
         t['estimation_error_at_2_s'] = t['id'].map(_at(series, 2.0))
     for name, key in (('rms', 'excitation_deviation_rms_max_m'), ('peak', 'excitation_deviation_peak_max_m')):
-        cols = [f'excitation_deviation.{name}_m.{a}' for a in 'xyz']
-        if all(c in t for c in cols):
-            t[key] = t[cols].astype(float).max(axis=1)
+        column = f'excitation_deviation.{name}_m'  # one {x, y, z} mapping per run (flatten keeps one level)
+        if column in t:
+            t[key] = t[column].map(_axes_of_mapping)
     t['settling_max_s'] = _axes_max(t, 'settling_time_s')
     t['final_error_max_m'] = t[[f'final_abs_error_m.{a}' for a in 'xyz']].astype(float).max(axis=1)
     rms = t[[f'rms_error_while_exciting_m.{a}' for a in 'xyz']].astype(float)

@@ -69,12 +69,20 @@ def _results() -> pd.DataFrame:
     row.update({f'final_abs_error_m.{a}': v for a, v in zip('xyz', (1e-8, -3e-8, 2e-9))})
     row.update({f'rms_error_while_exciting_m.{a}': None for a in 'xyz'})
     unsettled = dict(row, case='pjm', **{'settling_time_s.z': None})
-    return pd.DataFrame([row, unsettled])
+    row.update({'id': 'a', 'excitation_deviation.rms_m': {'x': 1e-4, 'y': 3e-4, 'z': 2e-4},
+                'excitation_deviation.peak_m': {'x': 1e-3, 'y': None, 'z': 2e-3}})
+    return pd.DataFrame([row, dict(unsettled, id='b')])
 
 
 def test_the_table_takes_the_worst_axis_and_marks_what_never_happened() -> None:
-    table = build_table(_results())
+    series = pd.DataFrame({'id': ['a'] * 3 + ['b'], 't': [1.9, 2.0, 2.1, 0.0],
+                           'estimation_error': [0.4, 0.3, 0.2, 0.9]})
+    table = build_table(_results(), series)
     assert list(table.columns) == ['robot', 'scenario', 'case', *TABLE_COLUMNS, 'error']
+    assert table.loc[0, 'estimation_error_at_2_s'] == 0.3 and table.loc[1, 'estimation_error_at_2_s'] == 0.9
+    assert table.loc[0, 'excitation_deviation_rms_max_m'] == 3e-4  # the worst axis
+    assert np.isnan(table.loc[0, 'excitation_deviation_peak_max_m'])  # an axis unknown: no max
+    assert np.isnan(table.loc[1, 'excitation_deviation_rms_max_m'])  # no twin
     assert table.loc[0, 'settling_max_s'] == 5.2 and np.isnan(table.loc[1, 'settling_max_s'])
     assert table.loc[0, 'final_error_max_m'] == 1e-8
     assert np.isnan(table.loc[0, 'rms_error_while_exciting_norm_m'])
