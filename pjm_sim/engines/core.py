@@ -11,6 +11,8 @@ are one row (:class:`~pjm_sim.engines.steps.StepLayout`); the loop hands it to t
 the other core (:class:`~pjm_sim.engines.bag_process.BagProcess`, a child process that packs the
 messages, :mod:`pjm_sim.engines.step_messages`) and, when asked, keeps it in memory
 (:class:`~pjm_sim.engines.steps.StepSeries`): a sweep run analyses those series without any bag.
+With ``pjm_recorder.unexcited_twin`` the run without excitation (:mod:`pjm_sim.engines.twin`) is
+simulated first and its poses ride in the rows to both sinks (/pjm/unexcited_ee_pose).
 """
 
 from __future__ import annotations
@@ -26,11 +28,24 @@ from pjm_control.controller import PJMController
 from pjm_sim.engines.bag_process import BagProcess
 from pjm_sim.engines.common import RunResult, check_joint_names, check_sample_times
 from pjm_sim.engines.steps import StepLayout, StepSeries
+from pjm_sim.engines.twin import FloatArray, TwinInterrupted, unexcited_poses
 from pjm_sim.plant import Simulator
 from pjm_sim.run_config import META_INTERRUPTED, META_STEPS, META_WALL, RunConfig
 from pjm_sim.scenarios import make_reference
 
 __all__ = ['run_core']
+
+
+def _twin(config: RunConfig, stop: threading.Event | None) -> tuple[tuple[FloatArray, FloatArray] | None,
+                                                                     threading.Event | None]:
+    """The unexcited twin's poses (:mod:`pjm_sim.engines.twin`); interrupted, None and a set stop
+    event, so that the run records its first state only and ends as interrupted."""
+    try:
+        return unexcited_poses(config, stop=stop), stop
+    except (TwinInterrupted, KeyboardInterrupt):
+        stopped = threading.Event()
+        stopped.set()
+        return None, stopped
 
 
 def run_core(config: RunConfig, bag_path: Path | None, *, metadata: dict[str, str] | None = None,
@@ -53,8 +68,12 @@ def run_core(config: RunConfig, bag_path: Path | None, *, metadata: dict[str, st
     t0 = time.perf_counter()
     with writer if writer is not None else contextlib.nullcontext(), Simulator(config.sim) as sim:
         check_joint_names(config, sim.command_joints)  # before the bag exists: a refusal leaves nothing behind
+        twin = None
+        if config.recorder.unexcited_twin and itf.UNEXCITED_EE_POSE in topics:
+            twin, stop = _twin(config, stop)
         layout = StepLayout(n_state=len(sim.joint_names), n_joints=len(config.controller.joint_names),
-                            true_jacobian=itf.TRUE_JACOBIAN in topics, true_pose=itf.TRUE_EE_POSE in topics)
+                            true_jacobian=itf.TRUE_JACOBIAN in topics, true_pose=itf.TRUE_EE_POSE in topics,
+                            twin_pose=twin is not None)
         series = StepSeries(layout, topics=topics, joint_names=sim.joint_names, sample_time=ts,
                             capacity=n_steps + 1) if keep_series else None
         q_c = sim.commanded  # the controller's joints, as its node maps /joint_states by name
@@ -66,7 +85,8 @@ def run_core(config: RunConfig, bag_path: Path | None, *, metadata: dict[str, st
             for k in range(n_steps + 1):
                 chi_d, nu_d = reference(k * ts)
                 out = controller.step(q_c(state.q), state.ee_position, chi_d, nu_d)
-                row = layout.row(state, sim.true_state, chi_d, nu_d, out)
+                row = layout.row(state, sim.true_state, chi_d, nu_d, out,
+                                 twin=None if twin is None else (twin[0][k], twin[1][k]))
                 if writer is not None:
                     writer.put(row)
                 if series is not None:

@@ -1,6 +1,7 @@
 """The bag messages of one core-engine step, packed from its row (:class:`StepMessages`).
 
-Every interface topic as the nodes publish it, in the same order, and the viewer topics
+Every interface topic as the nodes publish it, in the same order (the core engine's
+/pjm/unexcited_ee_pose, :mod:`pjm_sim.engines.twin`, after the sim's state topics and truth), and the viewer topics
 (:data:`~pjm_control.interface.VIEW_TOPICS`, from :mod:`pjm_sim.visualization`): at k = 0
 /robot_description and /tf_static, at every state /tf, every ``marker_period`` /pjm/markers. The
 bytes are those of :class:`~pjm_sim.recording.MessageFactory`'s messages through rosbags, packed
@@ -82,6 +83,7 @@ class StepMessages:
         self.trail: MarkerTrail | None = None
         self.messages = [m for m in _step_messages(self.frame, self.ref_frame, self.names) if m[0] in self.topics]
         self.truth_pose = PoseStampedSerializer() if itf.TRUE_EE_POSE in self.topics else None
+        self.twin_pose = PoseStampedSerializer() if layout.twin_pose else None
         self.tf_bytes = TfSerializer()
         self.marker_bytes = MarkerSerializer()
 
@@ -100,6 +102,10 @@ class StepMessages:
             at = sum(1 for m in messages if m[0] in _SIM_TOPICS)
             messages.insert(at, (itf.TRUE_EE_POSE, self.truth_pose(stamp, self.frame, f['true_position'],
                                                                    f['true_orientation'])))
+        if self.twin_pose is not None:  # after the truth (or the sim's other state topics)
+            at = sum(1 for m in messages if m[0] in _SIM_TOPICS or m[0] == itf.TRUE_EE_POSE)
+            messages.insert(at, (itf.UNEXCITED_EE_POSE, self.twin_pose(stamp, self.frame, f['twin_position'],
+                                                                       f['twin_orientation'])))
         if self.view:
             self._view(messages, stamp, f)
         return messages

@@ -2,7 +2,8 @@
 
 The loop of :func:`~pjm_sim.engines.core.run_core` hands each state k to its sinks as a float64 row
 (:class:`StepLayout`): the simulator's state (q, dq, the end-effector pose, the true Jacobian and
-true pose when recorded), the reference (chi_d, nu_d) and the controller's output. From such rows
+true pose when recorded), the unexcited twin's pose when recorded (:mod:`pjm_sim.engines.twin`), the
+reference (chi_d, nu_d) and the controller's output. From such rows
 the bag's messages are packed (:mod:`pjm_sim.engines.step_messages`), and :class:`StepSeries` keeps
 them for the analysis without a bag: :meth:`StepSeries.contents` gives the
 :class:`~pjm_sim.recording.BagContents` that :func:`~pjm_sim.recording.read_bag` reads from the bag
@@ -35,15 +36,20 @@ class StepLayout:
         n_joints: Commanded joints (the controller's).
         true_jacobian: The row carries the true Jacobian (when /pjm/true_jacobian is recorded).
         true_pose: The row carries the true end-effector pose (when /pjm/true_ee_pose is recorded).
+        twin_pose: The row carries the unexcited twin's true end-effector pose (when
+            /pjm/unexcited_ee_pose is recorded and the twin ran).
     """
 
-    def __init__(self, *, n_state: int, n_joints: int, true_jacobian: bool, true_pose: bool) -> None:
+    def __init__(self, *, n_state: int, n_joints: int, true_jacobian: bool, true_pose: bool,
+                 twin_pose: bool = False) -> None:
         n = n_joints
         sizes = [('q', n_state), ('dq', n_state), ('ee_position', 3), ('ee_orientation', 4)]
         if true_jacobian:
             sizes.append(('true_jacobian', 3 * n))
         if true_pose:
             sizes += [('true_position', 3), ('true_orientation', 4)]
+        if twin_pose:
+            sizes += [('twin_position', 3), ('twin_orientation', 4)]
         sizes += [('chi_d', 3), ('nu_d', 3), ('omega', n), ('J_hat', 3 * n), ('error', 3), ('gains', 3),
                   ('fren_input', 3), ('excitation', n)]
         self.fields: dict[str, slice] = {}
@@ -55,14 +61,21 @@ class StepLayout:
         self.n_joints = n
         self.true_jacobian = true_jacobian
         self.true_pose = true_pose
+        self.twin_pose = twin_pose
 
-    def row(self, state: SimState, truth: SimState, chi_d: object, nu_d: object, out: ControlOutput) -> FloatArray:
-        """The numbers of one state (``truth``: the plant's true state, read when the row carries it)."""
+    def row(self, state: SimState, truth: SimState, chi_d: object, nu_d: object, out: ControlOutput, *,
+            twin: tuple[object, object] | None = None) -> FloatArray:
+        """The numbers of one state (``truth``: the plant's true state, read when the row carries it;
+        ``twin``: the unexcited twin's true position and orientation at this state, when it does)."""
         parts: list[Any] = [state.q, state.dq, state.ee_position, state.ee_orientation]
         if self.true_jacobian:
             parts.append(np.ravel(state.jacobian))
         if self.true_pose:
             parts += [truth.ee_position, truth.ee_orientation]
+        if self.twin_pose:
+            if twin is None:
+                raise TypeError('StepLayout.row: the layout carries the unexcited twin\'s pose; pass twin')
+            parts += list(twin)
         parts += [chi_d, nu_d, out.omega, np.ravel(out.J_hat), out.error, out.gains, out.fren_input, out.excitation]
         return np.concatenate(parts, dtype=np.float64)
 
@@ -90,6 +103,7 @@ _SERIES: dict[str, tuple[tuple[str, str], ...]] = {
     itf.EE_POSE: (('xyz', 'ee_position'),),
     itf.TRUE_JACOBIAN: (('data', 'true_jacobian'),),
     itf.TRUE_EE_POSE: (('xyz', 'true_position'),),
+    itf.UNEXCITED_EE_POSE: (('xyz', 'twin_position'),),
     itf.REFERENCE: (('xyz', 'chi_d'),),
     itf.REFERENCE_VELOCITY: (('xyz', 'nu_d'),),
     itf.COMMANDS: (('data', 'omega'),),
@@ -133,6 +147,13 @@ class StepSeries:
         n = self._count
         stamps = np.array([itf.step_stamp_ns(k, self.sample_time) for k in range(n)], dtype=np.int64)
         fields = self.layout.split(self._rows[:n])
-        topics = {name: TopicSeries(name, stamps.copy(), {array: fields[field] for array, field in _SERIES[name]})
-                  for name in self.topics}
+        topics = {name: self._series(name, stamps, fields) for name in self.topics}
         return BagContents(None, dict(custom_metadata), topics, self.joint_names if n else ())
+
+    def _series(self, name: str, stamps: NDArray[np.int64], fields: dict[str, FloatArray]) -> TopicSeries:
+        """One topic's series; a recorded topic the rows do not carry (the unexcited twin interrupted
+        before the run) is empty, as its registered connection without messages reads from the bag."""
+        pairs = _SERIES[name]
+        if any(field not in fields for _, field in pairs):
+            return TopicSeries(name, np.empty(0, dtype=np.int64), {array: np.empty(0) for array, _ in pairs})
+        return TopicSeries(name, stamps.copy(), {array: fields[field] for array, field in pairs})
