@@ -3,15 +3,21 @@
 from __future__ import annotations
 
 import json
+import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from pjm_control import interface as itf
 from pjm_sim.analysis import load_run, metrics
 from pjm_sim.engines import metadata_for
 from pjm_sim.engines.core import run_core
-from pjm_sim.recording import read_bag
+from pjm_sim.excitation_cost import COST_KEY
+from pjm_sim.recording import BagContents, read_bag
 from pjm_sim.run_config import RunConfig
+
+CONFIG = Path(__file__).resolve().parents[3] / 'config'
 
 SCENARIOS = {
     'regulation': {'duration': 6.0},
@@ -26,11 +32,16 @@ def _config(scenario: str) -> RunConfig:
     return RunConfig(config.sim, config.controller, config.scenario.replace(**SCENARIOS[scenario]), config.recorder)
 
 
-@pytest.mark.parametrize('scenario', sorted(SCENARIOS))
-def test_series_equal_the_bag_and_give_the_same_report(tmp_path, scenario):
-    config = _config(scenario)
-    bag = tmp_path / 'bag'
-    result = run_core(config, bag, metadata=metadata_for(config, engine='core', init='paper'), keep_series=True)
+def _twin_config(scenario: str) -> RunConfig:
+    """The realistic plant with its budgeted excitation and the unexcited twin (issue 22), 2 s."""
+    config = RunConfig.load(CONFIG / 'plant_realistic_budget.yaml', scenario=scenario)
+    assert config.recorder.unexcited_twin
+    return RunConfig(config.sim, config.controller, config.scenario.replace(duration=2.0), config.recorder)
+
+
+def _assert_series_equal_the_bag(config: RunConfig, bag: Path, *, stop: threading.Event | None = None) -> BagContents:
+    result = run_core(config, bag, metadata=metadata_for(config, engine='core', init='paper'), keep_series=True,
+                      stop=stop)
     assert result.series is not None
     from_bag, in_memory = read_bag(bag), result.series
     assert list(in_memory.topics) == [t for t in from_bag.topics if t in in_memory.topics] == list(from_bag.topics)
@@ -47,7 +58,31 @@ def test_series_equal_the_bag_and_give_the_same_report(tmp_path, scenario):
     assert list(report_memory) == list(report_bag)
     for key in report_bag:  # key by key, to the last digit (json: NaN and None compare as text)
         assert json.dumps(report_memory[key]) == json.dumps(report_bag[key]), key
-    assert report_bag['steps'] == config.step_count() + 1
+    return from_bag
+
+
+@pytest.mark.parametrize('scenario', sorted(SCENARIOS))
+def test_series_equal_the_bag_and_give_the_same_report(tmp_path, scenario):
+    config = _config(scenario)
+    from_bag = _assert_series_equal_the_bag(config, tmp_path / 'bag')
+    assert metrics(load_run(from_bag))['steps'] == config.step_count() + 1
+
+
+@pytest.mark.parametrize('scenario', ['identify', 'circle'])
+def test_with_the_unexcited_twin_the_series_equal_the_bag(tmp_path, scenario):
+    config = _twin_config(scenario)
+    from_bag = _assert_series_equal_the_bag(config, tmp_path / 'bag')
+    twin = from_bag[itf.UNEXCITED_EE_POSE]
+    assert len(twin) == config.step_count() + 1
+    cost = metrics(load_run(from_bag))[COST_KEY]
+    assert (cost is not None) == (config.controller.excitation != 'none')  # circle: no excitation, no cost
+
+
+def test_a_twin_interrupted_before_the_run_leaves_its_topic_empty_on_both_paths(tmp_path):
+    stop = threading.Event()
+    stop.set()
+    from_bag = _assert_series_equal_the_bag(_twin_config('identify'), tmp_path / 'bag', stop=stop)
+    assert len(from_bag[itf.UNEXCITED_EE_POSE]) == 0 and len(from_bag[itf.EE_POSE]) == 1
 
 
 def test_a_run_without_a_bag_writes_nothing(tmp_path, monkeypatch):
