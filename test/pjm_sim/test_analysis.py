@@ -60,6 +60,7 @@ def test_a_bag_recorded_before_issue_8_gives_the_same_report() -> None:
     for key in ESTIMATOR_KEYS:
         report.pop(key)  # issue 21's
     assert report.pop('task_error_source') == '/pjm/error'  # issue 22's: an old bag has no /pjm/true_ee_pose
+    assert report.pop('excitation_deviation') is None  # nor /pjm/unexcited_ee_pose
     assert report == json.loads((BEFORE / 'report.json').read_text())
     meta = yaml.safe_load((BEFORE / 'bag' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     counts = {t['topic_metadata']['name']: t['message_count'] for t in meta['topics_with_message_count']}
