@@ -13,7 +13,7 @@ P = N + rho (I - N) = I - (1 - rho) G, G = J^T (J J^T + xi I)^-1 J, and B = J_ha
 of joint l (velocity amplitude A_lm, angular frequency w_lm, phase phi_lm, sampled every Ts) moves
 axis i by B_il u_lm sin(...) + B_il u_lm cos(phi'_lm), with u_lm = A_lm Ts / (2 sin(w_lm Ts / 2))
 the amplitude of the summed (discrete) sine and the constant its start leaves. Every frequency is
-distinct, so per axis
+distinct, so per axis::
 
     rms_i^2 = sum_l B_il^2 sum_m u_lm^2 / 2 + (sum_l B_il sum_m u_lm cos phi'_lm)^2
     peak_i <= sum_l |B_il| sum_m u_lm (1 + |cos phi'_lm|)
@@ -66,7 +66,7 @@ class Spectrum:
     Attributes:
         ac2: sum_m u_lm^2 / 2, the mean square of joint l's summed excitation (m^2 or rad^2).
         dc: sum_m u_lm cos phi'_lm, the constant its start leaves.
-        peak: sum_m u_lm (1 + |cos phi'_lm|), a bound of its largest excursion.
+        peak: sum_m u_lm (1 + abs(cos phi'_lm)), a bound of its largest excursion.
         acceleration: sum_m A_lm 2 sin(w_lm Ts / 2) / Ts, a bound of its per-sample change over Ts.
     """
 
