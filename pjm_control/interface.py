@@ -48,6 +48,7 @@ __all__ = [
     'TF_STATIC',
     'TOPICS',
     'TRUE_EE_POSE',
+    'UNEXCITED_EE_POSE',
     'TRUE_JACOBIAN',
     'VECTOR_DIM_LABEL',
     'VIEW_TOPICS',
@@ -158,6 +159,7 @@ REFERENCE_POSE = '/pjm/reference_pose'
 ORIENTATION_ERROR = '/pjm/orientation_error'
 ORIENTATION_GAINS = '/pjm/orientation_gains'
 ORIENTATION_FREN_INPUT = '/pjm/orientation_fren_input'
+UNEXCITED_EE_POSE = '/pjm/unexcited_ee_pose'
 
 TOPICS: tuple[Topic, ...] = (
     Topic(CLOCK, 'rosgraph_msgs/msg/Clock', _SIM, 'sim time', stamped=False),
@@ -214,6 +216,9 @@ OPTIONAL_TOPICS: tuple[Topic, ...] = (
     Topic(TRUE_EE_POSE, 'geometry_msgs/msg/PoseStamped', _SIM,
           'the noise-free, undelayed end-effector pose, same stamps as /ee_pose; only when a measurement knob '
           '(noise, delay) of pjm_sim is on, then recorded by default; diagnostics only'),
+    Topic(UNEXCITED_EE_POSE, 'geometry_msgs/msg/PoseStamped', _SIM,
+          'the true end-effector pose of the same run with `excitation: none`, same stamps as /ee_pose; only '
+          'with `pjm_recorder.unexcited_twin` (core engine), then recorded by default; diagnostics only'),
     *POSE_TOPICS,
 )
 """Topics published only in some configurations, recorded when present (doc/plant_realism.md)."""

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pjm_sim.estimation_metrics import estimator_metrics
+from pjm_sim.excitation_cost import excitation_cost_metrics
 from pjm_sim.pose_metrics import ORIENTATION_TOLERANCE_RAD, pose_metrics
 from pjm_sim.recording import META_RECOVERED_FROM
 from pjm_sim.run_config import META_ENGINE, META_INIT, META_INTERRUPTED, META_WALL
@@ -186,6 +187,7 @@ def metrics(data: RunData, *, tolerance: float = 0.01,
         'p_deviation_max': run_wide(float(est[1].max())) if est else None,
         **estimation_metrics(data, est),
         **excitation_metrics(data),
+        **excitation_cost_metrics(data),
         **estimator_metrics(data, est[0] if est else None),
         **pose_metrics(data, t_step=t_step, window=window, whole=whole, final=final,
                        tolerance=orientation_tolerance),

@@ -28,6 +28,8 @@ CASES = {
     'bench_controller_node.py': (['--duration', '0.3', '--warmup', '0.2', '--rates', '250'],
                                  ['controller node alone at 250 Hz, states answered',
                                   'controller node alone at 250 Hz, p99 state-to-command latency']),
+    'bench_flood.py': (['--duration', '0.5', '--warmup', '0.5', '--flood-rate', '200'],
+                       ['reference flood, control steps served']),
 }
 NO_INTERVAL = ('p99 period jitter', 'p99 state-to-command latency')
 """Rows a tiny window may leave without a figure (no interval, no answered state on a loaded machine)."""

@@ -23,6 +23,12 @@ stamped t are all in and t is newer than the last step (deterministic in lockste
 ``SYNC_HORIZON_NS`` (1 s) before or after the last /joint_states are dropped and counted, and at
 most 256 incomplete stamps are kept (the farthest from /joint_states goes first), so a flood of
 bogus stamps neither grows the buffer nor stops the loop; one throttled warning gives the counts.
+The two reference topics are taken raw and drained: one executor wake-up takes the message and up
+to ``_DRAIN`` queued behind it, files each by its serialized stamp and deserializes only a set that
+completes, so a flood costs microseconds a message instead of an executor turn each; their queue
+(``_REFERENCE_DEPTH``, KEEP_LAST) keeps the real reference through a busy spell, and the drop
+warning is throttled before rclpy's logger is called; control keeps its rate
+(benchmarks/bench_flood.py).
 A complete set at the last step's stamp re-publishes that step's outputs; /joint_states stamped before the
 last step (the simulator was reset) restarts at J_hat(0). A wall-time watchdog commands zero
 velocity once when no step happened for ``state_timeout``; a non-finite state commands zero.
@@ -45,6 +51,7 @@ Task pose (``task: pose``, doc/pose.md; fixed at start-up): the reference slot t
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -53,6 +60,8 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
+from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header
 from std_srvs.srv import Trigger
@@ -63,6 +72,7 @@ from pjm_control.controller_params import CONTROLLER_NODE, ControllerParams
 from pjm_control.errors import ControlError, InvalidInputError
 from pjm_control.nodes.ros_adapters import (
     ArrayMessages,
+    LogThrottle,
     check_changes,
     declare_snapshot,
     guard_change_state,
@@ -74,7 +84,7 @@ from pjm_control.nodes.ros_adapters import (
     vector_msg,
 )
 from pjm_control.pose_controller import PoseController, make_controller
-from pjm_control.synchronizer import StampSynchronizer
+from pjm_control.synchronizer import StampSynchronizer, header_stamp_ns
 
 __all__ = ['ControllerNode', 'main']
 
@@ -83,6 +93,8 @@ _JS, _POSE, _REF, _REFV = range(4)
 _MAX_PENDING = 256  # buffered stamps (a few are in flight in lockstep)
 SYNC_HORIZON_NS = 1_000_000_000  # inputs stamped farther than 1 s from the last /joint_states are dropped
 _THROTTLE_S = 2.0
+_REFERENCE_DEPTH = 1000  # a flood's 0.5 s at 2,000 messages/s: the real reference outlives a busy spell
+_DRAIN = 256  # queued reference messages taken per wake-up beyond the first (the states get their turn)
 
 
 class ControllerNode(LifecycleNode):
@@ -108,6 +120,7 @@ class ControllerNode(LifecycleNode):
         self._active = False
         self._resend = resend_on_repeat
         self._arrays = ArrayMessages()
+        self._drop_warning = LogThrottle(_THROTTLE_S)
         self._reset_loop()
         self._joint_map: tuple[tuple[str, ...], np.ndarray] | None = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -124,16 +137,17 @@ class ControllerNode(LifecycleNode):
                                   for name in (itf.ORIENTATION_ERROR, itf.ORIENTATION_GAINS,
                                                itf.ORIENTATION_FREN_INPUT)] if self._pose else []
         sq = state_qos or qos_profile(itf.QOS_STATE)
-        cq = qos_profile(itf.QOS_COMMAND)
+        rq = qos_profile(replace(itf.QOS_COMMAND, depth=_REFERENCE_DEPTH))
         self.create_subscription(JointState, itf.topic(itf.JOINT_STATES).relative, self._on_joint_state, sq)
-        self.create_subscription(PoseStamped, itf.topic(itf.EE_POSE).relative, lambda m: self._put(_POSE, m), sq)
-        if self._pose:  # the goal pose carries chi_d too
-            self.create_subscription(PoseStamped, itf.topic(itf.REFERENCE_POSE).relative,
-                                     lambda m: self._put(_REF, m), cq)
-        else:
-            self.create_subscription(PointStamped, itf.topic(itf.REFERENCE).relative, lambda m: self._put(_REF, m), cq)
-        self.create_subscription(Vector3Stamped, itf.topic(itf.REFERENCE_VELOCITY).relative,
-                                 lambda m: self._put(_REFV, m), cq)
+        self.create_subscription(PoseStamped, itf.topic(itf.EE_POSE).relative,
+                                 lambda m: self._put(_POSE, stamp_ns(m.header.stamp), m), sq)
+        self._ref_type: type[PointStamped] | type[PoseStamped] = PoseStamped if self._pose else PointStamped
+        ref_topic = itf.REFERENCE_POSE if self._pose else itf.REFERENCE  # task pose: the goal pose carries chi_d
+        self._refs = {slot: self.create_subscription(cls, itf.topic(name).relative,
+                                                     lambda data, slot=slot: self._on_reference(slot, data), rq,
+                                                     raw=True)
+                      for slot, cls, name in ((_REF, self._ref_type, ref_topic),
+                                              (_REFV, Vector3Stamped, itf.REFERENCE_VELOCITY))}
         self.create_service(Trigger, '~/reset', self._on_reset)
         self._watchdog = self.create_timer(self._watchdog_period(), self._check_stale, clock=steady_clock())
         if self._params.autostart:
@@ -221,15 +235,27 @@ class ControllerNode(LifecycleNode):
         if self._last_stamp is not None and t < self._last_stamp:
             self.get_logger().warn(f'time went back ({self._last_stamp} -> {t} ns): restarting at J_hat(0)')
             self._restart()
-        self._put(_JS, msg)
+        self._put(_JS, t, msg)
 
-    def _put(self, slot: int, msg: Any) -> None:
+    def _on_reference(self, slot: int, data: bytes) -> None:
+        """A raw reference message and up to ``_DRAIN`` queued behind it, filed by their stamps."""
+        sub: Subscription = self._refs[slot]
+        for _ in range(_DRAIN):
+            self._put(slot, header_stamp_ns(data), data)
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, True)
+            if taken is None:
+                return
+            data = taken[0]
+        self._put(slot, header_stamp_ns(data), data)
+
+    def _put(self, slot: int, t: int, msg: Any) -> None:
         if not self._active:
             return
         sync = self._sync
         dropped = sync.dropped
         try:
-            done = sync.put(slot, stamp_ns(msg.header.stamp), msg)
+            done = sync.put(slot, t, msg)
             if done is None:
                 return
             t = done.stamp_ns
@@ -242,12 +268,12 @@ class ControllerNode(LifecycleNode):
             self._command_zero('an exception in a control callback')
             raise
         finally:
-            if sync.dropped != dropped:
+            if sync.dropped != dropped and self._drop_warning.due():
                 self.get_logger().warn(
                     f'inputs dropped so far: {sync.stale} stamped more than {SYNC_HORIZON_NS / 1e9:g} s before '
                     f'and {sync.future} after the last /joint_states, {sync.evicted} stamps without a complete '
                     f'set (joint_states, ee_pose, reference, reference_velocity) beyond {sync.max_pending}; '
-                    f'do the publishers share the simulator\'s stamps?', throttle_duration_sec=_THROTTLE_S)
+                    f'do the publishers share the simulator\'s stamps?')
 
     def _on_set_parameters(self, params: list[Any]) -> SetParametersResult:
         try:
@@ -330,8 +356,7 @@ class ControllerNode(LifecycleNode):
         self._joint_map = (key, order)
         return order
 
-    def _step(self, t: int, js: JointState, pose: PoseStamped, ref: PointStamped | PoseStamped,
-              refv: Vector3Stamped) -> None:
+    def _step(self, t: int, js: JointState, pose: PoseStamped, ref_cdr: bytes, refv_cdr: bytes) -> None:
         order = self._joint_order(js.name)
         if order is None or self._controller is None:
             return
@@ -340,6 +365,8 @@ class ControllerNode(LifecycleNode):
                                     throttle_duration_sec=_THROTTLE_S)
             return
         q = np.asarray(js.position, dtype=np.float64)[order]
+        ref = deserialize_message(ref_cdr, self._ref_type)
+        refv = deserialize_message(refv_cdr, Vector3Stamped)
         try:
             out = self._controller.step(q, *self._task_inputs(pose, ref, refv))
         except InvalidInputError as exc:

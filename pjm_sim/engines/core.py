@@ -11,6 +11,8 @@ are one row (:class:`~pjm_sim.engines.steps.StepLayout`); the loop hands it to t
 the other core (:class:`~pjm_sim.engines.bag_process.BagProcess`, a child process that packs the
 messages, :mod:`pjm_sim.engines.step_messages`) and, when asked, keeps it in memory
 (:class:`~pjm_sim.engines.steps.StepSeries`): a sweep run analyses those series without any bag.
+With ``pjm_recorder.unexcited_twin`` the run without excitation (:mod:`pjm_sim.engines.twin`) is
+simulated first and its poses ride in the rows to both sinks (/pjm/unexcited_ee_pose).
 """
 
 from __future__ import annotations
@@ -27,11 +29,24 @@ from pjm_sim.engines.bag_process import BagProcess
 from pjm_sim.engines.common import RunResult, check_joint_names, check_sample_times
 from pjm_sim.engines.pose_task import pose_inputs
 from pjm_sim.engines.steps import StepLayout, StepSeries
+from pjm_sim.engines.twin import FloatArray, TwinInterrupted, unexcited_poses
 from pjm_sim.plant import Simulator
 from pjm_sim.run_config import META_INTERRUPTED, META_STEPS, META_WALL, RunConfig
 from pjm_sim.scenarios import make_reference
 
 __all__ = ['run_core']
+
+
+def _twin(config: RunConfig, stop: threading.Event | None) -> tuple[tuple[FloatArray, FloatArray] | None,
+                                                                     threading.Event | None]:
+    """The unexcited twin's poses (:mod:`pjm_sim.engines.twin`); interrupted, None and a set stop
+    event, so that the run records its first state only and ends as interrupted."""
+    try:
+        return unexcited_poses(config, stop=stop), stop
+    except (TwinInterrupted, KeyboardInterrupt):
+        stopped = threading.Event()
+        stopped.set()
+        return None, stopped
 
 
 def run_core(config: RunConfig, bag_path: Path | None, *, metadata: dict[str, str] | None = None,
@@ -55,8 +70,12 @@ def run_core(config: RunConfig, bag_path: Path | None, *, metadata: dict[str, st
     t0 = time.perf_counter()
     with writer if writer is not None else contextlib.nullcontext(), Simulator(config.sim) as sim:
         check_joint_names(config, sim.command_joints)  # before the bag exists: a refusal leaves nothing behind
+        twin = None
+        if config.recorder.unexcited_twin and itf.UNEXCITED_EE_POSE in topics:
+            twin, stop = _twin(config, stop)
         layout = StepLayout(n_state=len(sim.joint_names), n_joints=len(config.controller.joint_names),
-                            true_jacobian=itf.TRUE_JACOBIAN in topics, true_pose=itf.TRUE_EE_POSE in topics, pose=pose)
+                            true_jacobian=itf.TRUE_JACOBIAN in topics, true_pose=itf.TRUE_EE_POSE in topics,
+                            twin_pose=twin is not None, pose=pose)
         series = StepSeries(layout, topics=topics, joint_names=sim.joint_names, sample_time=ts,
                             capacity=n_steps + 1) if keep_series else None
         q_c = sim.commanded  # the controller's joints, as its node maps /joint_states by name
@@ -68,15 +87,16 @@ def run_core(config: RunConfig, bag_path: Path | None, *, metadata: dict[str, st
         try:
             for k in range(n_steps + 1):
                 chi_d, nu_d = reference(k * ts)
+                twin_k = None if twin is None else (twin[0][k], twin[1][k])
                 if pose:
                     chi, goal, nu_d6 = pose_inputs(state, reference, k * ts, chi_d, nu_d)
                     out = controller.step(q_c(state.q), chi, goal, nu_d6)
                     J6 = sim.pose_jacobian(sim.true_state.q) if layout.true_jacobian else None
-                    row = layout.row(state, sim.true_state, chi_d, nu_d, out, pose_jacobian=J6,
+                    row = layout.row(state, sim.true_state, chi_d, nu_d, out, twin=twin_k, pose_jacobian=J6,
                                      goal_orientation=goal[3:])
                 else:
                     out = controller.step(q_c(state.q), state.ee_position, chi_d, nu_d)
-                    row = layout.row(state, sim.true_state, chi_d, nu_d, out)
+                    row = layout.row(state, sim.true_state, chi_d, nu_d, out, twin=twin_k)
                 if writer is not None:
                     writer.put(row)
                 if series is not None:

@@ -155,7 +155,8 @@ def test_sigint_and_sigterm_close_the_bag_and_still_report(tmp_path, engine, sig
                 break
             time.sleep(0.05)
         proc.send_signal(signum)
-        stdout, stderr = proc.communicate(timeout=60)
+        # a hang guard, not a measure: the report and figures after the signal took > 60 s at load 11-20
+        stdout, stderr = proc.communicate(timeout=300)
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -248,15 +249,18 @@ def test_help_on_every_subcommand():
 
 def test_ros_and_core_engines_agree_and_report_reproduces(tmp_path):
     reports = {}
+    early = tmp_path / 'early.yaml'  # the goal jumps at 1 s instead of 15 s: the same case in 2 s of sim time
+    early.write_text('pjm_reference:\n  ros__parameters:\n    disturbance_time: 1.0\n')
     for engine in ('ros', 'core'):
         out = tmp_path / engine
-        assert main(['run', 'disturbance', '--engine', engine, '--duration', '16.0', '--out', str(out)]) == 0
+        assert main(['run', 'disturbance', '--engine', engine, '--duration', '2.0', '--params', str(early),
+                     '--out', str(out)]) == 0
         reports[engine] = json.loads((out / 'report.json').read_text())
     text = (tmp_path / 'ros' / 'report.json').read_text()
     assert main(['report', str(tmp_path / 'ros')]) == 0
     assert (tmp_path / 'ros' / 'report.json').read_text() == text
     ros, core = reports['ros'], reports['core']
-    assert ros['engine'] == 'ros' and core['engine'] == 'core'
+    assert ros['engine'] == 'ros' and core['engine'] == 'core' and ros['steps'] == 201
     for key in ('engine', 'wall_time_s', 'real_time_factor'):
         ros.pop(key), core.pop(key)
     assert ros == core
