@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import gc
 import os
 import pickle
 import signal
@@ -72,7 +73,13 @@ class BagProcess:
         status_r, status_w = os.pipe()
         with contextlib.suppress(OSError, AttributeError):
             fcntl.fcntl(rows_w, fcntl.F_SETPIPE_SZ, PIPE_BYTES)
+        # Whatever the parent holds stays out of the child's garbage collector: collecting an inherited
+        # object whose threads did not survive the fork (an rclpy node's, in a process that ran the node
+        # graph before) crashed the writer with a segmentation fault.
+        gc.freeze()
         pid = os.fork()
+        if pid != 0:
+            gc.unfreeze()
         if pid == 0:  # the writer: never returns into the caller's stack
             code = 1
             try:
