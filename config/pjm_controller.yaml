@@ -47,6 +47,8 @@ pjm_controller:
     excitation_task_share: 0.3
     excitation_stop_residual: 0.0
     excitation_residual_window: 1.0
+    excitation_budget_rms: 0.0        # m; > 0 sizes the excitation from a disturbance budget (doc/plant_realism.md)
+    excitation_budget_peak: 0.0       # m; 0 = no peak budget
     estimator: pjm
     broyden_step: 0.5
     broyden_min_speed: 0.001

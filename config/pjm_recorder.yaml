@@ -8,4 +8,5 @@ pjm_recorder:
     state_reliability: reliable
     tf_frame_id: odom
     metadata_file: ''
+    unexcited_twin: false             # core engine only: record the run without excitation on /pjm/unexcited_ee_pose
     use_sim_time: true

@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from kinematic_model import Q0, forward
 from pjm_control.controller import PJMController
 from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import InvalidInputError, ParameterError, TuningError
@@ -22,7 +23,6 @@ from pjm_control.pose import (
     rotation_increment,
 )
 from pjm_control.pose_controller import PoseController, make_controller
-from test.kinematic_model import Q0, forward
 
 # World-frame joint axes of the analytic model at Q0 (base yaw, arm yaw, three pitches, roll).
 YOUBOT_AXES = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0,

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from pose_check import check, qlog, qmul
 
 from pjm_control import interface as itf
 from pjm_sim.analysis import analyse
@@ -18,7 +19,6 @@ from pjm_sim.engines.pose_task import GOAL_FRAME
 from pjm_sim.recording import read_bag
 from pjm_sim.report import write_report
 from pjm_sim.run_config import RunConfig
-from test.pose_check import check, qlog, qmul
 
 ROBOTS = Path(__file__).resolve().parents[2] / 'config' / 'robots'
 CONFIGS = {'youbot': 'youbot_pose.yaml', 'iiwa': 'kuka_iiwa_pose.yaml', 'panda': 'franka_panda_pose.yaml'}
