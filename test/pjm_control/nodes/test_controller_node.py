@@ -497,11 +497,12 @@ def test_the_loop_keeps_stepping_while_another_process_floods_the_reference(ros:
     flooder = subprocess.Popen([sys.executable, '-c', FLOODER], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         assert ros.spin_until(lambda: node._sync.future >= 500, timeout=60.0), 'the flood never arrived'
-        before = node._sync.future
         for k in range(201, 241):
+            # the flood goes on between every two real stamps (a positive sentinel, whatever the load)
+            seen = node._sync.future
+            assert ros.spin_until(lambda seen=seen: node._sync.future > seen, timeout=30.0), 'the flood stopped'
             graph.send(k, Q0 + 1e-4 * (k - 200), CHI0, GOAL)
             assert ros.spin_until(lambda n=k - 199: len(graph.errors) == n, timeout=30.0), k
-        assert node._sync.future - before >= 200  # it flooded while the loop stepped
     finally:
         flooder.send_signal(subprocess.signal.SIGINT)
         flooder.wait(timeout=30)
