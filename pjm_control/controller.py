@@ -31,10 +31,11 @@ from numpy.typing import NDArray
 
 from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import InvalidInputError, ParameterError
+from pjm_control.estimators import JacobianEstimator
 from pjm_control.excitation import NullspaceExcitation
 from pjm_control.initialization import NO_AXIS, initial_jacobian, validate_initial_jacobian
 
-__all__ = ['ControlOutput', 'PJMController']
+__all__ = ['ControlOutput', 'ControllerBase', 'PJMController']
 
 FloatArray = NDArray[np.float64]
 
@@ -72,17 +73,80 @@ class _Sample(NamedTuple):
     omega: FloatArray
 
 
-class PJMController:
+class ControllerBase:
+    """What the controllers of every task share (:class:`PJMController`, the position task;
+    :class:`pjm_control.pose_controller.PoseController`, the pose task): J_hat(0) and J_hat(k), the step
+    count k, a live parameter change and the restart of the estimator and the excitation.
+
+    A subclass sets its attributes in ``_apply`` (from a validated snapshot) and, in ``reset``, calls
+    :meth:`_restart` and forgets its previous sample.
+    """
+
+    params: ControllerParams
+    _J0: FloatArray
+    _J: FloatArray
+    _k: int
+    _estimator: JacobianEstimator
+    _excitation: NullspaceExcitation | None
+
+    def __init__(self, params: ControllerParams, *, J0: FloatArray | None = None) -> None:
+        self._apply(params, J0)
+        self.reset()
+
+    def _apply(self, params: ControllerParams, J0: FloatArray | None) -> None:
+        raise NotImplementedError
+
+    def reset(self) -> None:
+        """Back to J_hat(0) and k = 0."""
+        raise NotImplementedError
+
+    def set_params(self, params: ControllerParams) -> None:
+        """Switch to a new validated snapshot, keeping J_hat(k) and the step history.
+
+        A changed J_hat(0) description takes effect at the next :meth:`reset`; the excitation
+        is rebuilt (its adaptive state restarts). The number of joints cannot change while running.
+
+        Raises:
+            ParameterError: ``joint_names`` differs in length from the running controller's.
+            RankDeficientError: the new J_hat(0) description is rank deficient.
+        """
+        if params.n_joints != self.params.n_joints:
+            raise ParameterError('joint_names', f'cannot change the number of joints from '
+                                 f'{self.params.n_joints} to {params.n_joints} while running')
+        self._apply(params, None)
+
+    @property
+    def J0(self) -> FloatArray:
+        """J_hat(0) (a copy), m x n."""
+        return self._J0.copy()
+
+    @property
+    def J_hat(self) -> FloatArray:
+        """Current estimate (read-only), m x n."""
+        return self._J
+
+    @property
+    def k(self) -> int:
+        """Number of steps taken since the last reset."""
+        return self._k
+
+    def _restart(self) -> None:
+        """J_hat(k) back to J_hat(0), k = 0, the estimator and the excitation restarted."""
+        self._J = self._J0.copy()
+        self._J.flags.writeable = False
+        self._k = 0
+        self._estimator.reset()
+        if self._excitation is not None:
+            self._excitation.reset()
+
+
+class PJMController(ControllerBase):
     """The data-driven controller of Morales-Diaz et al. (2023) for an n-joint robot.
 
     Args:
         params: Validated parameter snapshot.
         J0: Overrides J_hat(0) (otherwise built by ``params.init_method``).
     """
-
-    def __init__(self, params: ControllerParams, *, J0: FloatArray | None = None) -> None:
-        self._apply(params, J0)
-        self.reset()
 
     def _apply(self, params: ControllerParams, J0: FloatArray | None) -> None:
         if J0 is None:
@@ -105,45 +169,10 @@ class PJMController:
         self._no_excitation = np.zeros(params.n_joints)
         self._no_excitation.flags.writeable = False
 
-    def set_params(self, params: ControllerParams) -> None:
-        """Switch to a new validated snapshot, keeping J_hat(k) and the step history.
-
-        A changed J_hat(0) description takes effect at the next :meth:`reset`; the excitation
-        is rebuilt (its adaptive state restarts). The number of joints cannot change while running.
-
-        Raises:
-            ParameterError: ``joint_names`` differs in length from the running controller's.
-            RankDeficientError: the new J_hat(0) description is rank deficient.
-        """
-        if params.n_joints != self.params.n_joints:
-            raise ParameterError('joint_names', f'cannot change the number of joints from '
-                                 f'{self.params.n_joints} to {params.n_joints} while running')
-        self._apply(params, None)
-
-    @property
-    def J0(self) -> FloatArray:
-        """J_hat(0) (a copy)."""
-        return self._J0.copy()
-
-    @property
-    def J_hat(self) -> FloatArray:
-        """Current estimate (read-only)."""
-        return self._J
-
-    @property
-    def k(self) -> int:
-        """Number of steps taken since the last reset."""
-        return self._k
-
     def reset(self) -> None:
         """Back to J_hat(0) and k = 0."""
-        self._J = self._J0.copy()
-        self._J.flags.writeable = False
-        self._k = 0
+        self._restart()
         self._prev: _Sample | None = None
-        self._estimator.reset()
-        if self._excitation is not None:
-            self._excitation.reset()
 
     def step(self, q: FloatArray, chi: FloatArray, chi_d: FloatArray,
              nu_d: FloatArray | None = None) -> ControlOutput:

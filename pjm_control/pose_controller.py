@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from pjm_control.controller import ControlOutput, PJMController
+from pjm_control.controller import ControllerBase, ControlOutput, PJMController
 from pjm_control.controller_params import ControllerParams
 from pjm_control.errors import InvalidInputError, ParameterError
 from pjm_control.initialization import NO_AXIS
@@ -35,7 +35,7 @@ POSE_SIZE = 7
 """Length of a pose measurement or reference: position (3) and quaternion (x, y, z, w)."""
 
 
-class PoseController:
+class PoseController(ControllerBase):
     """The data-driven controller of Morales-Diaz et al. (2023) on the 6-row pose task.
 
     Args:
@@ -45,10 +45,6 @@ class PoseController:
     Raises:
         ParameterError: ``params.task`` is not pose.
     """
-
-    def __init__(self, params: ControllerParams, *, J0: FloatArray | None = None) -> None:
-        self._apply(params, J0)
-        self.reset()
 
     def _apply(self, params: ControllerParams, J0: FloatArray | None) -> None:
         if params.task != 'pose':
@@ -73,41 +69,10 @@ class PoseController:
         self._no_excitation = np.zeros(params.n_joints)
         self._no_excitation.flags.writeable = False
 
-    def set_params(self, params: ControllerParams) -> None:
-        """Switch to a new validated snapshot, keeping J_hat(k) and the step history.
-
-        Raises:
-            ParameterError: a different joint count, or task not pose.
-        """
-        if params.n_joints != self.params.n_joints:
-            raise ParameterError('joint_names', f'cannot change the number of joints from '
-                                 f'{self.params.n_joints} to {params.n_joints} while running')
-        self._apply(params, None)
-
-    @property
-    def J0(self) -> FloatArray:
-        """J_hat(0) (a copy), 6 x n."""
-        return self._J0.copy()
-
-    @property
-    def J_hat(self) -> FloatArray:
-        """Current estimate (read-only), 6 x n."""
-        return self._J
-
-    @property
-    def k(self) -> int:
-        """Number of steps taken since the last reset."""
-        return self._k
-
     def reset(self) -> None:
         """Back to J_hat(0) and k = 0."""
-        self._J = self._J0.copy()
-        self._J.flags.writeable = False
-        self._k = 0
+        self._restart()
         self._prev: tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray] | None = None
-        self._estimator.reset()
-        if self._excitation is not None:
-            self._excitation.reset()
 
     def step(self, q: FloatArray, chi: FloatArray, chi_d: FloatArray,
              nu_d: FloatArray | None = None) -> ControlOutput:
