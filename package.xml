@@ -40,6 +40,7 @@
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
+  <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-setuptools</test_depend>
   <test_depend>python3-wheel</test_depend>
 

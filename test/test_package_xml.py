@@ -49,13 +49,14 @@ RESOLVABLE = {
     'launch_ros',  # [launch_ros]
     # rosdep/python.yaml
     'python3-numpy', 'python3-yaml', 'python3-matplotlib', 'python3-pytest', 'python3-hypothesis',
-    'python3-setuptools', 'python3-wheel', 'python3-pandas',  # apt on ubuntu
+    'python3-setuptools', 'python3-wheel', 'python3-pandas', 'python3-pytest-timeout',  # apt on ubuntu
     'python3-pybullet-pip', 'python3-rosbags-pip', 'mcap-ros2-support',  # pip on ubuntu
 }
 
 # Declared although no code imports them: key -> why.
 NOT_IMPORTED = {
     'python3-wheel': 'test_installed_wheel.py builds the wheel with setuptools < 70.1',
+    'python3-pytest-timeout': 'a pytest plugin: setup.cfg bounds every test with its `timeout`',
 }
 
 

@@ -16,7 +16,6 @@ next invocation runs them.
 
 from __future__ import annotations
 
-import concurrent.futures
 import contextlib
 import logging
 import os
@@ -150,16 +149,24 @@ def execute(client: Any, tasks: Sequence[RunTask], on_row: Callable[[dict[str, A
     arrived: queue.Queue[Any] = queue.Queue()
     for future in futures:
         future.add_done_callback(arrived.put)
-    left, idle_since = len(futures), None
+    handled: set[str] = set()
+    idle_since: float | None = None
     try:
-        while left:
+        while len(handled) < len(futures):
             try:
                 future = arrived.get(timeout=_POLL_S)
             except queue.Empty:
-                idle_since = _check_workers(client, idle_since, worker_timeout_s, left)
+                idle_since = _check_workers(client, idle_since, worker_timeout_s, len(futures) - len(handled))
                 continue
-            left -= 1
-            on_row(_row_of(future, by_key[future.key], left + 1, len(tasks)))
+            if future.key in handled:  # a lost result computed again calls back again
+                continue
+            row = _row_of(future, by_key[future.key], len(futures) - len(handled), len(tasks))
+            if row is None:  # its result was on a worker that is gone: the scheduler computes it again
+                idle_since = _check_workers(client, idle_since, worker_timeout_s, len(futures) - len(handled))
+                arrived.put(future)
+                continue
+            handled.add(future.key)
+            on_row(row)
     finally:
         with contextlib.suppress(Exception):
             client.cancel([f for f in futures if not f.done()])
@@ -176,14 +183,25 @@ def _check_workers(client: Any, idle_since: float | None, timeout_s: float, left
     return now if idle_since is None else idle_since
 
 
-def _row_of(future: Any, task: RunTask, left: int, total: int) -> dict[str, Any]:
+def _row_of(future: Any, task: RunTask, left: int, total: int) -> dict[str, Any] | None:
+    """The row of a done future; ``None`` when its result is not back within :data:`_POLL_S` (it
+    was held by a worker that died after the run: the scheduler computes it again, or the worker
+    check stops the sweep), so fetching a result never blocks the worker check."""
     try:
-        return future.result()
-    except concurrent.futures.CancelledError as exc:  # the scheduler is gone: the run did not run
-        reason = 'the connection was lost' if 'connection-lost' in str(exc) else 'its runs were cancelled'
+        return future.result(timeout=_POLL_S)
+    except Exception as exc:
+        if future.status == 'error':  # the run raised, or took its worker down (KilledWorker)
+            return _error_row(task, exc)
+        if isinstance(exc, TimeoutError):
+            return None
+        lost = isinstance(exc, OSError) or 'connection-lost' in str(exc)  # CommClosedError is an OSError
+        reason = 'the connection was lost' if lost else 'its runs were cancelled'
         raise ExecutorError(f'lost the Dask scheduler ({reason}) with {left} of {total} run(s) unfinished; the '
                             f'finished runs are kept: rerun the same command to continue') from None
-    except Exception as exc:  # e.g. KilledWorker: the run took its worker down
-        return {'id': task.id, 'index': task.index, 'scenario': task.scenario, 'case': task.case,
-                **dict(task.tags), **dict(task.assignments), 'success': False,
-                'error': ' '.join(f'executor: {type(exc).__name__}: {exc}'.split()), 'refused_by': None}
+
+
+def _error_row(task: RunTask, exc: BaseException) -> dict[str, Any]:
+    """The row of a run that failed on the cluster (run again on the next invocation)."""
+    return {'id': task.id, 'index': task.index, 'scenario': task.scenario, 'case': task.case,
+            **dict(task.tags), **dict(task.assignments), 'success': False,
+            'error': ' '.join(f'executor: {type(exc).__name__}: {exc}'.split()), 'refused_by': None}
