@@ -45,7 +45,8 @@ setup(
         # mcap-ros2-support: the viewer topics decode with the mcap-ros2 decoder (test/pjm_sim/test_visualization.py)
         # pytest-timeout: setup.cfg bounds every test, so a test that hangs fails with its stacks instead of
         # holding the whole run until CI's own limit
-        'test': ['pytest>=7', 'pytest-timeout>=2.1', 'hypothesis>=6', 'ruff>=0.6', 'mypy>=1.8', 'wheel', 'mcap-ros2-support>=0.5'],
+        'test': ['pytest>=7', 'pytest-timeout>=2.1', 'hypothesis>=6', 'ruff>=0.6', 'mypy>=1.8', 'wheel',
+                 'mcap-ros2-support>=0.5'],
         # `pjm sweep`, `pjm init-study`, `pjm tune`: Dask executor, Optuna, parquet results.
         # rosdep has no keys for most of them: pip only (pjm_sim/extras.py says how, where they are missing).
         'sweep': ['dask[distributed]>=2024.1', 'optuna>=3.5', 'pandas>=2.0', 'pyarrow>=14'],
