@@ -19,8 +19,10 @@ subscribed transient local. Where ``tf2_msgs`` cannot be imported (the PyPI whee
 from /joint_states and /robot_description with :mod:`pjm_sim.visualization`: the bytes the ROS-free
 engine records for the same state. Task pose (doc/pose.md): when /tf and /pjm/reference_pose are both
 recorded, each goal pose also gives a /tf message with the goal frame
-(:data:`~pjm_sim.visualization.GOAL_FRAME`), as the core engine records it; a live viewer shows the
-goal as the /pjm/reference_pose PoseStamped.
+(:data:`~pjm_sim.visualization.GOAL_FRAME`), as the core engine records it, and the /tf messages are
+written by stamp, the robot's before the goal frame's, whatever arrived first
+(:class:`~pjm_sim.goal_frames.TfMerge`: the simulator's /robot_description, for one, may come after the
+first states); a live goal frame on /tf is left out (the bag has the derived one, once).
 ``metadata_file``: a parameter file whose text goes into the bag's custom metadata under
 ``pjm/params.yaml``; several files joined by ``os.pathsep`` (``a.yaml:b.yaml``, the files the other
 nodes were given) are merged first as rcl merges them, a later file's key winning, so that
@@ -43,6 +45,7 @@ from pjm_control import interface as itf
 from pjm_control.errors import ControlError, ParameterError
 from pjm_control.nodes.ros_adapters import declare_snapshot, qos_profile, spin_node, steady_clock, tf_message_class
 from pjm_control.param_spec import parse_ros_yaml, to_ros_yaml
+from pjm_sim.goal_frames import TfMerge, tf_stamp_and_kind
 from pjm_sim.nodes import RECORDER_FAILED, RECORDER_READY
 from pjm_sim.recording import FLUSH_PERIOD_NS, BagWriter, RecordingError, TfSerializer, deserialize
 from pjm_sim.run_config import META_PARAMS, RECORDER_NODE, RecorderParams
@@ -53,6 +56,7 @@ __all__ = ['META_PARAMS', 'SETTLE_S', 'RecorderNode', 'main']
 _ANNOUNCE_POLL_S = 0.05
 SETTLE_S = 0.5
 _MAX_WAITING = 1000  # joint states held for /tf until /robot_description comes (a driver may never send one)
+_TF_MAX_WAIT_NS = FLUSH_PERIOD_NS // 2  # bag time a task-pose /tf message waits for its partner at most
 
 
 def _message_class(msgtype: str) -> type:
@@ -93,6 +97,9 @@ class RecorderNode(Node):
         self._waiting: list[tuple[int, bytes]] = []  # joint states that came before the description
         # Task pose: the goal frame on /tf, one message per goal pose (doc/pose.md), as the core engine records it.
         self._goal_tf = TfSerializer() if {itf.TF, itf.REFERENCE_POSE} <= set(topics) else None
+        # ... placed by stamp after the robot's /tf of its state, whatever arrived first (pjm_sim.goal_frames).
+        self._tf_merge = None if self._goal_tf is None else TfMerge(
+            lambda time, data: self._writer.write_raw(itf.TF, time, data), max_wait_ns=_TF_MAX_WAIT_NS)
         listened = [t for t in topics if not (self._derive_tf and t in (itf.TF, itf.TF_STATIC))]
         if self._derive_tf:
             listened += [t for t in (itf.ROBOT_DESCRIPTION, itf.JOINT_STATES) if t not in listened]
@@ -130,8 +137,14 @@ class RecorderNode(Node):
         self._writer.set_custom_metadata(key, value)
 
     def close(self) -> None:
-        """Close the bag (idempotent)."""
-        self._writer.close()
+        """Close the bag (idempotent), with the task-pose /tf messages still waiting for their partner."""
+        try:
+            if self._tf_merge is not None and self._failure is None:
+                self._tf_merge.flush()
+        except RecordingError as exc:
+            self._fail(exc)
+        finally:
+            self._writer.close()
 
     def destroy_node(self) -> None:
         """Close the bag, then destroy the node."""
@@ -173,7 +186,9 @@ class RecorderNode(Node):
             return
         now = self.get_clock().now().nanoseconds
         try:
-            if topic in self._topics:
+            if topic == itf.TF and self._tf_merge is not None:
+                self._live_tf(now, data)
+            elif topic in self._topics:
                 self._writer.write_raw(topic, now, data)
             if self._derive_tf:
                 self._derive(topic, now, data)
@@ -185,6 +200,8 @@ class RecorderNode(Node):
     def _flush(self) -> None:
         if self._failure is None:
             try:
+                if self._tf_merge is not None:
+                    self._tf_merge.release_stale(self.get_clock().now().nanoseconds)
                 self._writer.flush()
             except RecordingError as exc:
                 self._fail(exc)
@@ -205,7 +222,15 @@ class RecorderNode(Node):
         p, o = msg.pose.position, msg.pose.orientation
         stamp = itf.time_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
         transform = goal_transform(msg.header.frame_id, (p.x, p.y, p.z, o.x, o.y, o.z, o.w))
-        self._writer.write_raw(itf.TF, now, self._goal_tf(stamp, [transform]))
+        if self._tf_merge is not None:
+            self._tf_merge.goal(stamp, now, self._goal_tf(stamp, [transform]))
+
+    def _live_tf(self, now: int, data: bytes) -> None:
+        """A /tf message from the graph under task pose: the robot's goes by its stamp; a live goal frame
+        (the reference node's) is left out, the bag has the one derived from /pjm/reference_pose."""
+        stamp, goal_only = tf_stamp_and_kind(data)
+        if not goal_only and self._tf_merge is not None:
+            self._tf_merge.robot(stamp, now, data)
 
     def _derive(self, topic: str, now: int, data: bytes) -> None:
         """/tf_static from the description, /tf from each joint state (held until the description came)."""
@@ -227,7 +252,11 @@ class RecorderNode(Node):
             msg = deserialize(data, itf.topic(topic).msgtype)
             stamp = itf.time_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
             positions = dict(zip(msg.name, np.asarray(msg.position, dtype=float).tolist()))
-            self._writer.write_raw(itf.TF, now, self._tf_bytes(stamp, self._model.transforms(positions)))
+            tf = self._tf_bytes(stamp, self._model.transforms(positions))
+            if self._tf_merge is not None:
+                self._tf_merge.robot(stamp, now, tf)
+            else:
+                self._writer.write_raw(itf.TF, now, tf)
 
 
 def _params_text(files: str) -> str:

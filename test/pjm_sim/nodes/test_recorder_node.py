@@ -11,9 +11,10 @@ import pytest
 import rclpy
 from geometry_msgs.msg import Point, PointStamped, PoseStamped, Vector3, Vector3Stamped
 from rclpy.parameter import Parameter
+from rosbags.rosbag2 import Reader
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Header
+from std_msgs.msg import Header, String
 
 from executables import executable
 from pjm_control.interface import (
@@ -21,9 +22,10 @@ from pjm_control.interface import (
     QOS_PUBLISH,
     TOPICS,
 )
-from pjm_control.nodes.ros_adapters import matrix_msg, qos_profile, stamp_msg, vector_msg
+from pjm_control.nodes.ros_adapters import matrix_msg, qos_profile, stamp_msg, tf_message_class, vector_msg
 from pjm_sim.nodes.recorder import META_PARAMS, RecorderNode
-from pjm_sim.recording import BagExistsError, read_bag
+from pjm_sim.recording import BagExistsError, deserialize, read_bag
+from pjm_sim.visualization import GOAL_FRAME
 from ros_harness import Harness
 
 COUNT = 5
@@ -160,3 +162,39 @@ def test_a_recorder_that_cannot_write_stops_the_run(ros: Harness, tmp_path: Path
                              qos_profile(QOS_LATCHED))
     assert ros.spin_until(lambda: bool(heard)), 'the failure is not latched'
     assert heard == [recorder.failure]
+
+
+_URDF = ('<robot name="r"><link name="base"/><link name="l1"/><joint name="a" type="revolute"><parent link="base"/>'
+         '<child link="l1"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>')
+
+
+@pytest.mark.skipif(tf_message_class() is not None, reason='tf2_msgs importable: the simulator publishes /tf')
+def test_task_pose_goal_frames_follow_the_robot_frames_when_the_description_comes_late(
+        ros: Harness, tmp_path: Path) -> None:
+    """The flaky ros-engine bag of issue 24: /robot_description reached the recorder after the first states,
+    whose robot /tf then came after their goal frames. The order is the core engine's: per state, robot first.
+    Sim time without /clock: every bag time is 0, as the states of one sim time step share theirs."""
+    bag = tmp_path / 'bag'
+    recorder = _recorder(ros, bag, topics=['/joint_states', '/tf', '/robot_description', '/pjm/reference_pose'],
+                         use_sim_time=True)
+    source = ros.add(rclpy.create_node('source', context=ros.context))
+    joints = source.create_publisher(JointState, 'joint_states', qos_profile(QOS_PUBLISH))
+    goals = source.create_publisher(PoseStamped, 'pjm/reference_pose', qos_profile(QOS_PUBLISH))
+    assert ros.spin_until(lambda: joints.get_subscription_count() > 0 and goals.get_subscription_count() > 0)
+    for k in range(3):
+        joints.publish(JointState(header=Header(stamp=stamp_msg(k * 10_000_000)), name=['a'], position=[0.1 * k],
+                                  velocity=[0.0]))
+        goal = PoseStamped(header=Header(stamp=stamp_msg(k * 10_000_000), frame_id='odom'))
+        goal.pose.position, goal.pose.orientation.w = Point(x=0.4, y=0.0, z=0.3), 1.0
+        goals.publish(goal)
+    assert ros.spin_until(lambda: recorder.message_count['/pjm/reference_pose'] == 3
+                          and recorder.message_count['/joint_states'] == 3)
+    description = source.create_publisher(String, 'robot_description', qos_profile(QOS_LATCHED))
+    description.publish(String(data=_URDF))
+    assert ros.spin_until(lambda: recorder.message_count['/tf'] == 6)
+    recorder.close()
+    with Reader(bag) as reader:
+        tf = [deserialize(raw, 'tf2_msgs/msg/TFMessage').transforms for c, _, raw in reader.messages()
+              if c.topic == '/tf']
+    assert [([t.child_frame_id for t in m], m[0].header.stamp.nanosec) for m in tf] == [
+        (frames, k * 10_000_000) for k in range(3) for frames in (['l1'], [GOAL_FRAME])]
