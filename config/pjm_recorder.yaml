@@ -8,5 +8,6 @@ pjm_recorder:
     state_reliability: reliable
     tf_frame_id: odom
     metadata_file: ''
+    task: position                    # the controller's task: pose also records the task-pose topics (doc/pose.md)
     unexcited_twin: false             # core engine only: record the run without excitation on /pjm/unexcited_ee_pose
     use_sim_time: true

@@ -212,7 +212,12 @@ class RecorderParams(ParamSet):
         'string', 'Bag directory to create (must not exist)', max_length=MAX_PATH))
     storage: str = param('mcap', ParamSpec('string', 'rosbag2 storage plugin', choices=('mcap', 'sqlite3')))
     topics: tuple[str, ...] = param((), ParamSpec(
-        'string_array', 'Interface topics to record, each once (empty: every interface topic)'))
+        'string_array', 'Interface topics to record, each once (empty: every interface topic, and with task '
+                        'pose the task-pose topics)'))
+    task: str = param('position', ParamSpec(
+        'string', 'The controller\'s task (pjm_controller.task; pjm run, the launch file and pjm_graph set it from '
+                  'there): with pose and topics empty the recorder also records the task-pose topics (doc/pose.md)',
+        choices=('position', 'pose')))
     state_reliability: str = param('reliable', ParamSpec(
         'string', 'QoS of the /joint_states and /ee_pose subscriptions: reliable loses nothing from a '
                   'reliable publisher; best_effort also matches a best-effort driver',
@@ -232,15 +237,17 @@ class RecorderParams(ParamSet):
         """Each topic is an interface topic, given once."""
         self.topic_names()
 
-    def topic_names(self) -> tuple[str, ...]:
-        """The interface topics to record, with their leading slash (every one when ``topics`` is empty).
+    def topic_names(self, *, task_topics: bool = True) -> tuple[str, ...]:
+        """The interface topics to record, with their leading slash (every one when ``topics`` is empty,
+        followed with ``task`` pose and ``task_topics`` by :data:`~pjm_control.interface.POSE_TOPICS`).
 
         Raises:
             ParameterError: a topic that is not an interface topic, or one given twice.
         """
         every = tuple(t.name for t in (*itf.TOPICS, *itf.VIEW_TOPICS))
         if not self.topics:
-            return every
+            pose = task_topics and self.task == 'pose'
+            return (*every, *(t.name for t in itf.POSE_TOPICS)) if pose else every
         known = (*every, *(t.name for t in itf.OPTIONAL_TOPICS))
         names = tuple('/' + name.lstrip('/') for name in self.topics)
         for i, name in enumerate(names):
@@ -266,7 +273,7 @@ class RunConfig:
         """The recorder's topics; with the default list and a measuring plant (:attr:`SimParams.measures`)
         also /pjm/true_ee_pose, the truth the analysis measures task errors against; with task pose also
         :data:`~pjm_control.interface.POSE_TOPICS`."""
-        names = self.recorder.topic_names()
+        names = self.recorder.topic_names(task_topics=False)
         if self.sim.measures and not self.recorder.topics and itf.TRUE_EE_POSE not in names:
             names = (*names, itf.TRUE_EE_POSE)
         if self.controller.task == 'pose' and not self.recorder.topics:
@@ -329,11 +336,13 @@ class RunConfig:
             ctrl.setdefault('excitation', 'nullspace')
         controller = ControllerParams.from_dict(ctrl)
         sim = {'mode': 'lockstep', 'task': controller.task, **part(SimParams)}  # lockstep unless a file says so
-        if sim['task'] != controller.task:
-            raise ParameterError(f'{SIM_NODE}.task', f'{sim["task"]!r} but {CONTROLLER_NODE}.task is '
+        recorder = {'task': controller.task, **part(RecorderParams)}
+        for node, given in ((SIM_NODE, sim['task']), (RECORDER_NODE, recorder['task'])):
+            if given != controller.task:
+                raise ParameterError(f'{node}.task', f'{given!r} but {CONTROLLER_NODE}.task is '
                                                      f'{controller.task!r}: make them agree (or leave it out)')
         return cls(SimParams.from_dict(sim), controller, ScenarioParams.from_dict(ref),
-                   RecorderParams.from_dict(part(RecorderParams)))
+                   RecorderParams.from_dict(recorder))
 
     def dump(self) -> str:
         """All four sections as one ROS 2 parameter file."""

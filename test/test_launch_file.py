@@ -10,16 +10,20 @@ parameter-file parser.
 from __future__ import annotations
 
 import ast
+import importlib.util
 import json
 import os
 import py_compile
+import shutil
 import sys
+import types
 from pathlib import Path
 
 import pytest
 import yaml
 
 from executables import PACKAGE
+from pjm_control import interface as itf
 from pjm_control.controller_params import ControllerParams
 from pjm_control.param_spec import ParamSet, specs_of
 from pjm_sim.run_config import RecorderParams, RunConfig, ScenarioParams, SimParams
@@ -265,3 +269,62 @@ def test_nodes_accept_the_config_files(tmp_path: Path) -> None:
         for node in reversed(nodes):
             node.destroy_node()
         context.try_shutdown()
+
+
+def _load_launch_file(monkeypatch: pytest.MonkeyPatch) -> types.ModuleType:
+    """The launch file as a module, over stand-ins of launch and launch_ros (PyPI has no Jazzy launch): each
+    stand-in keeps what it was given, ``LaunchConfiguration(name).perform(context)`` reads ``context[name]``."""
+    def action(name: str) -> type:
+        return type(name, (), {'__init__': lambda self, *args, **kwargs: self.__dict__.update(args=args, **kwargs)})
+
+    class LaunchConfiguration:
+        def __init__(self, name: str) -> None:
+            self.name = name
+
+        def perform(self, context: dict[str, str]) -> str:
+            return context[self.name]
+
+    stand_ins = {
+        'launch': {'LaunchDescription': action('LaunchDescription')},
+        'launch.actions': {'DeclareLaunchArgument': action('DeclareLaunchArgument'),
+                           'OpaqueFunction': action('OpaqueFunction')},
+        'launch.conditions': {'IfCondition': action('IfCondition')},
+        'launch.substitutions': {'LaunchConfiguration': LaunchConfiguration},
+        'launch_ros': {}, 'launch_ros.actions': {'Node': action('Node')},
+    }
+    for name, attributes in stand_ins.items():
+        module = types.ModuleType(name)
+        module.__dict__.update(attributes)
+        monkeypatch.setitem(sys.modules, name, module)
+    spec = importlib.util.spec_from_file_location('pjm_launch_under_test', LAUNCH)
+    assert spec is not None and spec.loader is not None
+    launch_file = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(launch_file)
+    return launch_file
+
+
+@pytest.mark.parametrize('composed', ['false', 'true'])
+def test_the_launch_file_gives_the_controller_s_task_to_the_simulator_and_the_recorder(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, composed: str) -> None:
+    """Task pose through the launch file (doc/pose.md): the recorder then records the task-pose topics without
+    a topic list, as `pjm run` and pjm_graph do; the default config keeps the position task."""
+    launch_file = _load_launch_file(monkeypatch)
+    context = {'scenario': 'regulation', 'record': 'true', 'bag_path': str(tmp_path / 'bag'), 'composed': composed}
+    pose_config = tmp_path / 'config'
+    shutil.copytree(CONFIG, pose_config)
+    controller = pose_config / 'pjm_controller.yaml'
+    controller.write_text(controller.read_text().replace('task: position', 'task: pose'))
+    assert 'task: pose' in controller.read_text()
+    for config, task in ((CONFIG, 'position'), (pose_config, 'pose')):
+        nodes = launch_file._graph(context, str(config))
+        if composed == 'true':
+            (graph,) = nodes
+            sections = yaml.safe_load(Path(graph.parameters[-1]).read_text())
+            Path(graph.parameters[-1]).unlink()
+            values = {n: sections[n]['ros__parameters'] for n in ('pjm_sim', 'pjm_recorder')}
+        else:
+            values = {n.executable: n.parameters[-1] for n in nodes if n.executable in ('pjm_sim', 'pjm_recorder')}
+        assert values['pjm_sim']['task'] == values['pjm_recorder']['task'] == task, (config, values)
+        recorder = RecorderParams.from_dict({k: v for k, v in values['pjm_recorder'].items()
+                                             if k == 'task'})
+        assert (itf.REFERENCE_POSE in recorder.topic_names()) == (task == 'pose')

@@ -50,3 +50,7 @@ pjm_reference:
     disturbance_offset: [-0.1, 0.05, 0.05]
     circle_center_offset: [0.0, 0.0, 0.0]
     circle_radius: 0.1
+pjm_recorder:
+  ros__parameters:
+    # pjm run and pjm_graph set it from pjm_controller.task; a recorder in its own process needs it here.
+    task: pose

@@ -16,3 +16,7 @@ pjm_reference:
   ros__parameters:
     goal_orientation_offset: [0.2, -0.15, 0.25]
     disturbance_orientation_offset: [-0.1, 0.1, -0.15]
+pjm_recorder:
+  ros__parameters:
+    # pjm run and pjm_graph set it from pjm_controller.task; a recorder in its own process needs it here.
+    task: pose

@@ -6,8 +6,10 @@ Like a component container: ``pjm_controller``, ``pjm_reference``, ``pjm_sim`` a
 by one executor, with the parameters and parameter files of the four-process recipe
 (doc/ros2_workflow.md): each node takes its own section of every ``--params-file`` (and ``/**``);
 a ``-p`` value names its node (``-p pjm_sim:mode:=lockstep``), as every node sees an unprefixed
-one. The nodes behave as they do in their own processes -- the simulator's start sequence, its
-lockstep or realtime timer, ``use_sim_time`` as their files set it, the recorder's ready signal;
+one. The recorder takes the controller's ``task`` (a ``pjm_recorder.task`` of its own must agree): with
+``task: pose`` it records the task-pose topics too (doc/pose.md). The nodes behave as they do in their
+own processes -- the simulator's start sequence, its lockstep or realtime timer, ``use_sim_time`` as
+their files set it, the recorder's ready signal;
 the messages between them still go through DDS (rclpy has no intra-process transport), but within
 the process's one participant, and no process switch sits between a state and its command.
 
@@ -63,8 +65,8 @@ def build_graph(*, recorder: bool = True) -> list[Node]:
         nodes.append(ControllerNode())
         nodes.append(ReferenceNode())
         nodes.append(SimNode())
-        if recorder:
-            nodes.append(RecorderNode())
+        if recorder:  # it records the task-pose topics when the controller's task is pose
+            nodes.append(RecorderNode(task=nodes[0].params.task))
     except BaseException:
         for node in reversed(nodes):
             node.destroy_node()

@@ -42,6 +42,7 @@ from rclpy.node import Node
 from std_msgs.msg import Empty, String
 
 from pjm_control import interface as itf
+from pjm_control.controller_params import CONTROLLER_NODE
 from pjm_control.errors import ControlError, ParameterError
 from pjm_control.nodes.ros_adapters import declare_snapshot, qos_profile, spin_node, steady_clock, tf_message_class
 from pjm_control.param_spec import parse_ros_yaml, to_ros_yaml
@@ -71,17 +72,25 @@ class RecorderNode(Node):
         announce_ready: Publish :data:`~pjm_sim.nodes.RECORDER_READY` (what a simulator with
             ``wait_for_recorder`` waits for) once every recorded topic has a publisher
             (:meth:`_announce`); the in-process graph, which checks every match itself, passes False.
+        task: The task of the controller beside it (``pjm_graph``): the ``task`` parameter's value
+            when none is given; a given one must agree.
         **kwargs: Passed to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``...).
 
     Raises:
-        ParameterError: no ``bag_path``, an unknown topic, an unreadable ``metadata_file``.
+        ParameterError: no ``bag_path``, an unknown topic, an unreadable ``metadata_file``, a ``task``
+            that is not the controller's.
         BagExistsError: ``bag_path`` exists.
     """
 
-    def __init__(self, *, announce_ready: bool = True, **kwargs: Any) -> None:
+    def __init__(self, *, announce_ready: bool = True, task: str | None = None, **kwargs: Any) -> None:
         super().__init__(RECORDER_NODE, automatically_declare_parameters_from_overrides=True, **kwargs)
+        if task is not None and not self.has_parameter('task'):
+            self.declare_parameter('task', task)
         self._params = declare_snapshot(self, RecorderParams, read_only=True)
         p = self._params
+        if task is not None and p.task != task:
+            raise ParameterError('task', f'{p.task!r} but {CONTROLLER_NODE}.task is {task!r}: make them agree '
+                                         f'(or leave it out)')
         if not p.bag_path:
             raise ParameterError('bag_path', 'give the bag directory to create')
         topics = {name: itf.topic(name).msgtype for name in p.topic_names()}

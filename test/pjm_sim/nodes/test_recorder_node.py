@@ -17,7 +17,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Header, String
 
 from executables import executable
+from pjm_control.errors import ParameterError
 from pjm_control.interface import (
+    POSE_TOPICS,
     QOS_LATCHED,
     QOS_PUBLISH,
     TOPICS,
@@ -198,3 +200,19 @@ def test_task_pose_goal_frames_follow_the_robot_frames_when_the_description_come
               if c.topic == '/tf']
     assert [([t.child_frame_id for t in m], m[0].header.stamp.nanosec) for m in tf] == [
         (frames, k * 10_000_000) for k in range(3) for frames in (['l1'], [GOAL_FRAME])]
+
+
+def test_the_graph_s_recorder_takes_the_controller_s_task(ros: Harness, tmp_path: Path) -> None:
+    """pjm_graph: with the controller's task pose the recorder also records the task-pose topics; a
+    ``task`` of its own must agree (one line)."""
+    pose = {t.name for t in POSE_TOPICS}
+    default = _recorder(ros, tmp_path / 'position')
+    assert not pose & set(default.message_count) and default.bag_path.name == 'position'
+    graph_s = ros.add(RecorderNode(context=ros.context, task='pose',
+                                   parameter_overrides=[Parameter('bag_path', value=str(tmp_path / 'pose'))]))
+    assert pose <= set(graph_s.message_count) and graph_s.get_parameter('task').value == 'pose'
+    with pytest.raises(ParameterError, match=r"^task: 'position' but pjm_controller\.task is 'pose': make them "
+                                             r"agree \(or leave it out\)$"):
+        RecorderNode(context=ros.context, task='pose', parameter_overrides=[
+            Parameter('bag_path', value=str(tmp_path / 'refused')), Parameter('task', value='position')])
+    assert not (tmp_path / 'refused').exists()
