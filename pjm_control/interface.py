@@ -194,7 +194,9 @@ VIEW_TOPICS: tuple[Topic, ...] = (
     Topic(TF_STATIC, 'tf2_msgs/msg/TFMessage', _SIM, 'fixed joints of the URDF; once, transient local',
           stamped=False, latched=True),
     Topic(TF, 'tf2_msgs/msg/TFMessage', _SIM,
-          '`odom -> base_link` (the base joints) and every moving joint, one message per state', stamped=False),
+          '`odom -> base_link` (the base joints) and every moving joint, one message per state; pjm_reference '
+          'adds the goal frame `pjm_goal` live, one message per goal pose (a bag has it with task pose only, '
+          'derived from /pjm/reference_pose: doc/pose.md)', stamped=False),
     Topic(MARKERS, 'visualization_msgs/msg/MarkerArray', _REF,
           'goal chi_d, planned reference path, end-effector trace; every `marker_period`', stamped=False),
 )

@@ -72,7 +72,8 @@ MAX_TRACE_POINTS = 500
 MARKER_GOAL, MARKER_PATH, MARKER_TRACE = 'goal', 'reference_path', 'ee_trace'
 GOAL_FRAME = 'pjm_goal'
 """TF frame of the goal pose (task pose, doc/pose.md), child of the reference's frame: its own /tf message
-per state, after the robot's (the recorder derives it from /pjm/reference_pose on the node graph)."""
+per state, after the robot's (the recorder derives it from /pjm/reference_pose on the node graph; the
+reference node also broadcasts it live where ``tf2_msgs`` is importable)."""
 """Marker namespaces (each holds one marker, id 0)."""
 BASE_CHAIN_COMMENT = 'pjm_base_chain'
 """First word of the description's comment that keeps the joints composed into ``frame_id -> root``."""

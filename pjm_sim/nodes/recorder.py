@@ -22,7 +22,8 @@ recorded, each goal pose also gives a /tf message with the goal frame
 (:data:`~pjm_sim.visualization.GOAL_FRAME`), as the core engine records it, and the /tf messages are
 written by stamp, the robot's before the goal frame's, whatever arrived first
 (:class:`~pjm_sim.goal_frames.TfMerge`: the simulator's /robot_description, for one, may come after the
-first states); a live goal frame on /tf is left out (the bag has the derived one, once).
+first states). The reference node's live goal frame on /tf is left out: the bag has the derived one,
+once per state, with or without ``tf2_msgs``, and a position bag has none.
 ``metadata_file``: a parameter file whose text goes into the bag's custom metadata under
 ``pjm/params.yaml``; several files joined by ``os.pathsep`` (``a.yaml:b.yaml``, the files the other
 nodes were given) are merged first as rcl merges them, a later file's key winning, so that
@@ -195,7 +196,7 @@ class RecorderNode(Node):
             return
         now = self.get_clock().now().nanoseconds
         try:
-            if topic == itf.TF and self._tf_merge is not None:
+            if topic == itf.TF:  # live /tf (where tf2_msgs is importable: else it is derived, not subscribed)
                 self._live_tf(now, data)
             elif topic in self._topics:
                 self._writer.write_raw(topic, now, data)
@@ -235,11 +236,15 @@ class RecorderNode(Node):
             self._tf_merge.goal(stamp, now, self._goal_tf(stamp, [transform]))
 
     def _live_tf(self, now: int, data: bytes) -> None:
-        """A /tf message from the graph under task pose: the robot's goes by its stamp; a live goal frame
-        (the reference node's) is left out, the bag has the one derived from /pjm/reference_pose."""
+        """A live /tf message: the reference node's goal frame is left out (a task-pose bag has the one
+        derived from /pjm/reference_pose, a position bag none); the robot's goes by its stamp under task pose."""
         stamp, goal_only = tf_stamp_and_kind(data)
-        if not goal_only and self._tf_merge is not None:
+        if goal_only:
+            return
+        if self._tf_merge is not None:
             self._tf_merge.robot(stamp, now, data)
+        else:
+            self._writer.write_raw(itf.TF, now, data)
 
     def _derive(self, topic: str, now: int, data: bytes) -> None:
         """/tf_static from the description, /tf from each joint state (held until the description came)."""

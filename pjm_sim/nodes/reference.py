@@ -11,7 +11,10 @@ A pose stamped before the previous one (the simulator was reset) re-anchors the 
 /pjm/reference_pose (the goal pose of task pose, doc/pose.md): chi_d and the goal orientation
 R_goal (:meth:`~pjm_sim.scenarios.Reference.orientation`, anchored at the first /ee_pose's orientation
 R_0), same stamp, after the two others; published whatever the controller's task (a position
-controller ignores it and the recorder records it only for task pose).
+controller ignores it and the recorder records it only for task pose). The same goal pose goes out live on
+/tf as the goal frame (:data:`~pjm_sim.visualization.GOAL_FRAME`, child of ``frame_id``; one TFMessage per
+goal pose, after it) where ``tf2_msgs`` is importable, so that RViz shows it; the recorder leaves it out of
+the bag, which has the goal frame derived from /pjm/reference_pose, once per state (doc/pose.md).
 
 /pjm/markers (goal, planned path, end-effector trace; :class:`pjm_sim.visualization.MarkerTrail`)
 every ``marker_period`` of sim time, published as the CDR bytes the ROS-free engine records; it needs
@@ -23,7 +26,17 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from geometry_msgs.msg import Point, PointStamped, Pose, PoseStamped, Quaternion, Vector3Stamped
+from geometry_msgs.msg import (
+    Point,
+    PointStamped,
+    Pose,
+    PoseStamped,
+    Quaternion,
+    Transform,
+    TransformStamped,
+    Vector3,
+    Vector3Stamped,
+)
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from std_msgs.msg import Header
@@ -31,13 +44,30 @@ from visualization_msgs.msg import MarkerArray
 
 from pjm_control import interface as itf
 from pjm_control.errors import ControlError
-from pjm_control.nodes.ros_adapters import declare_snapshot, qos_profile, spin_node, stamp_ns, vector3
+from pjm_control.nodes.ros_adapters import (
+    declare_snapshot,
+    qos_profile,
+    spin_node,
+    stamp_ns,
+    tf_message_class,
+    vector3,
+)
 from pjm_sim.recording import MarkerSerializer
 from pjm_sim.run_config import REFERENCE_NODE, ScenarioParams
 from pjm_sim.scenarios import Reference, make_reference
-from pjm_sim.visualization import MarkerTrail, marker_every
+from pjm_sim.visualization import MarkerTrail, goal_transform, marker_every
 
-__all__ = ['ReferenceNode', 'main']
+__all__ = ['ReferenceNode', 'goal_frame', 'main']
+
+
+def goal_frame(goal: PoseStamped) -> TransformStamped:
+    """The goal frame's transform (:func:`~pjm_sim.visualization.goal_transform`) of one goal pose: the
+    values, stamp and frames of the /tf message the recorder derives from it."""
+    p, o = goal.pose.position, goal.pose.orientation
+    t = goal_transform(goal.header.frame_id, (p.x, p.y, p.z, o.x, o.y, o.z, o.w))
+    (x, y, z), (qx, qy, qz, qw) = t.translation, t.rotation
+    return TransformStamped(header=goal.header, child_frame_id=t.child, transform=Transform(
+        translation=Vector3(x=x, y=y, z=z), rotation=Quaternion(x=qx, y=qy, z=qz, w=qw)))
 
 
 class ReferenceNode(Node):
@@ -58,6 +88,9 @@ class ReferenceNode(Node):
         self._ref_pub = self.create_publisher(PointStamped, itf.topic(itf.REFERENCE).relative, pub)
         self._vel_pub = self.create_publisher(Vector3Stamped, itf.topic(itf.REFERENCE_VELOCITY).relative, pub)
         self._pose_pub = self.create_publisher(PoseStamped, itf.topic(itf.REFERENCE_POSE).relative, pub)
+        self._tf_class = tf_message_class()  # the live goal frame, where tf2_msgs is importable
+        self._tf_pub = None if self._tf_class is None else self.create_publisher(
+            self._tf_class, itf.topic(itf.TF).relative, pub)
         self._marker_every = marker_every(self._params.marker_period, self._ts) if self._ts > 0.0 else 0
         self._trail: MarkerTrail | None = None
         self._marker_bytes = MarkerSerializer()
@@ -82,8 +115,11 @@ class ReferenceNode(Node):
         self._ref_pub.publish(PointStamped(header=header, point=Point(x=x, y=y, z=z)))
         self._vel_pub.publish(Vector3Stamped(header=header, vector=vector3(nu_d)))
         qx, qy, qz, qw = self._reference.orientation(t)
-        self._pose_pub.publish(PoseStamped(header=header, pose=Pose(
-            position=Point(x=x, y=y, z=z), orientation=Quaternion(x=qx, y=qy, z=qz, w=qw))))
+        goal = PoseStamped(header=header, pose=Pose(position=Point(x=x, y=y, z=z),
+                                                    orientation=Quaternion(x=qx, y=qy, z=qz, w=qw)))
+        self._pose_pub.publish(goal)
+        if self._tf_pub is not None and self._tf_class is not None:
+            self._tf_pub.publish(self._tf_class(transforms=[goal_frame(goal)]))
         if self._trail is not None:
             k = round(stamp / (self._ts * 1e9))
             if self._trail.due(k):

@@ -11,6 +11,7 @@ import pytest
 import rclpy
 from geometry_msgs.msg import Point, PointStamped, PoseStamped, Vector3, Vector3Stamped
 from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
 from rosbags.rosbag2 import Reader
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -26,8 +27,8 @@ from pjm_control.interface import (
 )
 from pjm_control.nodes.ros_adapters import matrix_msg, qos_profile, stamp_msg, tf_message_class, vector_msg
 from pjm_sim.nodes.recorder import META_PARAMS, RecorderNode
-from pjm_sim.recording import BagExistsError, deserialize, read_bag
-from pjm_sim.visualization import GOAL_FRAME
+from pjm_sim.recording import BagExistsError, TfSerializer, deserialize, read_bag
+from pjm_sim.visualization import GOAL_FRAME, Transform, goal_transform
 from ros_harness import Harness
 
 COUNT = 5
@@ -216,3 +217,26 @@ def test_the_graph_s_recorder_takes_the_controller_s_task(ros: Harness, tmp_path
         RecorderNode(context=ros.context, task='pose', parameter_overrides=[
             Parameter('bag_path', value=str(tmp_path / 'refused')), Parameter('task', value='position')])
     assert not (tmp_path / 'refused').exists()
+
+
+@pytest.mark.parametrize('task', ['position', 'pose'])
+def test_a_live_goal_frame_is_left_out_and_the_robot_s_tf_is_kept(ros: Harness, tmp_path: Path, task: str) -> None:
+    """Where tf2_msgs is importable the recorder subscribes /tf, which then also carries the reference node's
+    goal frame: the bag keeps the robot's /tf and no live goal frame (task pose: the derived one, once per
+    state). The PyPI wheels have no /tf subscription: the messages go in as the subscription hands them over."""
+    topics = ['/tf', '/pjm/reference_pose'] if task == 'pose' else ['/tf']
+    recorder = _recorder(ros, tmp_path / 'bag', topics=topics, use_sim_time=True)
+    tf = TfSerializer()
+    link = Transform(parent='odom', child='l1', translation=(0.0, 0.0, 0.1), rotation=(0.0, 0.0, 0.0, 1.0))
+    goal = PoseStamped(header=Header(stamp=stamp_msg(0), frame_id='odom'))
+    goal.pose.position, goal.pose.orientation.w = Point(x=0.4, y=0.0, z=0.3), 1.0
+    live_goal = goal_transform('odom', (0.4, 0.0, 0.3, 0.0, 0.0, 0.0, 1.0))
+    recorder._write('/tf', bytes(tf(0, [live_goal])))  # the reference node's, first
+    recorder._write('/tf', bytes(tf(0, [link])))
+    if task == 'pose':
+        recorder._write('/pjm/reference_pose', serialize_message(goal))
+    recorder.close()
+    with Reader(tmp_path / 'bag') as reader:
+        frames = [[t.child_frame_id for t in deserialize(raw, 'tf2_msgs/msg/TFMessage').transforms]
+                  for c, _, raw in reader.messages() if c.topic == '/tf']
+    assert frames == ([['l1'], [GOAL_FRAME]] if task == 'pose' else [['l1']])
