@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Sequence
+from itertools import repeat
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -37,6 +39,7 @@ from pjm_sim.run_config import SimParams
 __all__ = ['Simulator']
 
 FloatArray = NDArray[np.float64]
+_FLOAT64 = np.dtype(np.float64)  # the native float64 dtype object; any other (e.g. '>f8') takes the copying path
 
 
 class Simulator:
@@ -117,10 +120,13 @@ class Simulator:
         self._lower = self.lower_limits.tolist()  # plain-float copies for the hot path
         self._upper = self.upper_limits.tolist()
         self._vel_limits = self.velocity_limits.tolist()
+        self._neg_limits = [-v for v in self._vel_limits]
+        self._two_ts = 2.0 * self.sample_time  # 2 |c| Ts == |c| (2 Ts) bit for bit: doubling is exact
         self._zeros = [0.0] * self.n_joints
         try:
             self.command_joints: tuple[str, ...] = self._joints.command_joints(self.params)
             self.command_index: tuple[int, ...] = tuple(self.joint_names.index(n) for n in self.command_joints)
+            self._n_c = len(self.command_joints)
             # Every movable joint, in URDF order: commands and Jacobians need no reordering.
             self._all_commanded = self.command_joints == self.joint_names
             self._cmd_idx = np.array(self.command_index, dtype=np.intp)
@@ -135,6 +141,7 @@ class Simulator:
             self.close()
             raise
         self._measurement = Measurement(self.params)
+        self._measures = self._measurement.active
         self._steps = 0
         self._applied: list[float] = [0.0] * self.n_joints
         self._readout = self._new_readout()
@@ -243,9 +250,12 @@ class Simulator:
             InvalidCommandError: Wrong length, or a NaN/inf entry (the message names the
                 joint, its index and the value).
         """
-        self._check_open()
+        if self._closed:
+            self._check_open()
         # Plain floats on the hot path: clip, the limit test and the motor call take lists.
-        values = [min(max(v, -lim), lim) for v, lim in zip(self._validate_command(omega), self._vel_limits)]
+        values = self._validate_command(omega)
+        if not (all(map(operator.le, values, self._vel_limits)) and all(map(operator.ge, values, self._neg_limits))):
+            values = [min(max(v, -lim), lim) for v, lim in zip(values, self._vel_limits)]  # else: each v itself
         if self._ramp is not None:
             values = [min(max(v, p - r), p + r) for v, p, r in zip(values, self._applied, self._ramp)]
         self._applied = values
@@ -255,7 +265,7 @@ class Simulator:
             self._state = self._readout.state(self._steps * self.sample_time, self._jacobian_at)
         else:
             self._step_at_limits(values)
-        self._seen = self._measurement.observe(self._state)
+        self._seen = self._measurement.observe(self._state) if self._measures else self._state
         return self._seen
 
     def close(self) -> None:
@@ -299,12 +309,16 @@ class Simulator:
         motors are set once and the sub-steps run bare: the same physics inputs, bit for bit, at
         the cost of the physics alone.
         """
-        ts = self.sample_time
-        for q, c, lo, hi in zip(self._state.q.tolist(), cmd, self._lower, self._upper):
-            travel = 2.0 * abs(c) * ts
-            if not (q + travel < hi and q - travel > lo):
-                return False
-        return True
+        q = self._readout.last_q  # self._state.q, as floats
+        # First with the largest travel for every joint: rounding is monotonic, so where it holds, each
+        # joint's own test (q + 2 |c| Ts < upper, q - 2 |c| Ts > lower) holds too.
+        most = repeat(max(map(abs, cmd)) * self._two_ts)
+        if all(map(operator.lt, map(operator.add, q, most), self._upper)) and \
+                all(map(operator.gt, map(operator.sub, q, most), self._lower)):
+            return True
+        travel = list(map(operator.mul, map(abs, cmd), repeat(self._two_ts)))  # 2 |c| Ts, each joint
+        return (all(map(operator.lt, map(operator.add, q, travel), self._upper))
+                and all(map(operator.gt, map(operator.sub, q, travel), self._lower)))
 
     def _step_free(self, cmd: list[float]) -> None:
         cid, body = self._cid, self._body
@@ -383,8 +397,8 @@ class Simulator:
 
     def _validate_command(self, omega: ArrayLike) -> list[float]:
         """The command over every movable joint (held joints 0) of one over :attr:`command_joints`."""
-        n_c = len(self.command_joints)
-        if type(omega) is np.ndarray and omega.dtype == np.float64 and omega.shape == (n_c,):
+        n_c = self._n_c
+        if type(omega) is np.ndarray and omega.dtype is _FLOAT64 and omega.shape == (n_c,):
             cmd = omega  # only read: the copy below is for other inputs
         else:
             cmd = self._as_array(omega, n_c)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -9,7 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pjm_control.rotation import Pose, quat_mul, quat_rotate
+from pjm_control.rotation import Pose
 from pjm_sim.plant.model import pb
 
 __all__ = ['Readout', 'SimState', 'readonly']
@@ -45,6 +46,17 @@ class SimState:
     _jacobian_of: Callable[[FloatArray], FloatArray] = field(repr=False, compare=False)
     _cache: list[FloatArray] = field(default_factory=list, repr=False, compare=False)
 
+    @classmethod
+    def of(cls, time: float, q: FloatArray, dq: FloatArray, ee_position: FloatArray, ee_orientation: FloatArray,
+           jacobian_of: Callable[[FloatArray], FloatArray]) -> SimState:
+        """The state of these (read-only) arrays, built without the frozen ``__init__``'s per-field
+        ``object.__setattr__`` (the plant builds one per step): the same fields, the same object."""
+        state = object.__new__(cls)
+        object.__setattr__(state, '__dict__', {'time': time, 'q': q, 'dq': dq, 'ee_position': ee_position,
+                                               'ee_orientation': ee_orientation, '_jacobian_of': jacobian_of,
+                                               '_cache': []})
+        return state
+
     @property
     def jacobian(self) -> FloatArray:
         """True position Jacobian d(ee_position)/dq_c at ``q``, world frame, over the commanded
@@ -78,6 +90,12 @@ class Readout:
         self._ee_local, self._ee_local_orn = ee_local
         self._columns = columns
         self._zeros = [0.0] * len(indices)
+        n = len(indices)
+        self._q, self._dq, self._position, self._orientation = (slice(0, n), slice(n, 2 * n),
+                                                                slice(2 * n, 2 * n + 3), slice(2 * n + 3, 2 * n + 7))
+        self._pack = struct.Struct(f'={2 * len(indices) + 7}d').pack  # q, dq, position, orientation
+        self.last_q: tuple[float, ...] = ()
+        """The joint positions of the last :meth:`state`, as floats (the plant's limit test reads them)."""
 
     def state(self, time: float, jacobian_of: Callable[[FloatArray], FloatArray],
               states: Sequence[Sequence[Any]] | None = None) -> SimState:
@@ -86,17 +104,25 @@ class Readout:
         if states is None:
             states = pb.getJointStates(body, self._indices, physicsClientId=cid)
         link = pb.getLinkState(body, self._ee_index, computeForwardKinematics=True, physicsClientId=cid)
-        (px, py, pz), com_orn = link[0], link[1]
-        rx, ry, rz = quat_rotate(com_orn, self._ee_local)
+        (px, py, pz), (x, y, z, w) = link[0], link[1]  # the link's inertial frame in the world
+        # The ee point: position + quat_rotate(orientation, ee_local), orientation: quat_mul(orientation,
+        # ee_local_orn), written out (the same operations in the same order: the same bits) because
+        # this runs once per plant step.
+        vx, vy, vz = self._ee_local
+        tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
+        bx, by, bz, bw = self._ee_local_orn
+        columns = zip(*states)  # positions, velocities, reaction forces, torques
+        q = self.last_q = next(columns)
         # One read-only array holds q, dq, the position and the orientation; the fields are views of it.
-        values = [s[0] for s in states]
-        values += [s[1] for s in states]
-        values += (px + rx, py + ry, pz + rz)
-        values += quat_mul(com_orn, self._ee_local_orn)
-        n = len(states)
-        a = readonly(values)
-        return SimState(time=time, q=a[:n], dq=a[n:2 * n], ee_position=a[2 * n:2 * n + 3], ee_orientation=a[2 * n + 3:],
-                        _jacobian_of=jacobian_of)
+        # Packed as doubles into immutable bytes: the array is read-only without a flag to set, and its
+        # numbers are PyBullet's floats bit for bit.
+        a = np.frombuffer(self._pack(
+            *q, *next(columns),
+            px + (vx + w * tx + (y * tz - z * ty)), py + (vy + w * ty + (z * tx - x * tz)),
+            pz + (vz + w * tz + (x * ty - y * tx)),
+            w * bx + bw * x + y * bz - z * by, w * by + bw * y + z * bx - x * bz,
+            w * bz + bw * z + x * by - y * bx, w * bw - x * bx - y * by - z * bz))
+        return SimState.of(time, a[self._q], a[self._dq], a[self._position], a[self._orientation], jacobian_of)
 
     def jacobian(self, q: FloatArray) -> FloatArray:
         """The true position Jacobian at ``q`` over the commanded joints (the model is the same after a reset)."""
