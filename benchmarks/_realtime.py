@@ -9,16 +9,20 @@ one thread, so that nothing waits for the GIL.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import select
 import signal
 import struct
 import subprocess
+import sys
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-__all__ = ['Listener', 'cpu_seconds', 'load_note', 'percentile', 'stamp_of', 'stop_processes']
+__all__ = ['Listener', 'cpu_seconds', 'exit_on_signals', 'load_note', 'percentile', 'read_line_until', 'spawn',
+           'stamp_of', 'stop_processes']
 
 _TICK = os.sysconf('SC_CLK_TCK')
 
@@ -111,8 +115,48 @@ class Listener:
         self.context.try_shutdown()
 
 
+_LAUNCHER = r'''
+import ctypes, os, signal, sys
+try:  # PR_SET_PDEATHSIG: the kernel kills this process (and what it execs) when the benchmark dies
+    ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)
+except (AttributeError, OSError):
+    pass
+if os.getppid() != int(sys.argv[1]):  # the benchmark died before the request took effect
+    os._exit(1)
+os.execvp(sys.argv[2], sys.argv[2:])
+'''
+
+
+def spawn(cmd: Sequence[str], **popen: Any) -> subprocess.Popen[Any]:
+    """Start ``cmd`` as a child that cannot outlive the benchmark.
+
+    The child runs in a session of its own (its process group: :func:`stop_processes` signals the
+    whole group, so whatever it starts goes too), and asks the kernel for SIGKILL when this process
+    dies (``PR_SET_PDEATHSIG``, set by a launcher that then execs ``cmd``: the pid stays the child's):
+    a benchmark killed by a timeout (SIGKILL) leaves no process behind.
+    """
+    return subprocess.Popen([sys.executable, '-c', _LAUNCHER, str(os.getpid()), *cmd], start_new_session=True,
+                            **popen)
+
+
+def _signal_group(proc: subprocess.Popen[Any], sig: int) -> None:
+    """``sig`` to the process group of ``proc`` (its own session, :func:`spawn`); to ``proc`` alone if it
+    has no group of its own."""
+    try:
+        if os.getpgid(proc.pid) == proc.pid:
+            os.killpg(proc.pid, sig)
+            return
+    except ProcessLookupError:  # the leader is gone (reaped); its group may not be
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(proc.pid, sig)
+        return
+    with contextlib.suppress(ProcessLookupError):
+        proc.send_signal(sig)
+
+
 def stop_processes(groups: Iterable[Iterable[subprocess.Popen[Any]]], *, timeout_s: float = 20.0) -> dict[int, int]:
-    """SIGINT each group of processes in turn and wait for it (a kill after ``timeout_s``).
+    """SIGINT each group of processes in turn and wait for it (SIGKILL after ``timeout_s``), then SIGKILL
+    what is left of each process's own process group (:func:`spawn`).
 
     Returns:
         pid -> exit code (a killed process: its negative signal number).
@@ -122,11 +166,46 @@ def stop_processes(groups: Iterable[Iterable[subprocess.Popen[Any]]], *, timeout
         group = list(group)
         for proc in group:
             if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
+                _signal_group(proc, signal.SIGINT)
         for proc in group:
             try:
                 codes[proc.pid] = proc.wait(timeout=timeout_s)
             except subprocess.TimeoutExpired:
-                proc.kill()
+                _signal_group(proc, signal.SIGKILL)
                 codes[proc.pid] = proc.wait(timeout=10)
+            _signal_group(proc, signal.SIGKILL)  # a grandchild still in the group
     return codes
+
+
+def exit_on_signals() -> None:
+    """Turn SIGTERM and SIGHUP into ``SystemExit`` in the main thread, so that every ``finally`` (the one
+    that stops the children) runs when the benchmark is terminated."""
+    def leave(signum: int, _frame: object) -> None:
+        raise SystemExit(128 + signum)
+
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, leave)
+
+
+def read_line_until(proc: subprocess.Popen[Any], wanted: str, *, what: str, timeout_s: float) -> list[str]:
+    """The lines ``proc`` printed on its stdout pipe up to and with ``wanted`` (read from the file
+    descriptor itself, so that nothing waits in a buffer; the pipe's Python object stays unread).
+
+    Raises:
+        RuntimeError: ``proc`` (named ``what``) ended or ``timeout_s`` passed without printing it.
+    """
+    assert proc.stdout is not None
+    fd, data = proc.stdout.fileno(), b''
+    deadline = time.monotonic() + timeout_s
+    while (left := deadline - time.monotonic()) > 0:
+        ready, _, _ = select.select([fd], [], [], min(left, 0.5))
+        if not ready:
+            continue
+        chunk = os.read(fd, 65536)
+        if not chunk:
+            raise RuntimeError(f'{what} ended (exit code {proc.wait()}) before printing {wanted!r}')
+        data += chunk
+        lines = data.decode(errors='replace').splitlines()
+        if wanted in (line.strip() for line in lines):
+            return lines
+    raise RuntimeError(f'{what} did not print {wanted!r} within {timeout_s:g} s')

@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 import yaml
-from _realtime import Listener, cpu_seconds, load_note, percentile, stop_processes
+from _realtime import Listener, cpu_seconds, exit_on_signals, load_note, percentile, spawn, stop_processes
 from _rows import Row, emit
 from _scripts import executable
 
@@ -117,9 +117,8 @@ def measure(*, rate: float, duration: float, warmup: float, fifo: int | None = N
         params = Path(tmp) / 'params.yaml'
         params.write_text(yaml.safe_dump(_params(ts)))
         prefix = [] if fifo is None else ['chrt', '-f', str(fifo)]
-        proc = subprocess.Popen([*prefix, str(executable('pjm_controller')), '--ros-args', '--params-file',
-                                 str(params)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                start_new_session=True)
+        proc = spawn([*prefix, str(executable('pjm_controller')), '--ros-args', '--params-file', str(params)],
+                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         try:
             deadline = time.monotonic() + 60.0
             # every publisher matched both ways before the first state: the i-th command is the i-th step's
@@ -225,6 +224,7 @@ def main() -> None:
                              'CAP_SYS_NICE); the rows then say so')
     parser.add_argument('--json', action='store_true', help='print the rows as JSON')
     args = parser.parse_args()
+    exit_on_signals()  # SIGTERM / SIGHUP: the finally blocks stop the children
     emit(rows(duration=args.duration, warmup=args.warmup, rates=tuple(float(r) for r in args.rates.split(',')),
               fifo=args.fifo), as_json=args.json)
 

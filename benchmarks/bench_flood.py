@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import struct
 import subprocess
 import sys
@@ -29,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from _realtime import exit_on_signals, read_line_until, spawn, stop_processes
 from _rows import Row, emit
 from _scripts import executable
 
@@ -150,15 +150,6 @@ class _Observer:
         self.context.try_shutdown()
 
 
-def _stop(proc: subprocess.Popen[Any]) -> None:
-    proc.send_signal(signal.SIGINT)
-    try:
-        proc.wait(timeout=20)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait(timeout=10)
-
-
 def measure(*, duration: float, warmup: float, flood_rate: float) -> dict[str, float]:
     """Served shares without and with the flood, and the flood's measured rate [1/s]."""
     observer = _Observer()
@@ -169,33 +160,25 @@ def measure(*, duration: float, warmup: float, flood_rate: float) -> dict[str, f
         params.write_text(yaml.safe_dump(_params()))
         try:
             for name in NODES:
-                procs.append(subprocess.Popen([str(executable(name)), '--ros-args', '--params-file', str(params)],
-                                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                              start_new_session=True))
+                procs.append(spawn([str(executable(name)), '--ros-args', '--params-file', str(params)],
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
             observer.wait_running(timeout=60.0)
             observer.spin_for(warmup)
             cpu0 = _cpu_seconds(procs[0].pid)
             clean = observer.window(duration)
             cpu1 = _cpu_seconds(procs[0].pid)
-            flooder = subprocess.Popen([sys.executable, '-c', FLOODER, str(flood_rate)], stdout=subprocess.PIPE,
-                                       stderr=subprocess.DEVNULL, text=True, start_new_session=True)
+            flooder = spawn([sys.executable, '-c', FLOODER, str(flood_rate)], stdout=subprocess.PIPE,
+                            stderr=subprocess.DEVNULL, text=True)
             assert flooder.stdout is not None
-            for line in flooder.stdout:  # DDS may log to stdout first
-                if line.strip() == 'flooding':
-                    break
-            else:
-                raise RuntimeError('the flooder did not start')
+            read_line_until(flooder, 'flooding', what='the flooder', timeout_s=60.0)  # DDS may log to stdout first
             cpu2 = _cpu_seconds(procs[0].pid)
             flooded = observer.window(duration)
             cpu3 = _cpu_seconds(procs[0].pid)
-            _stop(flooder)
+            stop_processes([[flooder]])
             sent = [line.split() for line in flooder.stdout.read().splitlines() if line.startswith('sent ')]
             rate = int(sent[-1][1]) / float(sent[-1][3]) if sent else float('nan')
-        finally:
-            if flooder is not None and flooder.poll() is None:
-                _stop(flooder)
-            for proc in procs:
-                _stop(proc)
+        finally:  # every exit path: each child's whole process group, the flooder first
+            stop_processes([[flooder] if flooder is not None else [], procs])
             observer.close()
     return {'clean': clean, 'flooded': flooded, 'flood_rate': rate, 'cpu_clean': (cpu1 - cpu0) / duration,
             'cpu_flooded': (cpu3 - cpu2) / duration}
@@ -224,6 +207,7 @@ def main() -> None:
     parser.add_argument('--flood-rate', type=float, default=2000.0, help='bogus reference messages per second')
     parser.add_argument('--json', action='store_true', help='print the rows as JSON')
     args = parser.parse_args()
+    exit_on_signals()  # SIGTERM / SIGHUP: the children are stopped on the way out (a kill: by the kernel, spawn)
     emit(rows(duration=args.duration, warmup=args.warmup, flood_rate=args.flood_rate), as_json=args.json)
 
 

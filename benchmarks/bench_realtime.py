@@ -42,7 +42,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from _realtime import Listener, cpu_seconds, load_note, percentile, stop_processes
+from _realtime import Listener, cpu_seconds, exit_on_signals, load_note, percentile, spawn, stop_processes
 from _rows import Row, emit
 from _scripts import executable
 
@@ -103,8 +103,7 @@ def measure(*, ts: float, duration: float, warmup: float, graph: str = 'four', e
         try:
             for name, cmd in _commands(graph, executor, params, prof_out, profile=profile,
                                             fifo=fifo, record=record).items():
-                procs[name] = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                               start_new_session=True)
+                procs[name] = spawn(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             listener.spin_for(warmup)
             load = load_note()
             cpu0 = {n: cpu_seconds(p.pid) for n, p in procs.items()}
@@ -232,6 +231,7 @@ def main() -> None:
     parser.add_argument('--no-recorder', action='store_true', help='leave the recorder out (the rows say so)')
     parser.add_argument('--json', action='store_true', help='print the rows as JSON')
     args = parser.parse_args()
+    exit_on_signals()  # SIGTERM / SIGHUP: the finally blocks stop the children
     rates = tuple(float(r) for r in args.rates.split(','))
     emit(rows(duration=args.duration, warmup=args.warmup, rates=rates, graphs=_choices(args.graphs, GRAPHS, 'graphs'),
               executors=_choices(args.executors, EXECUTOR_KINDS, 'executors'), profile=args.profile,
