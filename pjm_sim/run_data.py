@@ -250,8 +250,14 @@ def _config_from(meta: dict[str, str], notes: list[str]) -> tuple[RunConfig, boo
         return RunConfig(), False
 
 
-def load_run(bag: BagContents | str | Path) -> RunData:
+def load_run(bag: BagContents | str | Path, *, config: RunConfig | None = None) -> RunData:
     """Read and align a recorded run.
+
+    Args:
+        bag: The bag, or its contents (a core run's in-memory series).
+        config: The run's parameters, where the caller holds the ones the run was made with (a sweep
+            run without a bag): used as they are instead of parsing the metadata's pjm/params.yaml
+            (their dump, which parses back to an equal RunConfig), which the metadata may then omit.
 
     Raises:
         AnalysisError: a required topic is missing or empty.
@@ -262,7 +268,7 @@ def load_run(bag: BagContents | str | Path) -> RunData:
             raise AnalysisError(f'the bag has no {topic} messages: it is not a pjm run '
                                 f'(record the interface topics, see README)')
     notes: list[str] = []
-    config, has_params = _config_from(dict(contents.custom_metadata), notes)
+    config, has_params = (config, True) if config is not None else _config_from(dict(contents.custom_metadata), notes)
     interrupted = contents.custom_metadata.get(META_INTERRUPTED) == 'true'
     err_s, js = contents[itf.ERROR], contents[itf.JOINT_STATES]
     cmd_s = contents[itf.COMMANDS]

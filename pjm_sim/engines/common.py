@@ -95,7 +95,7 @@ def true_jacobian(config: RunConfig) -> tuple[float, ...]:
     """The plant's Jacobian at q0 over the commanded joints, row-major, as ``init_matrix`` takes it (6 x n with
     task pose)."""
     with Simulator(config.sim.replace(gui=False)) as sim:
-        state = sim.reset()
+        state = sim.state  # a new simulator is reset already
         J = np.asarray(sim.pose_jacobian(state.q) if config.controller.task == 'pose' else state.jacobian)
     return tuple(float(v) for v in J.reshape(-1))
 
@@ -169,7 +169,6 @@ def preflight(config: RunConfig) -> None:
     check_sample_times(config)
     check_topics(config)
     with Simulator(config.sim.replace(gui=False)) as sim:
-        sim.reset()
         names = tuple(sim.command_joints)
     check_joint_names(config, names)
     make_controller(config.controller)

@@ -79,7 +79,7 @@ def run_core(config: RunConfig, bag_path: Path | None, *, metadata: dict[str, st
         series = StepSeries(layout, topics=topics, joint_names=sim.joint_names, sample_time=ts,
                             capacity=n_steps + 1) if keep_series else None
         q_c = sim.commanded  # the controller's joints, as its node maps /joint_states by name
-        state = sim.reset()
+        state = sim.state  # a new simulator is reset already (reset() would load the world a second time)
         reference = make_reference(config.scenario, state.ee_position, sample_time=ts,
                                    orientation0=tuple(state.ee_orientation.tolist()) if pose else None)
         if writer is not None:

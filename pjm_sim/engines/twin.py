@@ -52,7 +52,7 @@ def unexcited_poses(config: RunConfig, *, stop: threading.Event | None = None) -
     orientations = np.empty((n_steps + 1, 4))
     with Simulator(twin.sim) as sim:
         q_c = sim.commanded
-        state = sim.reset()
+        state = sim.state  # a new simulator is reset already
         reference = make_reference(twin.scenario, state.ee_position, sample_time=ts,
                                    orientation0=tuple(state.ee_orientation.tolist()) if pose else None)
         for k in range(n_steps + 1):

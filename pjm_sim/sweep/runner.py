@@ -30,7 +30,7 @@ from pjm_control.initialization import initial_jacobian
 from pjm_sim.analysis import load_run, metrics
 from pjm_sim.engines.common import RunError, apply_init, check_sample_times, check_topics, metadata_for
 from pjm_sim.engines.core import run_core
-from pjm_sim.run_config import RunConfig
+from pjm_sim.run_config import META_ENGINE, META_INIT, RunConfig
 from pjm_sim.sweep.spec import INIT_KEY, RunTask, SpecError, describe, resolve_key
 
 __all__ = ['BAG_FIELD', 'NONDETERMINISTIC', 'build_config', 'check_tasks', 'flatten', 'run_task']
@@ -173,16 +173,16 @@ def _run(task: RunTask, row: dict[str, Any]) -> None:
     config, init = build_config(task)
     row['tuning_violations'] = _violations(config.controller)
     row.update(_corollary1(config.controller))
-    meta = metadata_for(config, engine='core', init=init)
     if task.keep_bag:
         with tempfile.TemporaryDirectory(prefix='pjm-sweep-') as tmp:
             bag = Path(tmp) / 'bag'
-            result = run_core(config, bag, metadata=meta, keep_series=True)
+            result = run_core(config, bag, metadata=metadata_for(config, engine='core', init=init), keep_series=True)
             row[BAG_FIELD] = _tar(bag)
-    else:  # no bag: the analysis reads the run's series from memory
-        result = run_core(config, None, metadata=meta, keep_series=True)
+    else:  # no bag: the analysis reads the run's series from memory, and its parameters as they are (no
+        # YAML dump and parse of them: a sixth of a 10 s run's time)
+        result = run_core(config, None, metadata={META_ENGINE: 'core', META_INIT: init}, keep_series=True)
     assert result.series is not None
-    data = load_run(result.series)
+    data = load_run(result.series, config=config)
     report = metrics(data, tolerance=task.tolerance)
     row.update(flatten(report))
     row['iae_m_s'] = float(np.sum(np.abs(data.error[1:]) * np.diff(data.t)[:, None])) if data.t.size > 1 else 0.0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import threading
 from pathlib import Path
@@ -15,7 +16,7 @@ from pjm_sim.engines import metadata_for
 from pjm_sim.engines.core import run_core
 from pjm_sim.excitation_cost import COST_KEY
 from pjm_sim.recording import BagContents, read_bag
-from pjm_sim.run_config import RunConfig
+from pjm_sim.run_config import META_PARAMS, RunConfig
 
 ROBOTS = Path(__file__).resolve().parents[3] / 'config' / 'robots'
 CONFIG = Path(__file__).resolve().parents[3] / 'config'
@@ -59,10 +60,13 @@ def _assert_series_equal_the_bag(config: RunConfig, bag: Path, *, stop: threadin
             assert memory[key].dtype == values.dtype and memory[key].shape == values.shape, (name, key)
             assert memory[key].tobytes() == values.tobytes(), (name, key)  # every bit, NaN and -0.0 too
     report_bag = metrics(load_run(from_bag))
-    report_memory = metrics(load_run(in_memory))
-    assert list(report_memory) == list(report_bag)
-    for key in report_bag:  # key by key, to the last digit (json: NaN and None compare as text)
-        assert json.dumps(report_memory[key]) == json.dumps(report_bag[key]), key
+    # as a sweep run without a bag analyses its series: the parameters given, none in the metadata
+    as_swept = dataclasses.replace(in_memory, custom_metadata={k: v for k, v in in_memory.custom_metadata.items()
+                                                               if k != META_PARAMS})
+    for report_memory in (metrics(load_run(in_memory)), metrics(load_run(as_swept, config=config))):
+        assert list(report_memory) == list(report_bag)
+        for key in report_bag:  # key by key, to the last digit (json: NaN and None compare as text)
+            assert json.dumps(report_memory[key]) == json.dumps(report_bag[key]), key
     return from_bag
 
 
