@@ -10,7 +10,8 @@ Measures, at the configured sample time and substeps (defaults: Ts = 0.01 s, 4 s
 * the time of ``reset()`` (world rebuild).
 
 Each figure is the median over ``--repeats`` runs of ``--steps`` calls, timed with
-``time.perf_counter``. Run from the package root::
+``time.perf_counter``; the runs of ``step()`` and of the bare calls alternate, so that a load that
+changes while the benchmark runs weighs on both. Run from the package root::
 
     .venv/bin/python benchmarks/bench_plant.py            # table
     .venv/bin/python benchmarks/bench_plant.py --json     # one JSON dict
@@ -67,37 +68,35 @@ def run(
         def do_step_with_jacobian() -> None:
             sim.step(commands[next(counter) % steps]).jacobian  # noqa: B018 - consumed on purpose
 
-        sim.reset()
-        for _ in range(50):  # warm-up
-            do_step()
-        t_step = median_time(do_step, steps, repeats)
-        sim.reset()
-        t_step_jac = median_time(do_step_with_jacobian, steps, repeats)
-
-        # Bare physics on the same world and motors: every joint moving at 0.05 (rad or m)/s,
-        # the sign flipped between runs so that no joint reaches a limit while the wrapper's
-        # limit logic is bypassed.
-        sim.reset()
-        cid, body, idx = sim.physics_client, sim.body_id, list(sim.joint_indices)
+        cid, idx = sim.physics_client, list(sim.joint_indices)
         forces = sim.max_forces.tolist()
 
         def bare() -> None:
             for _ in range(substeps):
                 pb.stepSimulation(physicsClientId=cid)
 
-        bare_times = []
-        for r in range(repeats + 1):
-            sign = 1.0 if r % 2 else -1.0
-            pb.setJointMotorControlArray(
-                body,
-                idx,
-                pb.VELOCITY_CONTROL,
-                targetVelocities=[0.05 * sign] * len(idx),
-                forces=forces,
-                physicsClientId=cid,
-            )
-            bare_times.append(median_time(bare, steps // 2 if r == 0 else steps, 1))
-        t_bare = statistics.median(bare_times[1:])  # run 0: warm-up (half length, stays centred)
+        def bare_run(sign: float, calls: int) -> float:
+            # Bare physics on the same world and motors: every joint moving at 0.05 (rad or m)/s, the sign
+            # flipped between runs so that no joint reaches a limit while the wrapper's limit logic is bypassed.
+            pb.setJointMotorControlArray(body, idx, pb.VELOCITY_CONTROL, targetVelocities=[0.05 * sign] * len(idx),
+                                         forces=forces, physicsClientId=cid)
+            return median_time(bare, calls, 1)
+
+        sim.reset()
+        body = sim.body_id
+        for _ in range(50):  # warm-up
+            do_step()
+        bare_run(-1.0, steps // 2)  # warm-up (half length: the runs that follow stay centred)
+        # step() and its baseline in turns, one run each per repeat: a load that changes during the
+        # benchmark (a shared machine) weighs on both alike. Each step() run is one period of its
+        # zero-mean commands, so the joints return to where the bare runs left them.
+        step_times, bare_times = [], []
+        for r in range(repeats):
+            step_times.append(median_time(do_step, steps, 1))
+            bare_times.append(bare_run(1.0 if r % 2 == 0 else -1.0, steps))
+        t_step, t_bare = statistics.median(step_times), statistics.median(bare_times)
+        sim.reset()
+        t_step_jac = median_time(do_step_with_jacobian, steps, repeats)
         t_reset = median_time(sim.reset, max(steps // 20, 5), repeats)
         n_joints = sim.n_joints
 
