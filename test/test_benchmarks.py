@@ -8,6 +8,7 @@ import math
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -91,3 +92,34 @@ def test_controller_latency_pairs_each_command_with_its_step(monkeypatch: pytest
     assert cut['unpaired'] == 1 and cut['latency_max_s'] == pytest.approx(4e-4)  # its /pjm/error stands in
     early = bench.figures({k: t for k, t in sent.items() if k >= 5}, errors, commands, ts=1e-3, wall=0.005)
     assert early['answered'] == 1.0 and early['latency_max_s'] == pytest.approx(2e-4)  # sent before the window
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
+    except OSError:
+        return False
+    return state not in ('Z', 'X')
+
+
+@pytest.mark.skipif(not Path('/proc/self/stat').exists(), reason='needs /proc (Linux)')
+def test_a_spawned_child_dies_with_a_killed_benchmark() -> None:
+    """_realtime.spawn: a benchmark killed by SIGKILL (a timeout) leaves no child process behind."""
+    script = (f'import sys, time; sys.path.insert(0, {str(BENCH)!r}); from _realtime import spawn; '
+              f'p = spawn(["sleep", "600"]); print(p.pid, flush=True); time.sleep(600)')
+    parent = subprocess.Popen([sys.executable, '-c', script], stdout=subprocess.PIPE, text=True)
+    try:
+        assert parent.stdout is not None
+        child = int(parent.stdout.readline())
+        deadline = time.monotonic() + 60
+        while not Path(f'/proc/{child}/cmdline').read_bytes().startswith(b'sleep'):  # the launcher exec'd it
+            assert time.monotonic() < deadline and _alive(child)
+            time.sleep(0.02)
+        parent.kill()
+        parent.wait(timeout=30)
+        while _alive(child):  # positive end: the kernel's SIGKILL (PR_SET_PDEATHSIG) took it
+            assert time.monotonic() < deadline, f'child {child} outlived its killed benchmark'
+            time.sleep(0.02)
+    finally:
+        if parent.poll() is None:
+            parent.kill()
