@@ -22,6 +22,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from pjm_sim.extras import sweep_extra_hint
+
 PJM = [sys.executable, '-m', 'pjm_sim.cli']
 WALL = {'wall_time_s', 'real_time_factor'}
 """report.json keys that differ between two reports of the same bag."""
@@ -208,6 +210,8 @@ def test_every_hostile_input_is_same_refused_or_noted(ws: Workspace) -> None:
 
 
 def test_a_foreign_part_file_is_refused_in_one_line(ws: Workspace) -> None:
+    if (missing := sweep_extra_hint('test_a_foreign_part_file_is_refused_in_one_line')) is not None:
+        pytest.skip(missing)  # a colcon workspace without the extra (doc/ros2_workflow.md)
     from pjm_sim.sweep.results import ResultStore
 
     spec = ws.root / 'tiny.yaml'
