@@ -36,6 +36,12 @@ def _children(pid: int) -> list[int]:
     return [int(p) for p in text.split()]
 
 
+def _new_children(before: set[int]) -> list[int]:
+    """This process's live children that were not in ``before`` (other tests may leave one of their
+    own behind, e.g. multiprocessing's resource tracker after a Dask cluster)."""
+    return [p for p in _children(os.getpid()) if p not in before and not _gone(p)]
+
+
 def _gone(pid: int) -> bool:
     try:
         state = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
@@ -78,10 +84,11 @@ def test_an_existing_bag_is_refused_before_the_run_and_left_alone(tmp_path):
     bag.mkdir()
     (bag / 'keep.txt').write_text('mine')
     config = RunConfig.from_sections({'pjm_reference': {'duration': 0.2}}, scenario='regulation')
+    before = set(_children(os.getpid()))
     with pytest.raises(BagExistsError, match='exists already'):
         run_core(config, bag)
     assert [p.name for p in bag.iterdir()] == ['keep.txt']
-    assert _children(os.getpid()) == [] or all(_gone(p) for p in _children(os.getpid()))
+    assert _new_children(before) == []  # no writer process was started
 
 
 @pytest.mark.skipif(not Path('/proc/self/task').exists(), reason='needs /proc (Linux)')
@@ -90,10 +97,11 @@ def test_a_killed_writer_stops_the_run_with_one_line(tmp_path):
 
     config = RunConfig.from_sections({'pjm_reference': {'duration': 600.0}}, scenario='regulation')
     killed: list[int] = []
+    before = set(_children(os.getpid()))
 
     def progress(fraction: float) -> None:
         if fraction > 0 and not killed:
-            killed.extend(p for p in _children(os.getpid()) if not _gone(p))
+            killed.extend(_new_children(before))  # the run's writer, never another test's child
             for pid in killed:
                 os.kill(pid, signal.SIGKILL)
 
