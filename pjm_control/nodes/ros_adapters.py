@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import array
 import gc
+import importlib
 import math
 import signal
 import sys
@@ -49,6 +50,7 @@ __all__ = [
     'layout_msg',
     'make_executor',
     'matrix_msg',
+    'message_class',
     'overrides_of',
     'qos_profile',
     'spin_node',
@@ -89,6 +91,12 @@ def tf_message_class() -> type | None:
     except ImportError:
         return None
     return TFMessage  # type: ignore[no-any-return]
+
+
+def message_class(msgtype: str) -> type:
+    """The rclpy message class of ``msgtype``, ``pkg/msg/Name`` (an interface topic's type)."""
+    package, kind, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{package}.{kind}'), name)  # type: ignore[no-any-return]
 
 
 def steady_clock() -> Clock:

@@ -1,12 +1,12 @@
 """``pjm_sim``: the PyBullet plant as a managed (lifecycle) rclpy node, and the graph's clock source.
 
 State k goes out on /clock, /joint_states, /ee_pose, /pjm/true_jacobian (and /pjm/true_ee_pose for a
-measuring plant, /tf where ``tf2_msgs`` is importable) stamped :func:`pjm_control.interface.step_stamp_ns`,
-as the bytes the ROS-free engine records (:mod:`pjm_sim.recording`); /robot_description and /tf_static once,
-transient local. Lifecycle and modes (doc/ros2_workflow.md): *activate* publishes the state and starts
-stepping; ``realtime`` activates at start-up and steps on a wall timer (:class:`~pjm_sim.command_check.CommandHold`),
-``lockstep`` once per command (:class:`~pjm_sim.lockstep.StepGate`: start, late duplicates, ``duration``)
-once its topics matched (and :data:`~pjm_sim.nodes.RECORDER_READY` with ``wait_for_recorder``).
+measuring plant, /tf where ``tf2_msgs`` is importable), /robot_description and /tf_static once, transient
+local, as the bytes the ROS-free engine records (:mod:`pjm_sim.sim_messages`). Lifecycle and modes
+(doc/ros2_workflow.md): *activate* publishes the state and starts stepping; ``realtime`` activates at
+start-up and steps on a wall timer (:class:`~pjm_sim.command_check.CommandHold`), ``lockstep`` once per
+command (:class:`~pjm_sim.lockstep.StepGate`: start, late duplicates, ``duration``) once its topics
+matched (and :data:`~pjm_sim.nodes.RECORDER_READY` with ``wait_for_recorder``).
 :data:`~pjm_sim.nodes.RECORDER_FAILED` stops the run for good; bad commands apply zero velocity
 (:mod:`pjm_sim.command_check`); ``~/reset`` (std_srvs/Trigger) restarts at t = 0.
 """
@@ -17,11 +17,8 @@ import time
 from typing import Any
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped
 from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
 from std_msgs.msg import Empty, Float64MultiArray, String
 from std_srvs.srv import Trigger
 
@@ -31,17 +28,18 @@ from pjm_control.nodes.ros_adapters import (
     LogThrottle,
     declare_snapshot,
     guard_change_state,
+    message_class,
     qos_profile,
     spin_node,
     steady_clock,
     tf_message_class,
 )
-from pjm_sim import recording as rec
 from pjm_sim.command_check import CommandHold, check_command
 from pjm_sim.lockstep import Decision, StepGate
 from pjm_sim.nodes import RECORDER_FAILED, RECORDER_READY
 from pjm_sim.plant import SimState, Simulator, SimulatorError
 from pjm_sim.run_config import SIM_NODE, SimParams
+from pjm_sim.sim_messages import SimMessages, start_line
 from pjm_sim.visualization import RobotModel
 
 __all__ = ['REPUBLISH_PERIOD_S', 'SimNode', 'main']
@@ -75,15 +73,13 @@ class SimNode(LifecycleNode):
         self._zero = np.zeros(self._sim.n_commands)
         self._hold = CommandHold(timeout=p.command_timeout, zero=self._zero)
         self._command_log = LogThrottle(_THROTTLE_S)
-        self._bytes = (rec.ClockSerializer(), rec.JointStateSerializer(), rec.PoseStampedSerializer(),
-                       rec.MatrixSerializer(), rec.TfSerializer())
+        self._messages = SimMessages(sim=self._sim, params=p, model=self._model)
         self._active = self._recorder_ready = False
         self._restart()
 
         pub, latched = qos_profile(itf.QOS_PUBLISH), qos_profile(itf.QOS_LATCHED)
-        states = [(Clock, itf.CLOCK), (JointState, itf.JOINT_STATES), (PoseStamped, itf.EE_POSE),
-                  (Float64MultiArray, itf.TRUE_JACOBIAN)] + ([(PoseStamped, itf.TRUE_EE_POSE)] if p.measures else [])
-        self._pubs = [self.create_publisher(cls, itf.topic(name).relative, pub) for cls, name in states]
+        self._pubs = [self.create_publisher(message_class(itf.topic(name).msgtype), itf.topic(name).relative, pub)
+                      for name in self._messages.topics]
         description = self.create_publisher(String, itf.topic(itf.ROBOT_DESCRIPTION).relative, latched)
         tf_class = tf_message_class()
         self._tf_pub = None if tf_class is None else self.create_publisher(tf_class, itf.topic(itf.TF).relative, pub)
@@ -99,14 +95,10 @@ class SimNode(LifecycleNode):
         period = _START_POLL_S if self._lockstep else p.sample_time / p.real_time_factor
         self.create_timer(period, self._supervise if self._lockstep else self._tick, clock=steady_clock())
 
-        description.publish(rec.MessageFactory.description_bytes(self._model.description))
+        description.publish(self._messages.description())
         if static is not None:
-            static.publish(self._bytes[4](0, self._model.static_transforms()))
-        held = [n for n in self._names if n not in self._commanded_names]
-        self.get_logger().info(f'{len(self._zero)} commanded joints {self._commanded_names}'
-                               + (f', held {held}' if held else '') + f', Ts = {p.sample_time:g} s, {p.mode}'
-                               + (f', duration {p.duration:g} s' if self._gate.max_steps is not None else '')
-                               + ('' if tf_class else '; tf2_msgs is not importable: no live /tf'))
+            static.publish(self._messages.static_tf())
+        self.get_logger().info(start_line(sim=self._sim, params=p, live_tf=tf_class is not None))
         guard_change_state(self)
         self.trigger_configure()
         if autostart and not self._lockstep:
@@ -240,30 +232,16 @@ class SimNode(LifecycleNode):
     def _ready(self) -> bool:
         """Lockstep start: the controller and the reference listen (and a recorder, if waited for)."""
         js, pose = self._pubs[1:3]
-        if not (js.get_subscription_count() and pose.get_subscription_count() and self._cmd_sub.get_publisher_count()):
-            return False
-        return not self._params.wait_for_recorder or self._recorder_ready and all(
-            p.get_subscription_count() >= self.count_subscribers(p.topic_name) for p in self._pubs)
+        listened = js.get_subscription_count() and pose.get_subscription_count() and self._cmd_sub.get_publisher_count()
+        return bool(listened) and (not self._params.wait_for_recorder or self._recorder_ready and all(
+            p.get_subscription_count() >= self.count_subscribers(p.topic_name) for p in self._pubs))
 
     def _publish_state(self) -> None:
-        s, t, frame = self._state, itf.step_stamp_ns(self._gate.k, self._params.sample_time), self._params.frame_id
-        clock, js, pose, jac, tf = self._bytes
-        data = [clock(t), js(t, self._names, s.q, s.dq), pose(t, frame, s.ee_position, s.ee_orientation),
-                jac(self._true_jacobian(s))]
-        if self._params.measures:
-            truth = self._sim.true_state
-            data.append(pose(t, frame, truth.ee_position, truth.ee_orientation))
-        for pub, msg in zip(self._pubs, data):
+        for pub, msg in zip(self._pubs, self._messages.state(self._gate.k, self._state)):
             pub.publish(msg)
         if self._tf_pub is not None:
-            self._tf_pub.publish(tf(t, self._model.transforms(dict(zip(self._names, s.q.tolist())))))
+            self._tf_pub.publish(self._messages.tf(self._gate.k, self._state))
         self._gate.published(now=time.monotonic())
-
-
-    def _true_jacobian(self, s: SimState) -> np.ndarray:
-        """/pjm/true_jacobian: 3 x n, or with ``task: pose`` the 6 x n position-over-angular rows at the
-        true q, as the core engine records it (doc/pose.md)."""
-        return self._sim.pose_jacobian(self._sim.true_state.q) if self._params.task == 'pose' else s.jacobian
 
 
 def main(args: list[str] | None = None) -> int:
