@@ -31,3 +31,14 @@ def _interruptible_children() -> None:
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
         if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
             signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+@pytest.fixture
+def no_figure_files(monkeypatch: pytest.MonkeyPatch) -> None:
+    """For a test that does not look at figure files: every figure is still built (its data, its artists, the
+    report's list of figures), only its layout and its PNG are skipped (two thirds of a short run's time).
+    Rasterization errors are the figure tests' to find."""
+    from matplotlib.figure import Figure
+
+    monkeypatch.setattr(Figure, 'tight_layout', lambda self, *args, **kwargs: None)
+    monkeypatch.setattr(Figure, 'savefig', lambda self, *args, **kwargs: None)

@@ -2,17 +2,21 @@
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import io
 import json
 import os
 import random
 import re
+import shutil
 import signal
 import subprocess
 import sys
 import threading
 import time
+from dataclasses import dataclass
+from pathlib import Path
 
 import pytest
 
@@ -24,38 +28,64 @@ from pjm_sim.run_config import RunConfig
 PJM = [sys.executable, '-m', 'pjm_sim.cli']
 
 
-def test_run_writes_everything_and_report_reproduces_it(tmp_path, capsys):
-    out = tmp_path / 'run'
-    assert main(['run', 'regulation', '--engine', 'core', '--duration', '5.0', '--out', str(out)]) == 0
+@dataclass
+class Recorded:
+    """One `pjm run`: its exit code, its folder and what it printed."""
+
+    code: int
+    out: Path
+    stdout: str
+
+
+@pytest.fixture(scope='module')
+def recorded(tmp_path_factory: pytest.TempPathFactory) -> Recorded:
+    """One `pjm run regulation --engine core` with its figures, for the tests that read or report a run (a test
+    that writes into the folder works on a copy)."""
+    out = tmp_path_factory.mktemp('cli') / 'run'
+    stdout = io.StringIO()
+    with contextlib.redirect_stdout(stdout):
+        code = main(['run', 'regulation', '--engine', 'core', '--duration', '1.0', '--out', str(out)])
+    return Recorded(code, out, stdout.getvalue())
+
+
+def _copy(recorded: Recorded, tmp_path: Path) -> Path:
+    return Path(shutil.copytree(recorded.out, tmp_path / 'run'))
+
+
+def test_run_writes_everything_and_report_reproduces_it(recorded, tmp_path, no_figure_files):
+    out = recorded.out
+    assert recorded.code == 0
     for name in ('params.yaml', 'report.json', 'report.md', 'bag/metadata.yaml',
                  'figures/fig1_estimation_regulation_paper.png', 'figures/fig3_memberships_regulation_paper.png',
                  'figures/figA2_fren_input_regulation_paper.png', 'figures/path_3d_regulation_paper.png'):
         assert (out / name).exists(), name
-    assert 'settling time' in capsys.readouterr().out
+    assert 'settling time' in recorded.stdout
     first = (out / 'report.json').read_text()
     report = json.loads(first)
-    assert report['engine'] == 'core' and report['duration_s'] == pytest.approx(5.0)
-    (out / 'report.json').unlink()
-    assert main(['report', str(out)]) == 0
-    assert (out / 'report.json').read_text() == first
-    assert main(['report', str(out / 'bag'), '--out', str(tmp_path / 'again')]) == 0
+    assert report['engine'] == 'core' and report['duration_s'] == pytest.approx(1.0)
+    copy = _copy(recorded, tmp_path)
+    (copy / 'report.json').unlink()
+    assert main(['report', str(copy)]) == 0
+    assert (copy / 'report.json').read_text() == first
+    assert main(['report', str(copy / 'bag'), '--out', str(tmp_path / 'again')]) == 0
     assert (tmp_path / 'again' / 'report.json').read_text() == first
     config = RunConfig.load(out / 'params.yaml')
-    assert config.scenario.duration == 5.0
+    assert config.scenario.duration == 1.0
 
 
+@pytest.mark.usefixtures('no_figure_files')
 def test_params_file_overrides(tmp_path):
     params = tmp_path / 'p.yaml'
     params.write_text('pjm_controller:\n  ros__parameters:\n    xi: 0.1\n'
                       'pjm_reference:\n  ros__parameters:\n    goal_offset: [0.1, 0.0, 0.0]\n')
     out = tmp_path / 'run'
-    assert main(['run', 'regulation', '--engine', 'core', '--duration', '2.0', '--params', str(params),
+    assert main(['run', 'regulation', '--engine', 'core', '--duration', '0.2', '--params', str(params),
                  '--out', str(out)]) == 0
     config = RunConfig.load(out / 'params.yaml')
     assert config.controller.xi == 0.1 and config.scenario.goal_offset == (0.1, 0.0, 0.0)
 
 
-
+@pytest.mark.usefixtures('no_figure_files')
 def test_excitation_flag_overrides_the_params_file_and_the_scenario(tmp_path):
     params = tmp_path / 'p.yaml'
     params.write_text('pjm_controller:\n  ros__parameters:\n    excitation: nullspace\n')
@@ -192,6 +222,7 @@ sys.exit(main(sys.argv[1:]))
 """
 
 
+@pytest.mark.usefixtures('no_figure_files')
 @pytest.mark.parametrize('engine, seed', [('core', 1), ('ros', 3)])
 def test_sigkill_at_a_random_moment_then_report_recovers_all_but_the_last_second(tmp_path, capsys, engine, seed):
     out = tmp_path / 'run'
@@ -247,6 +278,7 @@ def test_help_on_every_subcommand():
         assert res.returncode == 0 and 'usage: pjm' in res.stdout
 
 
+@pytest.mark.usefixtures('no_figure_files')
 def test_ros_and_core_engines_agree_and_report_reproduces(tmp_path):
     reports = {}
     early = tmp_path / 'early.yaml'  # the goal jumps at 1 s instead of 15 s: the same case in 2 s of sim time
@@ -266,6 +298,7 @@ def test_ros_and_core_engines_agree_and_report_reproduces(tmp_path):
     assert ros == core
 
 
+@pytest.mark.usefixtures('no_figure_files')
 def test_unsafe_tuning_override_runs_with_a_warning(tmp_path, capsys):
     code, out = run_with_params(tmp_path, 'pjm_controller:\n  ros__parameters:\n    eta: [3.0, 0.5, 0.1]\n'
                                           '    allow_unsafe_tuning: true\n', '--duration', '1.0')
@@ -294,9 +327,9 @@ def test_bad_input_is_one_line_on_stderr_and_writes_nothing(tmp_path, text):
     assert res.stdout == '' and not out.exists()
 
 
-def test_report_out_must_be_new_or_empty(tmp_path, capsys):
-    run_dir = tmp_path / 'run'
-    assert main(['run', 'regulation', '--engine', 'core', '--duration', '0.3', '--out', str(run_dir)]) == 0
+@pytest.mark.usefixtures('no_figure_files')
+def test_report_out_must_be_new_or_empty(recorded, tmp_path, capsys):
+    run_dir = _copy(recorded, tmp_path)
     busy = tmp_path / 'busy'
     busy.mkdir()
     (busy / 'keep.txt').write_text('mine')
@@ -322,6 +355,7 @@ def test_gui_without_a_display_is_one_error_line_and_leaves_nothing(tmp_path, di
     assert res.stdout == '' and not out.exists()
 
 
+@pytest.mark.usefixtures('no_figure_files')
 def test_help_names_the_default_folder_and_the_tolerance(tmp_path, monkeypatch):
     env = dict(os.environ, COLUMNS='400')
     run_help = subprocess.run([*PJM, 'run', '--help'], capture_output=True, text=True, timeout=60, env=env).stdout
