@@ -1,8 +1,12 @@
-"""Shared test helper: `pjm run` in-process with a parameter file written for the test."""
+"""Shared test helpers: `pjm run` in-process with a parameter file written for the test; figures without files."""
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from pathlib import Path
+
+import pytest
 
 from pjm_sim.cli import main
 
@@ -19,3 +23,16 @@ def run_with_params(tmp_path: Path, text: str, *flags: str, scenario: str = 'reg
     folder = tmp_path / out
     code = main(['run', scenario, '--engine', engine, *flags, '--params', str(params), '--out', str(folder)])
     return code, folder
+
+
+@contextlib.contextmanager
+def figure_files_off() -> Iterator[None]:
+    """For a test that does not look at figure files: every figure is still built (its data, its artists, the
+    report's list of figures), only its layout and its PNG are skipped (two thirds of a short run's time).
+    Rasterization errors are the figure tests' to find."""
+    from matplotlib.figure import Figure
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(Figure, 'tight_layout', lambda self, *args, **kwargs: None)
+        patch.setattr(Figure, 'savefig', lambda self, *args, **kwargs: None)
+        yield

@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import signal
 import threading
+from collections.abc import Iterator
 
 import pytest
 
@@ -18,6 +19,7 @@ from pjm_sim.engines.common import local_dds_environment
 DOMAIN_LEASE = local_dds_environment()  # held until the session ends
 os.environ['ROS_PYTHON_CHECK_FIELDS'] = '1'
 
+from cli_run import figure_files_off  # noqa: E402
 from ros_harness import ros  # noqa: E402, F401 - the fresh-Context fixture
 
 
@@ -34,11 +36,7 @@ def _interruptible_children() -> None:
 
 
 @pytest.fixture
-def no_figure_files(monkeypatch: pytest.MonkeyPatch) -> None:
-    """For a test that does not look at figure files: every figure is still built (its data, its artists, the
-    report's list of figures), only its layout and its PNG are skipped (two thirds of a short run's time).
-    Rasterization errors are the figure tests' to find."""
-    from matplotlib.figure import Figure
-
-    monkeypatch.setattr(Figure, 'tight_layout', lambda self, *args, **kwargs: None)
-    monkeypatch.setattr(Figure, 'savefig', lambda self, *args, **kwargs: None)
+def no_figure_files() -> Iterator[None]:
+    """Figures built but neither laid out nor written, :func:`cli_run.figure_files_off`."""
+    with figure_files_off():
+        yield

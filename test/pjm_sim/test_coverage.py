@@ -85,6 +85,7 @@ def test_a_topic_shorter_than_the_others_is_flagged(complete: Path, tmp_path: Pa
     assert set(report['final_abs_error_m'].values()) == {None} and report['estimation_error_final'] is None
 
 
+@pytest.mark.usefixtures('no_figure_files')
 def test_pjm_report_names_it_on_stderr(complete: Path, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     bag = _copy(complete, tmp_path / 'cut', lambda topic, i: i >= 5)
     assert cli.main(['report', str(bag), '--out', str(tmp_path / 'out')]) == 0

@@ -115,6 +115,7 @@ def test_goal_frame_rides_on_tf(youbot_run: tuple[Path, RunConfig]) -> None:
     assert len(frames) == 2 and frames[1] == [GOAL_FRAME] and GOAL_FRAME not in frames[0]  # its own message
 
 
+@pytest.mark.usefixtures('no_figure_files')
 def test_the_orientation_tolerance_is_a_report_option(youbot_run: tuple[Path, RunConfig], tmp_path: Path,
                                                       capsys: pytest.CaptureFixture[str]) -> None:
     import json
