@@ -7,10 +7,13 @@ whole session, so a concurrent `pjm run` or test suite never picks the suite's d
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import signal
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from pathlib import Path
 
 import pytest
 
@@ -20,6 +23,7 @@ DOMAIN_LEASE = local_dds_environment()  # held until the session ends
 os.environ['ROS_PYTHON_CHECK_FIELDS'] = '1'
 
 from cli_run import figure_files_off  # noqa: E402
+from pjm_sim.cli import main  # noqa: E402
 from ros_harness import ros  # noqa: E402, F401 - the fresh-Context fixture
 
 
@@ -40,3 +44,22 @@ def no_figure_files() -> Iterator[None]:
     """Figures built but neither laid out nor written, :func:`cli_run.figure_files_off`."""
     with figure_files_off():
         yield
+
+
+@pytest.fixture(scope='session')
+def core_run(tmp_path_factory: pytest.TempPathFactory) -> Callable[[str, float], Path]:
+    """``core_run(scenario, duration)``: the folder of ``pjm run scenario --engine core --duration duration``,
+    run once per session in this process without figure files (:func:`cli_run.figure_files_off`): the
+    reference that the ROS graphs' bags and reports are compared with. Read it, never write into it."""
+    runs: dict[tuple[str, float], Path] = {}
+
+    def run(scenario: str, duration: float) -> Path:
+        if (scenario, duration) not in runs:
+            out = tmp_path_factory.mktemp('core-run') / f'{scenario}-{duration:g}'
+            with figure_files_off(), contextlib.redirect_stdout(io.StringIO()):
+                code = main(['run', scenario, '--engine', 'core', '--duration', str(duration), '--out', str(out)])
+            assert code == 0, f'pjm run {scenario} --engine core --duration {duration:g} exited {code}'
+            runs[scenario, duration] = out
+        return runs[scenario, duration]
+
+    return run

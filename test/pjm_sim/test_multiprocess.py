@@ -168,7 +168,7 @@ def _wait_for_line(path: Path, text: str, timeout: float) -> bool:
     return True
 
 
-def test_the_readme_recipe_reports_what_pjm_run_reports(tmp_path: Path) -> None:
+def test_the_readme_recipe_reports_what_pjm_run_reports(tmp_path: Path, core_run) -> None:
     bag = tmp_path / 'recipe' / 'bag'
     procs: dict[str, subprocess.Popen] = {}
     logs: dict[str, Path] = {}
@@ -195,11 +195,7 @@ def test_the_readme_recipe_reports_what_pjm_run_reports(tmp_path: Path) -> None:
             if p.poll() is None:
                 p.kill()
                 p.wait(timeout=10)
-    core = tmp_path / 'core'
-    done = subprocess.run([str(executable('pjm')), 'run', 'regulation', '--engine', 'core', '--duration', str(DURATION),
-                           '--out', str(core)], capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, done.stderr
-    expected = json.loads((core / 'report.json').read_text())
+    expected = json.loads((core_run('regulation', DURATION) / 'report.json').read_text())
     _, got = analyse(bag)
     assert got['notes'] == [], got['notes']
     skip = {'wall_time_s', 'real_time_factor', 'engine'}

@@ -82,7 +82,7 @@ def _messages(bag: Path) -> list[tuple[str, int, bytes]]:
         return [(c.topic, t, bytes(raw)) for c, t, raw in reader.messages()]
 
 
-def test_lockstep_graph_records_the_core_engine_s_bag(tmp_path: Path) -> None:
+def test_lockstep_graph_records_the_core_engine_s_bag(tmp_path: Path, core_run) -> None:
     bag, log = tmp_path / 'graph' / 'bag', tmp_path / 'graph.log'
     proc = _start(_lockstep_args(tmp_path, bag), log)
     try:
@@ -92,11 +92,7 @@ def test_lockstep_graph_records_the_core_engine_s_bag(tmp_path: Path) -> None:
         if proc.poll() is None:
             proc.kill()
             proc.wait(timeout=10)
-    core = tmp_path / 'core'
-    done = subprocess.run([str(executable('pjm')), 'run', 'regulation', '--engine', 'core', '--duration',
-                           str(DURATION), '--out', str(core)], capture_output=True, text=True, timeout=180)
-    assert done.returncode == 0, done.stderr
-    expected, got = _messages(core / 'bag'), _messages(bag)
+    expected, got = _messages(core_run('regulation', DURATION) / 'bag'), _messages(bag)
     assert len(set(expected)) == len(expected)
     # Identical, message for message; a state the simulator re-published at t = 0 (its first
     # command came late: a loaded machine) is recorded twice, and only such a copy may repeat.
