@@ -6,17 +6,19 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 from pose_check import check, qlog, qmul
 
 from pjm_control import interface as itf
+from pjm_sim import report as report_module
 from pjm_sim.analysis import analyse
 from pjm_sim.engines import metadata_for
 from pjm_sim.engines.core import run_core
 from pjm_sim.engines.pose_task import GOAL_FRAME
-from pjm_sim.recording import read_bag
+from pjm_sim.recording import BagContents, read_bag
 from pjm_sim.report import write_report
 from pjm_sim.run_config import RunConfig
 
@@ -37,21 +39,33 @@ def youbot_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, RunConfi
     return run_pose(tmp_path_factory.mktemp('pose') / 'youbot', 'youbot')
 
 
+@pytest.fixture(scope='module')
+def youbot_bag(youbot_run: tuple[Path, RunConfig]) -> BagContents:
+    """The youBot run's bag, read once for the tests that only read it."""
+    return read_bag(youbot_run[0] / 'bag')
+
+
+@pytest.fixture(scope='module')
+def youbot_report(youbot_run: tuple[Path, RunConfig]) -> dict[str, Any]:
+    """The youBot run's report at the default tolerances, analysed once."""
+    return analyse(youbot_run[0] / 'bag')[1]
+
+
 @pytest.mark.parametrize('robot', ['iiwa', 'panda'])
 def test_goal_pose_is_reached_on_the_arms(tmp_path: Path, robot: str) -> None:
     run, _ = run_pose(tmp_path / robot, robot)
-    _assert_goal_reached(run)
+    _assert_goal_reached(run, analyse(run / 'bag')[1])
 
 
-def test_goal_pose_is_reached_on_the_youbot(youbot_run: tuple[Path, RunConfig]) -> None:
-    _assert_goal_reached(youbot_run[0])
+def test_goal_pose_is_reached_on_the_youbot(youbot_run: tuple[Path, RunConfig], youbot_report: dict[str, Any]) -> None:
+    _assert_goal_reached(youbot_run[0], youbot_report)
 
 
-def _assert_goal_reached(run: Path) -> None:
+def _assert_goal_reached(run: Path, report: dict[str, Any]) -> None:
+    """The bag of ``run``, checked independently, and its ``report`` agree that the goal pose is reached."""
     independent = check(run)
     assert all(abs(v) <= 1e-3 for v in independent['final_position_error_m'])  # type: ignore[attr-defined]
     assert independent['final_angle_deg'] <= 0.5  # type: ignore[operator]
-    _, report = analyse(run / 'bag')
     for i, axis in enumerate('xyz'):
         ours = report['final_abs_orientation_error_rad'][axis]
         theirs = abs(math.radians(independent['final_orientation_error_deg'][i]))  # type: ignore[index]
@@ -61,9 +75,9 @@ def _assert_goal_reached(run: Path) -> None:
     assert set(report['pose_estimation_error_final']) == {'all', 'position', 'orientation'}
 
 
-def test_six_row_eq4_is_exact_on_every_recorded_step(youbot_run: tuple[Path, RunConfig]) -> None:
-    run, config = youbot_run
-    bag = read_bag(run / 'bag')
+def test_six_row_eq4_is_exact_on_every_recorded_step(youbot_run: tuple[Path, RunConfig],
+                                                     youbot_bag: BagContents) -> None:
+    config, bag = youbot_run[1], youbot_bag
     c = config.controller
     J = bag[itf.JACOBIAN]['data']
     q = bag[itf.JOINT_STATES]['position']
@@ -82,8 +96,8 @@ def test_six_row_eq4_is_exact_on_every_recorded_step(youbot_run: tuple[Path, Run
     assert np.any(J[-1][3:] != J[0][3:])  # the orientation rows did learn
 
 
-def test_true_jacobian_carries_six_rows(youbot_run: tuple[Path, RunConfig]) -> None:
-    bag = read_bag(youbot_run[0] / 'bag')
+def test_true_jacobian_carries_six_rows(youbot_bag: BagContents) -> None:
+    bag = youbot_bag
     J_true = bag[itf.TRUE_JACOBIAN]['data']
     assert J_true.shape[1:] == (6, 8)
     assert np.allclose(J_true[0][3:, 2], (0.0, 0.0, 1.0))  # base yaw turns the gripper about the vertical
@@ -96,8 +110,9 @@ def test_the_position_task_records_no_pose_topic() -> None:
     assert not {t.name for t in itf.POSE_TOPICS} & set(names)
 
 
-def test_report_shows_the_orientation_and_draws_its_figures(youbot_run: tuple[Path, RunConfig],
-                                                            tmp_path: Path) -> None:
+def test_report_shows_the_orientation_and_draws_its_figures(youbot_run: tuple[Path, RunConfig], tmp_path: Path,
+                                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(report_module, 'write_figures', lambda *args, **kwargs: {})  # the position task's: not these
     report = write_report(youbot_run[0] / 'bag', tmp_path)
     text = (tmp_path / 'report.md').read_text()
     assert '## Orientation (task pose)' in text and 'rank 6 of 6' in text
@@ -117,6 +132,7 @@ def test_goal_frame_rides_on_tf(youbot_run: tuple[Path, RunConfig]) -> None:
 
 @pytest.mark.usefixtures('no_figure_files')
 def test_the_orientation_tolerance_is_a_report_option(youbot_run: tuple[Path, RunConfig], tmp_path: Path,
+                                                      youbot_report: dict[str, Any],
                                                       capsys: pytest.CaptureFixture[str]) -> None:
     import json
 
@@ -124,7 +140,7 @@ def test_the_orientation_tolerance_is_a_report_option(youbot_run: tuple[Path, Ru
 
     assert main(['report', str(youbot_run[0]), '--out', str(tmp_path / 'wide'), '--orientation-tolerance', '0.05']) == 0
     wide = json.loads((tmp_path / 'wide' / 'report.json').read_text())
-    _, narrow = analyse(youbot_run[0] / 'bag')
+    narrow = youbot_report
     assert wide['orientation_tolerance_rad'] == 0.05 and narrow['orientation_tolerance_rad'] == math.radians(1.0)
     for axis in 'xyz':  # a wider band is entered no later
         assert wide['orientation_settling_time_s'][axis] <= narrow['orientation_settling_time_s'][axis]
