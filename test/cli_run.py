@@ -36,3 +36,10 @@ def figure_files_off() -> Iterator[None]:
         patch.setattr(Figure, 'tight_layout', lambda self, *args, **kwargs: None)
         patch.setattr(Figure, 'savefig', lambda self, *args, **kwargs: None)
         yield
+
+
+def no_figures(data: object, report: object, out_dir: Path) -> dict[str, object]:
+    """A stand-in for :func:`pjm_sim.figures.write_figures` that draws nothing: it only makes ``out_dir``
+    (the report's folder is made there) and lists no figure."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    return {}

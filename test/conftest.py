@@ -22,7 +22,7 @@ from pjm_sim.engines.common import local_dds_environment
 DOMAIN_LEASE = local_dds_environment()  # held until the session ends
 os.environ['ROS_PYTHON_CHECK_FIELDS'] = '1'
 
-from cli_run import figure_files_off  # noqa: E402
+from cli_run import figure_files_off, no_figures  # noqa: E402
 from pjm_sim.cli import main  # noqa: E402
 from ros_harness import ros  # noqa: E402, F401 - the fresh-Context fixture
 
@@ -44,6 +44,18 @@ def no_figure_files() -> Iterator[None]:
     """Figures built but neither laid out nor written, :func:`cli_run.figure_files_off`."""
     with figure_files_off():
         yield
+
+
+@pytest.fixture
+def report_json_only(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``pjm report`` (and ``pjm run``'s report) draws nothing, neither figures nor the robot picture: for tests
+    that read report.json or params.yaml alone (report.json never depends on the drawings)."""
+    from pjm_sim import report
+    from pjm_sim.figures import FigureStatus
+
+    monkeypatch.setattr(report, 'write_figures', no_figures)
+    monkeypatch.setattr(report, 'write_picture',
+                        lambda *args, **kwargs: FigureStatus(report.PICTURE_CAPTION, False, 'not drawn in this test'))
 
 
 @pytest.fixture(scope='session')

@@ -52,7 +52,7 @@ def _copy(recorded: Recorded, tmp_path: Path) -> Path:
     return Path(shutil.copytree(recorded.out, tmp_path / 'run'))
 
 
-def test_run_writes_everything_and_report_reproduces_it(recorded, tmp_path, no_figure_files):
+def test_run_writes_everything_and_report_reproduces_it(recorded, tmp_path, report_json_only):
     out = recorded.out
     assert recorded.code == 0
     for name in ('params.yaml', 'report.json', 'report.md', 'bag/metadata.yaml',
@@ -73,7 +73,7 @@ def test_run_writes_everything_and_report_reproduces_it(recorded, tmp_path, no_f
     assert config.scenario.duration == 1.0
 
 
-@pytest.mark.usefixtures('no_figure_files')
+@pytest.mark.usefixtures('report_json_only')
 def test_params_file_overrides(tmp_path):
     params = tmp_path / 'p.yaml'
     params.write_text('pjm_controller:\n  ros__parameters:\n    xi: 0.1\n'
@@ -85,7 +85,7 @@ def test_params_file_overrides(tmp_path):
     assert config.controller.xi == 0.1 and config.scenario.goal_offset == (0.1, 0.0, 0.0)
 
 
-@pytest.mark.usefixtures('no_figure_files')
+@pytest.mark.usefixtures('report_json_only')
 def test_excitation_flag_overrides_the_params_file_and_the_scenario(tmp_path):
     params = tmp_path / 'p.yaml'
     params.write_text('pjm_controller:\n  ros__parameters:\n    excitation: nullspace\n')
@@ -222,7 +222,7 @@ sys.exit(main(sys.argv[1:]))
 """
 
 
-@pytest.mark.usefixtures('no_figure_files')
+@pytest.mark.usefixtures('report_json_only')
 @pytest.mark.parametrize('engine, seed', [('core', 1), ('ros', 3)])
 def test_sigkill_at_a_random_moment_then_report_recovers_all_but_the_last_second(tmp_path, capsys, engine, seed):
     out = tmp_path / 'run'
@@ -278,7 +278,7 @@ def test_help_on_every_subcommand():
         assert res.returncode == 0 and 'usage: pjm' in res.stdout
 
 
-@pytest.mark.usefixtures('no_figure_files')
+@pytest.mark.usefixtures('report_json_only')
 def test_ros_and_core_engines_agree_and_report_reproduces(tmp_path):
     reports = {}
     early = tmp_path / 'early.yaml'  # the goal jumps at 1 s instead of 15 s: the same case in 2 s of sim time
@@ -327,7 +327,7 @@ def test_bad_input_is_one_line_on_stderr_and_writes_nothing(tmp_path, text):
     assert res.stdout == '' and not out.exists()
 
 
-@pytest.mark.usefixtures('no_figure_files')
+@pytest.mark.usefixtures('report_json_only')
 def test_report_out_must_be_new_or_empty(recorded, tmp_path, capsys):
     run_dir = _copy(recorded, tmp_path)
     busy = tmp_path / 'busy'
@@ -355,7 +355,7 @@ def test_gui_without_a_display_is_one_error_line_and_leaves_nothing(tmp_path, di
     assert res.stdout == '' and not out.exists()
 
 
-@pytest.mark.usefixtures('no_figure_files')
+@pytest.mark.usefixtures('report_json_only')
 def test_help_names_the_default_folder_and_the_tolerance(tmp_path, monkeypatch):
     env = dict(os.environ, COLUMNS='400')
     run_help = subprocess.run([*PJM, 'run', '--help'], capture_output=True, text=True, timeout=60, env=env).stdout

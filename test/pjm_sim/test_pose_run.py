@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from pose_check import check, qlog, qmul
 
+from cli_run import no_figures
 from pjm_control import interface as itf
 from pjm_sim import report as report_module
 from pjm_sim.analysis import analyse
@@ -112,7 +113,7 @@ def test_the_position_task_records_no_pose_topic() -> None:
 
 def test_report_shows_the_orientation_and_draws_its_figures(youbot_run: tuple[Path, RunConfig], tmp_path: Path,
                                                             monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(report_module, 'write_figures', lambda *args, **kwargs: {})  # the position task's: not these
+    monkeypatch.setattr(report_module, 'write_figures', no_figures)  # the position task's: not looked at here
     report = write_report(youbot_run[0] / 'bag', tmp_path)
     text = (tmp_path / 'report.md').read_text()
     assert '## Orientation (task pose)' in text and 'rank 6 of 6' in text

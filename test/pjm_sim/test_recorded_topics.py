@@ -8,7 +8,6 @@ import pytest
 
 from cli_run import run_with_params
 from pjm_control.errors import ParameterError
-from pjm_sim import report as report_module
 from pjm_sim.analysis import REQUIRED
 from pjm_sim.recording import read_bag
 from pjm_sim.run_config import RecorderParams
@@ -26,8 +25,8 @@ def test_topics_are_interface_topics_given_once():
 
 
 @pytest.mark.parametrize('engine', ['core', 'ros'])
-def test_both_engines_record_only_the_listed_topics(tmp_path, monkeypatch, engine):
-    monkeypatch.setattr(report_module, 'write_figures', lambda *args, **kwargs: {})
+@pytest.mark.usefixtures('report_json_only')
+def test_both_engines_record_only_the_listed_topics(tmp_path, engine):
     code, out = run_with_params(tmp_path, f'pjm_recorder:\n  ros__parameters:\n    topics: {SUBSET}\n',
                                 '--duration', '0.2', engine=engine)
     assert code == 0

@@ -7,7 +7,10 @@ from pathlib import Path
 import matplotlib.image
 import numpy as np
 import pybullet_data
+import pytest
 
+from cli_run import no_figures
+from pjm_sim import report as report_module
 from pjm_sim.engines import apply_init, metadata_for
 from pjm_sim.engines.core import run_core
 from pjm_sim.render import IMAGE_SIZE, MISSING_MESH_RADIUS, _camera, _drawable, _projection, project, render_run
@@ -16,6 +19,13 @@ from pjm_sim.run_config import RunConfig
 from pjm_sim.visualization import RobotModel
 
 
+@pytest.fixture
+def picture_only(monkeypatch: pytest.MonkeyPatch) -> None:
+    """write_report draws the picture but none of the figures (these tests look at the picture alone)."""
+    monkeypatch.setattr(report_module, 'write_figures', no_figures)
+
+
+@pytest.mark.usefixtures('picture_only')
 def test_report_links_a_rendered_picture_of_start_and_end(tmp_path: Path) -> None:
     config = apply_init(RunConfig.from_sections({'pjm_reference': {'duration': 1.0}}, scenario='regulation'),
                         'paper')
@@ -63,6 +73,7 @@ def test_projection_puts_the_camera_target_in_the_middle() -> None:
     assert np.all(np.isnan(project(behind[None, :], view, _projection())))
 
 
+@pytest.mark.usefixtures('picture_only')
 def test_a_bag_without_description_says_why_there_is_no_picture(tmp_path: Path) -> None:
     config = RunConfig.from_sections({'pjm_reference': {'duration': 0.5}, 'pjm_recorder': {'topics': [
         '/joint_states', '/ee_pose', '/velocity_controller/commands', '/pjm/jacobian', '/pjm/error',
@@ -73,6 +84,7 @@ def test_a_bag_without_description_says_why_there_is_no_picture(tmp_path: Path) 
     assert not list((tmp_path / 'out').glob('robot_*.png'))
 
 
+@pytest.mark.usefixtures('picture_only')
 def test_a_robot_with_pybullet_style_package_meshes_is_drawn(tmp_path: Path) -> None:
     """pybullet_data's Panda writes package://meshes/... relative to its URDF: resolved, drawn."""
     config = RunConfig.load(Path(__file__).parents[2] / 'config' / 'robots' / 'franka_panda.yaml',

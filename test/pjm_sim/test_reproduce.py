@@ -8,7 +8,6 @@ from pathlib import Path
 import pytest
 
 from cli_run import run_with_params
-from pjm_sim import report as report_module
 from pjm_sim.cli import main
 from pjm_sim.engines import INIT_CHOICES
 from pjm_sim.recording import read_bag
@@ -17,12 +16,6 @@ from pjm_sim.run_config import RunConfig
 # disturbance_time inside a 0.3 s run, so that the disturbance scenario moves its goal too
 SHORT = 'pjm_reference:\n  ros__parameters:\n    disturbance_time: 0.1\n'
 VOLATILE = ('wall_time_s', 'real_time_factor')
-
-
-@pytest.fixture
-def no_figures(monkeypatch: pytest.MonkeyPatch) -> None:
-    """report.json does not depend on the figures; skipping them keeps 30 runs short."""
-    monkeypatch.setattr(report_module, 'write_figures', lambda *args, **kwargs: {})
 
 
 def _report(out: Path) -> dict[str, object]:
@@ -47,7 +40,7 @@ CASES += [('circle', 'true', 'ros'), ('disturbance', 'random', 'ros')]
 
 
 @pytest.mark.parametrize('scenario, init, engine', CASES)
-def test_params_yaml_reproduces_the_report(tmp_path, no_figures, scenario, init, engine):
+def test_params_yaml_reproduces_the_report(tmp_path, report_json_only, scenario, init, engine):
     first = _first_run(tmp_path, scenario, init, engine)
     again = tmp_path / 'again'
     assert main(['run', scenario, '--engine', engine, '--params', str(first / 'params.yaml'),
@@ -56,7 +49,7 @@ def test_params_yaml_reproduces_the_report(tmp_path, no_figures, scenario, init,
     assert _report(first)['init'] == init
 
 
-def test_file_init_method_is_not_overridden_by_an_untyped_flag(tmp_path, no_figures):
+def test_file_init_method_is_not_overridden_by_an_untyped_flag(tmp_path, report_json_only):
     text = 'pjm_controller:\n  ros__parameters:\n    init_method: zero\n    init_seed: 4\n'
     code, out = run_with_params(tmp_path, text, '--duration', '0.1')
     assert code == 0
@@ -70,7 +63,7 @@ def test_file_init_method_is_not_overridden_by_an_untyped_flag(tmp_path, no_figu
     assert (config.controller.init_method, config.controller.init_seed) == ('random', 9)
 
 
-def test_init_method_matrix_from_a_file(tmp_path, no_figures):
+def test_init_method_matrix_from_a_file(tmp_path, report_json_only):
     matrix = [1.0 if c == r else 0.01 for r in range(3) for c in range(8)]
     code, out = run_with_params(tmp_path, 'pjm_controller:\n  ros__parameters:\n    init_method: matrix\n'
                                           f'    init_matrix: {matrix}\n', '--duration', '0.1')
@@ -91,7 +84,7 @@ def test_scenario_of_the_file_against_the_positional_one(tmp_path, capsys):
     assert "scenario: 'spiral' is not one of regulation" in capsys.readouterr().err and not out.exists()
 
 
-def test_duration_flag_overrides_the_file(tmp_path, no_figures):
+def test_duration_flag_overrides_the_file(tmp_path, report_json_only):
     code, out = run_with_params(tmp_path, 'pjm_reference:\n  ros__parameters:\n    duration: 0.5\n',
                                 '--duration', '0.2')
     assert code == 0
