@@ -1,17 +1,14 @@
 """Acceptance check of issue 19: hostile input to the `pjm` CLI, run as a user runs it.
 
-Every case runs ``pjm`` in a subprocess (a short regulation run recorded once for the module, in
-this process and without figure files, is the clean reference) and must end in one of three
-outcomes: the same report as the clean run, refused with exactly one ``pjm: error:`` line, or a
-report with a ``pjm: note:`` naming the problem. Never a traceback or a hang, and nothing written
-outside the case's out folder (the one documented exception: ``pjm report`` recovers a damaged
-bag into ``<bag>-recovered`` beside it).
+Every case runs ``pjm`` in a subprocess (a short regulation run recorded once for the module is
+the clean reference) and must end in one of three outcomes: the same report as the clean run,
+refused with exactly one ``pjm: error:`` line, or a report with a ``pjm: note:`` naming the
+problem. Never a traceback or a hang, and nothing written outside the case's out folder (the one
+documented exception: ``pjm report`` recovers a damaged bag into ``<bag>-recovered`` beside it).
 """
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import os
 import random
@@ -24,9 +21,6 @@ from pathlib import Path
 
 import pytest
 import yaml
-
-from cli_run import figure_files_off
-from pjm_sim.cli import main
 
 PJM = [sys.executable, '-m', 'pjm_sim.cli']
 WALL = {'wall_time_s', 'real_time_factor'}
@@ -63,8 +57,8 @@ def ws(tmp_path_factory: pytest.TempPathFactory) -> Workspace:
     root = tmp_path_factory.mktemp('acceptance')
     cwd = root / 'cwd' / 'a' / 'b' / 'c'
     cwd.mkdir(parents=True)
-    with figure_files_off(), contextlib.redirect_stdout(io.StringIO()):  # the cases' input, not a case
-        assert main(['run', 'regulation', '--engine', 'core', '--duration', '0.3', '--out', str(root / 'clean')]) == 0
+    proc = _pjm(['run', 'regulation', '--engine', 'core', '--duration', '0.3', '--out', str(root / 'clean')], cwd)
+    assert proc.returncode == 0, proc.stderr
     return Workspace(root, root / 'clean', cwd)
 
 
