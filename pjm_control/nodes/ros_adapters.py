@@ -14,6 +14,7 @@ import array
 import gc
 import importlib
 import math
+import os
 import signal
 import sys
 import time
@@ -37,6 +38,8 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayou
 from pjm_control.errors import ParameterError
 from pjm_control.interface import ArrayDim, QosSpec, matrix_layout, ns_to_time, time_to_ns, vector_layout
 from pjm_control.param_spec import RCLPY_PARAMETERS, ParamSet, ParamSpec, specs_of
+from pjm_control.shutdown_watchdog import Watchdog
+from pjm_control.shutdown_watchdog import arm as arm_watchdog
 
 __all__ = [
     'EXECUTOR_KINDS',
@@ -392,6 +395,10 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None,
     return spin_nodes(lambda: [factory()], args, config_errors, executor='events')
 
 
+def _process_name() -> str:
+    return os.path.basename(sys.argv[0]) or 'pjm node'
+
+
 def spin_nodes(factory: Callable[[], Sequence[Node]], args: list[str] | None,
                config_errors: tuple[type[BaseException], ...], *, executor: str = 'single') -> int:
     """The Jazzy ``main()`` of pjm nodes: init, build, spin until Ctrl-C, SIGTERM or shutdown.
@@ -408,7 +415,10 @@ def spin_nodes(factory: Callable[[], Sequence[Node]], args: list[str] | None,
     (``gc.freeze``), so that a full collection never stalls the loop. A construction error of type
     ``config_errors`` (a bad parameter file, a bag that exists) is one line on stderr and exit code
     1; ``factory`` destroys the nodes it built before it raises. (``with rclpy.init():`` is not
-    used: Jazzy's rclpy 7.1.6 returns None from ``init``.)
+    used: Jazzy's rclpy 7.1.6 returns None from ``init``.) From the SIGINT (or the end of the loop)
+    on, the way out is bounded by :mod:`pjm_control.shutdown_watchdog`: a process still not ended
+    after its deadline writes its threads' stacks to stderr and exits with code 3 (a recipe node was
+    once seen still running 20 s after SIGINT).
 
     Args:
         factory: Builds the nodes (on rclpy's default context).
@@ -420,10 +430,13 @@ def spin_nodes(factory: Callable[[], Sequence[Node]], args: list[str] | None,
         The process exit code.
     """
     spinning = False
+    watchdogs: list[Watchdog] = []
 
     def on_sigint(signum: int, frame: object) -> None:
         if not spinning:
             raise KeyboardInterrupt
+        if not watchdogs:  # the way out is bounded from the signal on (pjm_control.shutdown_watchdog)
+            watchdogs.append(arm_watchdog(_process_name()))
 
     previous = signal.signal(signal.SIGINT, on_sigint)  # before init: rclpy chains to it
     try:
@@ -462,11 +475,14 @@ def spin_nodes(factory: Callable[[], Sequence[Node]], args: list[str] | None,
                 raise
         finally:
             spinning = False
+            if not watchdogs:
+                watchdogs.append(arm_watchdog(_process_name()))
             if spinner is not None:
                 spinner.shutdown()
             for node in reversed(nodes):
                 node.destroy_node()
             rclpy.try_shutdown()
+            watchdogs[0].disarm()
         return 0
     finally:
         signal.signal(signal.SIGINT, previous)

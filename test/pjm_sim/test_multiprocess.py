@@ -13,6 +13,7 @@ import os
 import signal
 import subprocess
 import time
+import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -26,6 +27,7 @@ from rclpy.executors import SingleThreadedExecutor
 from executables import executable
 from pjm_control.interface import TOPICS, VIEW_TOPICS
 from pjm_control.nodes.ros_adapters import stamp_ns
+from pjm_control.shutdown_watchdog import EXIT_CODE as SHUTDOWN_EXIT_CODE
 from pjm_sim.analysis import analyse
 from pjm_sim.recording import read_bag
 
@@ -189,7 +191,15 @@ def test_the_readme_recipe_reports_what_pjm_run_reports(tmp_path: Path, core_run
             for name in group:
                 procs[name].send_signal(signal.SIGINT)
             for name in group:
-                procs[name].wait(timeout=20.0)
+                try:
+                    procs[name].wait(timeout=20.0)
+                except subprocess.TimeoutExpired:
+                    pytest.fail(f'{name} still runs 20 s after SIGINT\n{report()}')
+        # A way out that blocked was ended by the shutdown watchdog: the bag is still complete (the
+        # recorder ends last), so the report is checked; where the node was stuck shows as a warning.
+        for name, proc in procs.items():
+            if proc.returncode == SHUTDOWN_EXIT_CODE:
+                warnings.warn(f'{name}: the shutdown watchdog ended it\n{logs[name].read_text()[-3000:]}', stacklevel=1)
     finally:
         for p in procs.values():
             if p.poll() is None:
