@@ -432,11 +432,14 @@ def spin_nodes(factory: Callable[[], Sequence[Node]], args: list[str] | None,
     spinning = False
     watchdogs: list[Watchdog] = []
 
+    def bound_the_way_out() -> None:  # from the first signal or the end of the loop (pjm_control.shutdown_watchdog)
+        if not watchdogs:
+            watchdogs.append(arm_watchdog(_process_name()))
+
     def on_sigint(signum: int, frame: object) -> None:
         if not spinning:
             raise KeyboardInterrupt
-        if not watchdogs:  # the way out is bounded from the signal on (pjm_control.shutdown_watchdog)
-            watchdogs.append(arm_watchdog(_process_name()))
+        bound_the_way_out()
 
     previous = signal.signal(signal.SIGINT, on_sigint)  # before init: rclpy chains to it
     try:
@@ -475,8 +478,7 @@ def spin_nodes(factory: Callable[[], Sequence[Node]], args: list[str] | None,
                 raise
         finally:
             spinning = False
-            if not watchdogs:
-                watchdogs.append(arm_watchdog(_process_name()))
+            bound_the_way_out()
             if spinner is not None:
                 spinner.shutdown()
             for node in reversed(nodes):

@@ -239,8 +239,11 @@ class RecorderNode(Node):
         """A live /tf message: the reference node's goal frame is left out (a task-pose bag has the one
         derived from /pjm/reference_pose, a position bag none); the robot's goes by its stamp under task pose."""
         stamp, goal_only = tf_stamp_and_kind(data)
-        if goal_only:
-            return
+        if not goal_only:
+            self._robot_tf(stamp, now, data)
+
+    def _robot_tf(self, stamp: int, now: int, data: bytes) -> None:
+        """The robot's /tf of state ``stamp`` (live or derived): by stamp under task pose, else as it came."""
         if self._tf_merge is not None:
             self._tf_merge.robot(stamp, now, data)
         else:
@@ -266,11 +269,7 @@ class RecorderNode(Node):
             msg = deserialize(data, itf.topic(topic).msgtype)
             stamp = itf.time_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
             positions = dict(zip(msg.name, np.asarray(msg.position, dtype=float).tolist()))
-            tf = self._tf_bytes(stamp, self._model.transforms(positions))
-            if self._tf_merge is not None:
-                self._tf_merge.robot(stamp, now, tf)
-            else:
-                self._writer.write_raw(itf.TF, now, tf)
+            self._robot_tf(stamp, now, self._tf_bytes(stamp, self._model.transforms(positions)))
 
 
 def _params_text(files: str) -> str:

@@ -152,17 +152,17 @@ def execute(client: Any, tasks: Sequence[RunTask], on_row: Callable[[dict[str, A
     handled: set[str] = set()
     idle_since: float | None = None
     try:
-        while len(handled) < len(futures):
+        while (left := len(futures) - len(handled)) > 0:
             try:
                 future = arrived.get(timeout=_POLL_S)
             except queue.Empty:
-                idle_since = _check_workers(client, idle_since, worker_timeout_s, len(futures) - len(handled))
+                idle_since = _check_workers(client, idle_since, worker_timeout_s, left)
                 continue
             if future.key in handled:  # a lost result computed again calls back again
                 continue
-            row = _row_of(future, by_key[future.key], len(futures) - len(handled), len(tasks))
+            row = _row_of(future, by_key[future.key], left, len(tasks))
             if row is None:  # its result was on a worker that is gone: the scheduler computes it again
-                idle_since = _check_workers(client, idle_since, worker_timeout_s, len(futures) - len(handled))
+                idle_since = _check_workers(client, idle_since, worker_timeout_s, left)
                 arrived.put(future)
                 continue
             handled.add(future.key)
